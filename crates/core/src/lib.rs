@@ -1,0 +1,35 @@
+//! Domain types shared by every stage of the flywheel: what a task, an action, an observation,
+//! a scenario and a trajectory are. No I/O lives here; files are `dexfly-dataset`'s job and
+//! physics is `dexfly-sim`'s.
+
+mod ids;
+pub mod layout;
+mod pose;
+mod task;
+mod trajectory;
+
+pub use ids::{EnvId, ObjectId, PoseId, TrajectoryId};
+pub use layout::{ArmLayout, Layout};
+pub use pose::Pose;
+pub use task::{ArmId, RobotKind, Task};
+pub use trajectory::{
+    Action, ArmAction, ArmProprio, FORMAT_VERSION, ObjectState, Observation, Scenario, SceneObject,
+    SegmentFrame, Shape, Source, Step, Subtask, Trajectory, TrajectoryMeta,
+};
+
+/// Errors from parsing domain values at the edge (CLI flags, HTTP parameters, file metadata).
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum Error {
+    #[error("unknown task `{0}` (expected one of: grasp, pour, lift, handover)")]
+    UnknownTask(String),
+    #[error("unknown source `{0}` (expected one of: seed, augmented, rollout, baseline)")]
+    UnknownSource(String),
+    #[error("unknown arm `{0}` (expected right or left)")]
+    UnknownArm(String),
+    #[error("unknown robot `{0}`")]
+    UnknownRobot(String),
+    #[error("invalid id `{0}`: {1}")]
+    InvalidId(String, &'static str),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

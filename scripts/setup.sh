@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# One-time (idempotent) setup for a fresh machine, sourced by scripts/run.sh, scripts/test.sh and
+# .ci/run. Installs what the build and tests need and exports the environment tch expects.
+# Caches (the torch venv, the cargo target dir) live under ~/.cache/dexfly and are reused when
+# present; everything still works when they are absent.
+set -euo pipefail
+
+DEXFLY_CACHE="${DEXFLY_CACHE:-$HOME/.cache/dexfly}"
+DEXFLY_VENV="${DEXFLY_VENV:-$DEXFLY_CACHE/venv}"
+TORCH_VERSION="2.13.0" # tch 0.26 requires exactly this libtorch
+mkdir -p "$DEXFLY_CACHE"
+
+log() { echo "[setup] $*" >&2; }
+
+if [ ! -x "$DEXFLY_VENV/bin/python" ]; then
+  log "creating venv $DEXFLY_VENV"
+  python3 -m venv "$DEXFLY_VENV"
+fi
+VPY="$DEXFLY_VENV/bin/python"
+
+if ! "$VPY" -c "import torch, sys; sys.exit(0 if torch.__version__.startswith('$TORCH_VERSION') else 1)" 2>/dev/null; then
+  log "installing torch==$TORCH_VERSION (about 1.5 min, 4.7 GB)"
+  "$VPY" -m pip install --quiet --disable-pip-version-check "torch==$TORCH_VERSION"
+fi
+
+# Python test clients (official MCAP reader, pytest).
+PY_TEST_PKGS=(pytest "mcap==1.2.*" "mcap-protobuf-support==0.5.*")
+if ! "$VPY" -c "import pytest, mcap" 2>/dev/null; then
+  log "installing python test clients: ${PY_TEST_PKGS[*]}"
+  "$VPY" -m pip install --quiet --disable-pip-version-check "${PY_TEST_PKGS[@]}"
+fi
+
+TORCH_LIB="$("$VPY" -c 'import os, torch; print(os.path.join(os.path.dirname(torch.__file__), "lib"))')"
+export PATH="$DEXFLY_VENV/bin:$PATH"
+export LIBTORCH_USE_PYTORCH=1
+export LIBTORCH_BYPASS_VERSION_CHECK="${LIBTORCH_BYPASS_VERSION_CHECK:-0}"
+# Binaries get an rpath from build.rs in the tch crates; this covers test harnesses too.
+export LD_LIBRARY_PATH="$TORCH_LIB${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$DEXFLY_CACHE/target}"
+export DEXFLY_PYTHON="$VPY"
+log "ready: torch lib $TORCH_LIB, target dir $CARGO_TARGET_DIR"

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# The test command (README, .ci/run): format, lints, Rust tests, Python interop tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/setup.sh
+
+echo "== cargo fmt --check"
+cargo fmt --all --check
+echo "== cargo clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== cargo test"
+cargo test --workspace --locked
+echo "== python interop tests"
+cargo build --locked -p dexfly-cli --bin dexfly
+DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly" python -m pytest -q tests/python
