@@ -25,7 +25,7 @@ fi
 
 # Python test clients (official MCAP reader, pytest).
 PY_TEST_PKGS=(pytest "mcap==1.2.*" "mcap-protobuf-support==0.5.*")
-if ! "$VPY" -c "import pytest, mcap" 2>/dev/null; then
+if ! "$VPY" -c "import pytest, mcap, mcap_protobuf" 2>/dev/null; then
   log "installing python test clients: ${PY_TEST_PKGS[*]}"
   "$VPY" -m pip install --quiet --disable-pip-version-check "${PY_TEST_PKGS[@]}"
 fi

@@ -11,5 +11,7 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== cargo test"
 cargo test --workspace --locked
 echo "== python interop tests"
-cargo build --locked -p dexfly-cli --bin dexfly
-DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly" python -m pytest -q tests/python
+cargo build --locked -p dexfly-cli --bin dexfly -p dexfly-dataset --example write_fixture
+export DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly"
+export DEXFLY_DATASET_EXAMPLE="$CARGO_TARGET_DIR/debug/examples/write_fixture"
+python -m pytest -q tests/python

@@ -112,6 +112,15 @@ pub struct Provenance {
 }
 
 pub fn to_trajectory(world: &SimWorld, episode: Episode, prov: Provenance) -> Trajectory {
+    // A script may plan past the step where the success test passed; keep the boundaries that
+    // were actually executed.
+    let len = episode.steps.len() as u32;
+    let subtasks = prov
+        .subtasks
+        .into_iter()
+        .filter(|s| s.start < len)
+        .map(|s| Subtask { end: s.end.min(len), ..s })
+        .collect();
     let meta = TrajectoryMeta {
         format_version: FORMAT_VERSION,
         task: world.task,
@@ -125,7 +134,7 @@ pub fn to_trajectory(world: &SimWorld, episode: Episode, prov: Provenance) -> Tr
         length: episode.steps.len() as u32,
         control_hz: world.cfg.control_hz,
         physics_hz: world.cfg.physics_hz,
-        subtasks: prov.subtasks,
+        subtasks,
         parent: prov.parent,
         generator: concat!("dexfly-sim ", env!("CARGO_PKG_VERSION")).to_string(),
         frame_names: world.frame_names(),

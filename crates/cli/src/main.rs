@@ -1,0 +1,250 @@
+//! `dexfly`: the offline front-end over the same library code the worker runs. With `--json` the
+//! last stdout line is one JSON object with the command's figures; bad input exits non-zero with a
+//! one-line reason.
+
+mod bench;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use dexfly_core::{EnvId, ObjectId, PoseId, Task};
+use dexfly_sim::catalog::Catalog;
+use dexfly_sim::episode::{replay, replay_in};
+use dexfly_sim::world::SimConfig;
+use serde_json::json;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dexfly",
+    version,
+    about = "DexFlyWheel: one demo in, thousands of dexterous trajectories out"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Record the scripted stand-in for a teleoperated seed demonstration.
+    Seed {
+        #[arg(long)]
+        task: Task,
+        #[arg(long)]
+        out: PathBuf,
+        /// Simulation seed recorded with the trajectory.
+        #[arg(long, default_value_t = 0)]
+        sim_seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Re-simulate a trajectory's actions in its recorded scenario and report success.
+    Replay {
+        file: PathBuf,
+        /// Swap the object (the scenario otherwise stays as recorded).
+        #[arg(long, conflicts_with = "all_objects")]
+        object: Option<String>,
+        /// Replay once per catalog object of the task and report which ones still succeed.
+        #[arg(long)]
+        all_objects: bool,
+        #[arg(long)]
+        env: Option<u32>,
+        #[arg(long)]
+        pose: Option<u32>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Names of every observation and action dimension of a task (what exports label columns with).
+    Layout {
+        #[arg(long)]
+        task: Task,
+    },
+    /// Benchmarks (wall-clock figures; not tests).
+    Bench {
+        #[arg(value_enum)]
+        what: bench::What,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn catalog() -> Result<Catalog> {
+    Catalog::bundled().context("loading the bundled object and environment catalogs")
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Seed {
+            task,
+            out,
+            sim_seed,
+            json,
+        } => {
+            let cat = catalog()?;
+            let t0 = Instant::now();
+            let traj = dexfly_sim::seed::record_seed(&cat, task, sim_seed, SimConfig::default())?;
+            if !traj.meta.success {
+                bail!("the scripted {task} seed failed in simulation; nothing written");
+            }
+            let written = dexfly_dataset::write_trajectory(&out, &traj)
+                .with_context(|| format!("writing {}", out.display()))?;
+            let figures = json!({
+                "task": task.as_str(),
+                "out": out.display().to_string(),
+                "success": traj.meta.success,
+                "steps": traj.steps.len(),
+                "size_bytes": written.size_bytes,
+                "sha256": written.sha256,
+                "wall_s": t0.elapsed().as_secs_f64(),
+            });
+            emit(json, &figures, || {
+                format!(
+                    "recorded {task} seed: {} steps, success, {} bytes -> {}",
+                    traj.steps.len(),
+                    written.size_bytes,
+                    out.display()
+                )
+            });
+            Ok(())
+        }
+        Cmd::Replay {
+            file,
+            object,
+            all_objects,
+            env,
+            pose,
+            json,
+        } => cmd_replay(&file, object, all_objects, env, pose, json),
+        Cmd::Bench { what, json } => bench::run(what, json),
+        Cmd::Layout { task } => {
+            let l = dexfly_core::Layout::of(task);
+            println!(
+                "{}",
+                json!({
+                    "task": task.as_str(),
+                    "robot": task.robot().as_str(),
+                    "obs_dim": l.obs_dim(),
+                    "action_dim": l.action_dim(),
+                    "obs_names": l.obs_names(),
+                    "action_names": l.action_names(),
+                })
+            );
+            Ok(())
+        }
+    }
+}
+
+fn cmd_replay(
+    file: &Path,
+    object: Option<String>,
+    all_objects: bool,
+    env: Option<u32>,
+    pose: Option<u32>,
+    json: bool,
+) -> Result<()> {
+    let cat = catalog()?;
+    let traj = dexfly_dataset::read_trajectory(file)
+        .with_context(|| format!("reading {}", file.display()))?;
+    let task = traj.meta.task;
+    let rec = &traj.meta.scenario;
+    let scenario_for = |obj: &ObjectId| {
+        dexfly_sim::tasks::scenario(
+            &cat,
+            task,
+            obj,
+            env.map(EnvId).unwrap_or(rec.env_id),
+            pose.map(PoseId).unwrap_or(rec.pose_id),
+        )
+    };
+    let cfg = SimConfig::default();
+    if all_objects {
+        let objects: Vec<ObjectId> = cat.objects_for(task).iter().map(|o| o.id.clone()).collect();
+        let bar = bench::bar(objects.len() as u64, "replaying per object");
+        let mut rows = Vec::new();
+        for obj in &objects {
+            let sc = scenario_for(obj)?;
+            let r = replay_in(&cat, &sc, traj.meta.sim_seed, &traj, cfg)?;
+            let category = cat.object(obj).map(|o| o.category.as_str()).unwrap_or("");
+            rows.push(json!({"object": obj.as_str(), "category": category, "success": r.success}));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let ok = rows.iter().filter(|r| r["success"] == true).count();
+        if !json {
+            println!("{:<24} {:<12} success", "object", "category");
+            for r in &rows {
+                println!(
+                    "{:<24} {:<12} {}",
+                    r["object"].as_str().unwrap_or(""),
+                    r["category"].as_str().unwrap_or(""),
+                    r["success"]
+                );
+            }
+        }
+        let figures = json!({
+            "task": task.as_str(),
+            "objects": rows.len(),
+            "successes": ok,
+            "success_rate": ok as f64 / rows.len().max(1) as f64,
+            "per_object": rows,
+        });
+        emit(json, &figures, || {
+            format!(
+                "{ok}/{} objects still succeed with the unchanged seed",
+                objects.len()
+            )
+        });
+        return Ok(());
+    }
+    let t0 = Instant::now();
+    let report = if object.is_some() || env.is_some() || pose.is_some() {
+        let obj = match object {
+            Some(o) => ObjectId::parse(&o)?,
+            None => rec.object_id.clone(),
+        };
+        replay_in(&cat, &scenario_for(&obj)?, traj.meta.sim_seed, &traj, cfg)?
+    } else {
+        replay(&cat, &traj, cfg)?
+    };
+    let figures = json!({
+        "task": task.as_str(),
+        "success": report.success,
+        "recorded_success": traj.meta.success,
+        "steps": report.steps,
+        "recorded_steps": report.recorded_steps,
+        "wall_s": t0.elapsed().as_secs_f64(),
+    });
+    emit(json, &figures, || {
+        format!(
+            "replay of {}: {} after {} of {} steps",
+            file.display(),
+            if report.success { "success" } else { "failure" },
+            report.steps,
+            report.recorded_steps
+        )
+    });
+    Ok(())
+}
+
+/// Print the human line, or with `--json` the figures as the last stdout line.
+pub(crate) fn emit(json: bool, figures: &serde_json::Value, human: impl FnOnce() -> String) {
+    if json {
+        println!("{figures}");
+    } else {
+        println!("{}", human());
+    }
+}

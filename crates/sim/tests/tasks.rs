@@ -1,0 +1,166 @@
+//! Tasks end to end: every scripted seed succeeds, replays bit for bit, and each success test
+//! fails when the physical condition is not met (object not held, not lifted, not poured, not
+//! released).
+
+use dexfly_core::{Action, EnvId, PoseId, Task};
+use dexfly_sim::catalog::Catalog;
+use dexfly_sim::episode::{ActionReplay, EpisodeLimits, replay, run_episode};
+use dexfly_sim::seed::record_seed;
+use dexfly_sim::world::{SimConfig, SimWorld};
+use rapier3d::math::Vector;
+
+fn catalog() -> Catalog {
+    Catalog::bundled().expect("bundled catalog loads")
+}
+
+fn run_actions(cat: &Catalog, task: Task, actions: Vec<Action>) -> bool {
+    let object = cat.seed_object(task).id.clone();
+    let sc = dexfly_sim::tasks::scenario(cat, task, &object, EnvId(0), PoseId(0)).unwrap();
+    let mut w = SimWorld::new(cat, &sc, 0, SimConfig::default()).unwrap();
+    let limits = EpisodeLimits {
+        max_steps: task.max_steps(),
+        stop_on_success: true,
+        record_frames: false,
+    };
+    run_episode(&mut w, &mut ActionReplay { actions }, limits)
+        .unwrap()
+        .success
+}
+
+#[test]
+fn every_seed_succeeds_and_replays_bit_for_bit() {
+    let cat = catalog();
+    for task in Task::ALL {
+        let traj = record_seed(&cat, task, 0, SimConfig::default()).unwrap();
+        assert!(traj.meta.success, "{task} seed failed");
+        assert_eq!(traj.meta.length as usize, traj.steps.len());
+        assert!(traj.steps.last().unwrap().success);
+        assert!(!traj.meta.subtasks.is_empty());
+        let a = replay(&cat, &traj, SimConfig::default()).unwrap();
+        let b = replay(&cat, &traj, SimConfig::default()).unwrap();
+        assert!(a.success, "{task} replay failed");
+        assert_eq!(
+            a.steps,
+            traj.steps.len() as u32,
+            "{task} replay took another number of steps"
+        );
+        assert_eq!(
+            a.final_frames, b.final_frames,
+            "{task} replay is not deterministic"
+        );
+    }
+}
+
+#[test]
+fn grasp_fails_when_the_hand_stays_open() {
+    let cat = catalog();
+    let traj = record_seed(&cat, Task::Grasp, 0, SimConfig::default()).unwrap();
+    let mut actions: Vec<Action> = traj.steps.iter().map(|s| s.action.clone()).collect();
+    for a in &mut actions {
+        a.arms[0].hand = [0.0; 6];
+    }
+    assert!(!run_actions(&cat, Task::Grasp, actions));
+}
+
+#[test]
+fn an_object_thrown_or_teleported_up_is_not_a_grasp() {
+    let cat = catalog();
+    let object = cat.seed_object(Task::Grasp).id.clone();
+    let sc = dexfly_sim::tasks::scenario(&cat, Task::Grasp, &object, EnvId(0), PoseId(0)).unwrap();
+    let mut w = SimWorld::new(&cat, &sc, 0, SimConfig::default()).unwrap();
+    let hold = Action {
+        arms: vec![dexfly_core::ArmAction {
+            ee_target: w.observe().arms[0].ee,
+            hand: [0.0; 6],
+        }],
+    };
+    // Teleport 0.3 m up, then throw upward: the object is above the threshold but not held.
+    let body = w.objects[0].body;
+    let mut p = *w.pw.bodies[body].position();
+    p.translation.z += 0.3;
+    w.pw.bodies[body].set_position(p, true);
+    let (_, ok) = w.step(&hold).unwrap();
+    assert!(!ok, "teleported object counted as grasped");
+    w.pw.bodies[body].set_linvel(Vector::new(0.0, 0.0, 3.0), true);
+    for _ in 0..10 {
+        let (_, ok) = w.step(&hold).unwrap();
+        assert!(!ok, "thrown object counted as grasped");
+    }
+}
+
+#[test]
+fn lift_fails_when_the_box_rises_without_both_palms() {
+    let cat = catalog();
+    let object = cat.seed_object(Task::Lift).id.clone();
+    let sc = dexfly_sim::tasks::scenario(&cat, Task::Lift, &object, EnvId(0), PoseId(0)).unwrap();
+    let mut w = SimWorld::new(&cat, &sc, 0, SimConfig::default()).unwrap();
+    let obs = w.observe();
+    let hold = Action {
+        arms: obs
+            .arms
+            .iter()
+            .map(|a| dexfly_core::ArmAction {
+                ee_target: a.ee,
+                hand: [0.0; 6],
+            })
+            .collect(),
+    };
+    let body = w.objects[0].body;
+    w.pw.bodies[body].set_linvel(Vector::new(0.0, 0.0, 3.0), true);
+    for _ in 0..10 {
+        let (_, ok) = w.step(&hold).unwrap();
+        assert!(!ok, "a box thrown up counted as lifted");
+    }
+}
+
+#[test]
+fn pour_fails_without_the_tilt_and_handover_fails_without_the_release() {
+    let cat = catalog();
+    for (task, cut) in [(Task::Pour, "pour"), (Task::Handover, "release")] {
+        let traj = record_seed(&cat, task, 0, SimConfig::default()).unwrap();
+        let start = traj
+            .meta
+            .subtasks
+            .iter()
+            .find(|s| s.name == cut)
+            .expect("seed has the subtask")
+            .start;
+        // Keep everything before the cut, then hold the last command for as long as the seed
+        // took in all, and 3 s more.
+        let mut actions: Vec<Action> = traj.steps[..start as usize]
+            .iter()
+            .map(|s| s.action.clone())
+            .collect();
+        let last = actions.last().cloned().unwrap();
+        actions.resize(traj.steps.len() + 60, last);
+        assert!(
+            !run_actions(&cat, task, actions),
+            "{task} succeeded without its {cut}"
+        );
+    }
+}
+
+#[test]
+fn bad_actions_are_rejected_not_panicked_on() {
+    let cat = catalog();
+    let object = cat.seed_object(Task::Grasp).id.clone();
+    let sc = dexfly_sim::tasks::scenario(&cat, Task::Grasp, &object, EnvId(0), PoseId(0)).unwrap();
+    let mut w = SimWorld::new(&cat, &sc, 0, SimConfig::default()).unwrap();
+    assert!(w.step(&Action { arms: vec![] }).is_err());
+    let mut a = dexfly_core::ArmAction {
+        ee_target: w.observe().arms[0].ee,
+        hand: [0.0; 6],
+    };
+    a.ee_target.pos[0] = f32::NAN;
+    assert!(w.step(&Action { arms: vec![a] }).is_err());
+}
+
+#[test]
+fn scenarios_reject_objects_of_other_tasks() {
+    let cat = catalog();
+    let bowl = cat.seed_bowl().id.clone();
+    assert!(dexfly_sim::tasks::scenario(&cat, Task::Grasp, &bowl, EnvId(0), PoseId(0)).is_err());
+    let obj = cat.seed_object(Task::Grasp).id.clone();
+    assert!(dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(99), PoseId(0)).is_err());
+    assert!(dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(0), PoseId(999)).is_err());
+}

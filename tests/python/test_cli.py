@@ -1,0 +1,89 @@
+"""The `dexfly` CLI contract, driven as a user would: JSON on the last stdout line, success read
+from re-simulation, and bad input exiting non-zero with a one-line reason.
+
+The binary comes from DEXFLY_BIN (scripts/test.sh builds it)."""
+
+import json
+import os
+import pathlib
+import subprocess
+
+import pytest
+from mcap.reader import make_reader
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SEEDS = ROOT / "assets" / "seeds"
+TASKS = ["grasp", "pour", "lift", "handover"]
+
+
+def dexfly(*args, check=True):
+    binary = os.environ.get("DEXFLY_BIN")
+    if not binary:
+        pytest.skip("DEXFLY_BIN not set (scripts/test.sh sets it)")
+    proc = subprocess.run([binary, *args], capture_output=True, text=True, timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"dexfly {args} failed: {proc.stderr}")
+    return proc
+
+
+def last_json(proc):
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_bundled_seed_replays_successfully(task):
+    figures = last_json(dexfly("replay", str(SEEDS / f"{task}.mcap"), "--json"))
+    assert figures["task"] == task
+    assert figures["success"] is True
+    assert figures["steps"] == figures["recorded_steps"]
+
+
+def test_seed_command_writes_a_file_the_official_reader_opens(tmp_path):
+    out = tmp_path / "grasp.mcap"
+    figures = last_json(dexfly("seed", "--task", "grasp", "--out", str(out), "--json"))
+    assert figures["success"] is True and out.stat().st_size == figures["size_bytes"]
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        topics = {c.topic for c in summary.channels.values()}
+        assert {"/dexfly/step", "/tf", "/scene"} <= topics
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        trajectory = json.loads(meta["dexfly.trajectory"]["meta"])
+        assert trajectory["source"] == "seed" and trajectory["success"] is True
+        assert trajectory["length"] == figures["steps"]
+
+
+def test_swapping_the_object_reports_an_outcome_not_an_error():
+    figures = last_json(dexfly("replay", str(SEEDS / "grasp.mcap"), "--object", "water_bottle", "--json"))
+    assert isinstance(figures["success"], bool)
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["replay", "/nonexistent/x.mcap"], "nonexistent"),
+        (["seed", "--task", "stack", "--out", "/tmp/x.mcap"], "unknown task"),
+        (["replay", str(SEEDS / "grasp.mcap"), "--object", "../etc"], "object ids"),
+        (["replay", str(SEEDS / "grasp.mcap"), "--object", "bowl"], "cannot be used"),
+        (["replay", str(SEEDS / "grasp.mcap"), "--env", "99"], "environment"),
+    ],
+)
+def test_bad_input_exits_nonzero_with_a_reason(args, needle):
+    proc = dexfly(*args, check=False)
+    assert proc.returncode != 0
+    assert needle in proc.stderr.lower()
+
+
+def test_garbage_file_is_rejected(tmp_path):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"this is not an mcap file at all")
+    proc = dexfly("replay", str(bad), check=False)
+    assert proc.returncode != 0 and proc.stderr.strip()
+
+
+@pytest.mark.parametrize("task, obs_dim, action_dim", [("grasp", 58, 13), ("pour", 71, 13), ("lift", 103, 26)])
+def test_layout_names_every_dimension(task, obs_dim, action_dim):
+    layout = last_json(dexfly("layout", "--task", task))
+    assert layout["obs_dim"] == obs_dim == len(layout["obs_names"])
+    assert layout["action_dim"] == action_dim == len(layout["action_names"])
+    assert layout["action_names"][0] == "right.ee_target.x"
