@@ -72,7 +72,8 @@ fn bench_sim(json: bool) -> Result<serde_json::Value> {
         });
         if !json {
             println!(
-                "{task:<9} physics {:>7.0} steps/s  control {:>6.1} steps/s  replay {:.2} s ({} steps, {})",
+                "{:<9} physics {:>7.0} steps/s  control {:>6.1} steps/s  replay {:.2} s ({} steps, {})",
+                task.as_str(),
                 fig["physics_steps_per_s"].as_f64().unwrap_or(0.0),
                 fig["control_steps_per_s"].as_f64().unwrap_or(0.0),
                 best,

@@ -1,0 +1,88 @@
+//! The learning half of the flywheel: a diffusion base policy trained by imitation on `D_i`, a
+//! SAC residual policy trained on top of the frozen base, the normalizers both share, and
+//! checkpoints that let a killed training job resume. Simulation stays behind [`Environment`].
+
+pub mod base;
+mod checkpoint;
+pub mod ddim;
+pub mod env;
+mod net;
+pub mod normalize;
+mod optim;
+mod replay;
+pub mod residual;
+
+pub use base::{
+    BaseActor, BaseConfig, BaseDataset, BasePolicy, ChunkExecutor, DenoiserKind, Episode,
+    TrainProgress, TrainReport, bench_figures,
+};
+pub use ddim::DdimScheduler;
+pub use env::{Environment, PointReach, StepResult};
+pub use normalize::{Normalizer, Normalizers};
+pub use residual::{
+    Counters, EvalReport, ResidualConfig, ResidualPolicy, ResidualProgress, ResidualTrainer,
+    evaluate, exploration_probability, train_residual,
+};
+
+/// Errors of the policy crate: bad shapes and values at the API edge, I/O and libtorch failures.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("dimension mismatch for {what}: expected {expected}, got {got}")]
+    Dim {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("invalid input: {0}")]
+    Invalid(String),
+    #[error("invalid config: {0}")]
+    Config(String),
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint { path: String, reason: String },
+    #[error("environment {index} failed: {reason}")]
+    Env { index: usize, reason: String },
+    #[error("io error at {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("json error at {path}: {source}")]
+    Json {
+        path: String,
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Torch(#[from] tch::TchError),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+pub(crate) fn dim_check(what: &'static str, expected: usize, got: usize) -> Result<()> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(Error::Dim {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
+pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Caps libtorch's intra-op threads. Call once per process before training; the flywheel runs
+/// physics on the other cores, so more torch threads only steal them.
+pub fn set_torch_threads(n: usize) {
+    tch::set_num_threads(n.clamp(1, i32::MAX as usize) as i32);
+}
+
+/// The device models are placed on: CUDA when libtorch sees a GPU, else CPU.
+pub fn default_device() -> tch::Device {
+    tch::Device::cuda_if_available()
+}
