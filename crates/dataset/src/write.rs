@@ -2,10 +2,10 @@
 //! checksum for free), then publish it atomically so a crash or a concurrent reader never sees a
 //! half-written trajectory.
 
-use std::os::unix::fs::PermissionsExt;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{Cursor, Read, Write};
+use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 
 use foxglove::Encode;

@@ -119,7 +119,10 @@ pub fn to_trajectory(world: &SimWorld, episode: Episode, prov: Provenance) -> Tr
         .subtasks
         .into_iter()
         .filter(|s| s.start < len)
-        .map(|s| Subtask { end: s.end.min(len), ..s })
+        .map(|s| Subtask {
+            end: s.end.min(len),
+            ..s
+        })
         .collect();
     let meta = TrajectoryMeta {
         format_version: FORMAT_VERSION,
