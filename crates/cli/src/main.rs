@@ -2,7 +2,9 @@
 //! last stdout line is one JSON object with the command's figures; bad input exits non-zero with a
 //! one-line reason.
 
+mod augment;
 mod bench;
+mod train;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -61,6 +63,16 @@ enum Cmd {
     Layout {
         #[arg(long)]
         task: Task,
+    },
+    /// A_EP: edit source demos into new environments, poses (and objects), keep the successes.
+    Augment {
+        #[command(flatten)]
+        args: augment::Args,
+    },
+    /// Train the base (diffusion) and residual (SAC) policies, or evaluate them by rollouts.
+    Train {
+        #[command(subcommand)]
+        cmd: train::TrainCmd,
     },
     /// Benchmarks (wall-clock figures; not tests).
     Bench {
@@ -129,6 +141,8 @@ fn run(cli: Cli) -> Result<()> {
             pose,
             json,
         } => cmd_replay(&file, object, all_objects, env, pose, json),
+        Cmd::Augment { args } => augment::run(args),
+        Cmd::Train { cmd } => train::run(cmd),
         Cmd::Bench { what, json } => bench::run(what, json),
         Cmd::Layout { task } => {
             let l = dexfly_core::Layout::of(task);

@@ -19,7 +19,10 @@ fn id(s: &str) -> ObjectId {
 
 #[test]
 fn loads_from_the_assets_folder_like_the_bundled_copy() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets");
+    let dir = format!(
+        "{}/../../assets",
+        std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR")
+    );
     let loaded = Catalog::load(dir).unwrap();
     let bundled = catalog();
     assert_eq!(loaded.objects(), bundled.objects());

@@ -62,7 +62,10 @@ proptest! {
 fn write_fuzz_seeds() {
     use dexfly_core::Task;
     use dexfly_dataset::{synthetic_trajectory, write_bytes};
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/read_trajectory");
+    let dir = std::path::Path::new(
+        &std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"),
+    )
+    .join("fuzz/corpus/read_trajectory");
     std::fs::create_dir_all(&dir).unwrap();
     for task in Task::ALL {
         let mut traj = synthetic_trajectory(task, 2);

@@ -1,0 +1,226 @@
+//! Every knob of an augmentation run in one serialisable value: its JSON is written to the
+//! manifest and its SHA-256 stamps each generated trajectory (`config_hash`), so equal
+//! configurations are recognisable across runs.
+
+use dexfly_core::{EnvId, ObjectId, PoseId};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+/// How an attempt picks its source demo when several are given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SourceSelection {
+    /// Uniformly at random (seeded by run seed, scenario and try).
+    Random,
+    /// The source whose initial object pose is nearest: position distance (m) + 0.1 × |yaw
+    /// difference| (rad). Ties go to the earlier source.
+    NearestPose,
+}
+
+/// Gaussian noise added to every edited end-effector target (after the transform). Zero by
+/// default: the edited demo is then a pure function of source and scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ActionNoise {
+    /// Standard deviation per position axis (m).
+    pub pos_sigma_m: f32,
+    /// Standard deviation per axis of a small rotation vector (rad).
+    pub rot_sigma_rad: f32,
+}
+
+impl ActionNoise {
+    pub fn is_zero(&self) -> bool {
+        self.pos_sigma_m == 0.0 && self.rot_sigma_rad == 0.0
+    }
+}
+
+/// Uniform jitter of the object's initial pose on the table, drawn per attempt. Off by default so
+/// that a pose id names exactly one spatial configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct PoseJitter {
+    /// Half-width of the uniform x and y offsets (m).
+    pub xy_m: f32,
+    /// Half-width of the uniform yaw offset (rad).
+    pub yaw_rad: f32,
+}
+
+impl PoseJitter {
+    pub fn is_zero(&self) -> bool {
+        self.xy_m == 0.0 && self.yaw_rad == 0.0
+    }
+}
+
+/// The scenario space of a run: O × E × P. Empty lists mean the A_EP defaults, resolved by the
+/// [`crate::Augmentor`] against the catalog: the seed object only, all environments, the first 10
+/// poses (near → far).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Factors {
+    pub objects: Vec<ObjectId>,
+    pub envs: Vec<EnvId>,
+    pub poses: Vec<PoseId>,
+}
+
+/// All knobs of an augmentation run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AugmentConfig {
+    /// Run seed: every random choice derives from it (see [`crate::seeds`]).
+    pub seed: u64,
+    /// Scenarios to sample from the factor space.
+    pub scenarios: usize,
+    pub factors: Factors,
+    /// Finite mode: attempts per scenario at most ("try time").
+    pub max_tries: u32,
+    /// Finite mode: stop a scenario after this many successes ("success threshold"); a scenario
+    /// with fewer after `max_tries` is flagged failed.
+    pub successes_per_scenario: u32,
+    /// Downsample the kept trajectories to this many (seeded); `None` keeps all.
+    pub target: Option<usize>,
+    /// Steps at the start of each object/target segment that blend from the previous target
+    /// into the transformed segment (replacing, not inserting, those steps).
+    pub blend_steps: u32,
+    /// Steps the last action is held after the source's actions run out. Seeds end on the step
+    /// their success test passed; a moved scenario may need a moment longer.
+    pub hold_steps: u32,
+    pub noise: ActionNoise,
+    pub jitter: PoseJitter,
+    pub source_selection: SourceSelection,
+    /// Flywheel iteration stamped on the generated trajectories (1 for the warm-up's D_1).
+    pub iteration: u32,
+    /// Worker threads; 0 = `available_parallelism`. Results do not depend on it, so it is left
+    /// out of [`AugmentConfig::hash`].
+    pub threads: usize,
+}
+
+impl Default for AugmentConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl AugmentConfig {
+    /// The paper's finite mode: 10 tries, 4 successes per scenario, K = 10 blend steps. The
+    /// per-iteration trajectory targets (20/100/500) belong to the flywheel: set `target`.
+    ///
+    /// Each try draws small end-effector noise (2 mm, 0.01 rad) and a small object-pose jitter
+    /// inside its pose cell (±1 cm, ±0.05 rad), as MimicGen does: without them the tries of a
+    /// scenario would be identical simulations and the 4 kept trajectories copies of each other.
+    pub fn paper() -> Self {
+        AugmentConfig {
+            seed: 0,
+            scenarios: 24,
+            factors: Factors::default(),
+            max_tries: 10,
+            successes_per_scenario: 4,
+            target: None,
+            blend_steps: 10,
+            hold_steps: 20,
+            noise: ActionNoise {
+                pos_sigma_m: 0.002,
+                rot_sigma_rad: 0.01,
+            },
+            jitter: PoseJitter {
+                xy_m: 0.01,
+                yaw_rad: 0.05,
+            },
+            source_selection: SourceSelection::NearestPose,
+            iteration: 1,
+            threads: 0,
+        }
+    }
+
+    /// A tiny run for tests and smoke checks: 2 scenarios, 2 tries, 1 success each.
+    pub fn smoke() -> Self {
+        AugmentConfig {
+            scenarios: 2,
+            max_tries: 2,
+            successes_per_scenario: 1,
+            ..Self::paper()
+        }
+    }
+
+    /// Preset by name (`smoke` or `paper`).
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "smoke" => Some(Self::smoke()),
+            "paper" => Some(Self::paper()),
+            _ => None,
+        }
+    }
+
+    /// Lowercase hex SHA-256 of the configuration's JSON, with `threads` zeroed (it does not
+    /// change results).
+    pub fn hash(&self) -> String {
+        let canonical = AugmentConfig {
+            threads: 0,
+            ..self.clone()
+        };
+        // Serialising plain data (no maps with non-string keys) cannot fail.
+        let json = serde_json::to_vec(&canonical).unwrap_or_default();
+        hex::encode(Sha256::digest(&json))
+    }
+
+    /// Worker threads to use.
+    pub fn resolved_threads(&self) -> usize {
+        if self.threads > 0 {
+            self.threads
+        } else {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        }
+    }
+
+    pub(crate) fn validate(&self) -> crate::Result<()> {
+        let bad = |m: String| Err(crate::Error::BadConfig(m));
+        if self.scenarios == 0 {
+            return Err(crate::Error::NoScenarios);
+        }
+        if self.max_tries == 0 {
+            return bad("max_tries must be at least 1".into());
+        }
+        if self.successes_per_scenario == 0 || self.successes_per_scenario > self.max_tries {
+            return bad(format!(
+                "successes_per_scenario must be in 1..=max_tries ({}), got {}",
+                self.max_tries, self.successes_per_scenario
+            ));
+        }
+        let finite_nonneg = |v: f32| v.is_finite() && v >= 0.0;
+        if !(finite_nonneg(self.noise.pos_sigma_m) && finite_nonneg(self.noise.rot_sigma_rad)) {
+            return bad("noise sigmas must be finite and >= 0".into());
+        }
+        if !(finite_nonneg(self.jitter.xy_m) && finite_nonneg(self.jitter.yaw_rad)) {
+            return bad("jitter half-widths must be finite and >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_ignores_threads_but_not_knobs() {
+        let a = AugmentConfig::paper();
+        let b = AugmentConfig {
+            threads: 7,
+            ..a.clone()
+        };
+        let c = AugmentConfig {
+            blend_steps: 5,
+            ..a.clone()
+        };
+        assert_eq!(a.hash(), b.hash());
+        assert_ne!(a.hash(), c.hash());
+        assert_eq!(a.hash().len(), 64);
+    }
+
+    #[test]
+    fn presets_validate() {
+        AugmentConfig::paper().validate().unwrap();
+        AugmentConfig::smoke().validate().unwrap();
+        assert!(AugmentConfig::preset("huge").is_none());
+        let bad = AugmentConfig {
+            successes_per_scenario: 11,
+            ..AugmentConfig::paper()
+        };
+        assert!(bad.validate().is_err());
+    }
+}

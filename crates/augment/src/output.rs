@@ -1,0 +1,136 @@
+//! The output directory of a run: `trajectories/<id>.mcap`, `attempts.jsonl` (every attempt) and
+//! `manifest.json` (config, report, files), each published atomically (temp file + fsync +
+//! rename). Successes are written to a hidden staging folder while the run goes and only the
+//! downsampled ones are moved into `trajectories/`, so no half-written or discarded file is ever
+//! visible there; the manifest is written last and marks a finished run.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::augmentor::AugmentReport;
+use crate::config::AugmentConfig;
+use crate::{Error, Result};
+
+pub const TRAJECTORIES_DIR: &str = "trajectories";
+pub const ATTEMPTS_FILE: &str = "attempts.jsonl";
+pub const MANIFEST_FILE: &str = "manifest.json";
+pub(crate) const STAGING_DIR: &str = ".staging";
+
+/// One written trajectory.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ManifestFile {
+    pub id: String,
+    /// Relative to the output directory.
+    pub path: String,
+    pub size_bytes: u64,
+    pub sha256: String,
+    pub scenario_index: usize,
+    pub try_index: u32,
+    pub object_id: String,
+    pub env_id: u32,
+    pub pose_id: u32,
+    pub sim_seed: u64,
+    pub parent: String,
+}
+
+/// A source demo the run used.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ManifestSource {
+    pub id: String,
+    pub object_id: String,
+    pub env_id: u32,
+    pub pose_id: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub generator: String,
+    pub config: AugmentConfig,
+    pub config_hash: String,
+    pub sources: Vec<ManifestSource>,
+    pub report: AugmentReport,
+    pub files: Vec<ManifestFile>,
+}
+
+/// Create `out` (and its staging folder), refusing a directory that already holds a finished run.
+pub(crate) fn prepare(out: &Path) -> Result<()> {
+    if out.join(MANIFEST_FILE).exists() {
+        return Err(Error::OutputExists(out.to_owned()));
+    }
+    let staging = out.join(STAGING_DIR);
+    // Left over from an interrupted run: nothing in it was ever published.
+    if staging.exists() {
+        std::fs::remove_dir_all(&staging).map_err(|e| Error::io("remove", &staging, e))?;
+    }
+    for dir in [staging, out.join(TRAJECTORIES_DIR)] {
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io("create", &dir, e))?;
+    }
+    Ok(())
+}
+
+pub(crate) fn staging_path(out: &Path, id: &str) -> PathBuf {
+    out.join(STAGING_DIR).join(format!("{id}.mcap"))
+}
+
+pub(crate) fn final_rel_path(id: &str) -> String {
+    format!("{TRAJECTORIES_DIR}/{id}.mcap")
+}
+
+/// Move a staged trajectory into `trajectories/` (same file system: an atomic rename).
+pub(crate) fn publish(out: &Path, id: &str) -> Result<()> {
+    let from = staging_path(out, id);
+    let to = out.join(final_rel_path(id));
+    std::fs::rename(&from, &to).map_err(|e| Error::io("rename", &from, e))
+}
+
+pub(crate) fn finish(out: &Path) -> Result<()> {
+    let staging = out.join(STAGING_DIR);
+    std::fs::remove_dir_all(&staging).map_err(|e| Error::io("remove", &staging, e))?;
+    sync_dir(&out.join(TRAJECTORIES_DIR))
+}
+
+fn sync_dir(dir: &Path) -> Result<()> {
+    File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|e| Error::io("fsync directory", dir, e))
+}
+
+/// Write `bytes` to `path` atomically: temp file in the same directory, fsync, rename, fsync dir.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| Error::io("create temp file in", dir, e))?;
+    tmp.write_all(bytes)
+        .map_err(|e| Error::io("write", tmp.path(), e))?;
+    tmp.as_file()
+        .sync_all()
+        .map_err(|e| Error::io("fsync", tmp.path(), e))?;
+    tmp.persist(path)
+        .map_err(|e| Error::io("rename temp file to", path, e.error))?;
+    sync_dir(dir)
+}
+
+/// One JSON object per line.
+pub(crate) fn write_jsonl<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
+    let mut buf = Vec::new();
+    for r in rows {
+        serde_json::to_writer(&mut buf, r)
+            .map_err(|e| Error::io("encode", path, std::io::Error::other(e)))?;
+        buf.push(b'\n');
+    }
+    write_atomic(path, &buf)
+}
+
+pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let mut buf = serde_json::to_vec_pretty(value)
+        .map_err(|e| Error::io("encode", path, std::io::Error::other(e)))?;
+    buf.push(b'\n');
+    write_atomic(path, &buf)
+}

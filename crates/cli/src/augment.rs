@@ -1,0 +1,246 @@
+//! `dexfly augment`: A_EP from the command line. Reads the source demos, resolves the scenario
+//! space from the flags (default: the seed object, all environments, the first 10 poses), runs the
+//! augmentor with a progress bar on stderr and prints the figures.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args as ClapArgs, ValueEnum};
+use dexfly_augment::{AugmentConfig, Augmentor, SourceDemo, SourceSelection, curriculum};
+use dexfly_core::{ObjectId, Task};
+use serde_json::json;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Preset {
+    /// 2 scenarios, 2 tries, 1 success each.
+    Smoke,
+    /// The paper's finite mode: 10 tries, 4 successes per scenario.
+    Paper,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Select {
+    Random,
+    Nearest,
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// grasp, pour, lift or handover.
+    #[arg(long)]
+    task: Task,
+    /// Source demo(s) (MCAP) of the task.
+    #[arg(long, num_args = 1.., required = true)]
+    source: Vec<PathBuf>,
+    /// Scenarios to sample from objects × envs × poses (default: the preset's).
+    #[arg(long)]
+    scenarios: Option<usize>,
+    /// Output directory (trajectories/, attempts.jsonl, manifest.json); must not hold a finished run.
+    #[arg(long)]
+    out: PathBuf,
+    /// Objects, comma separated (default: the first source's object).
+    #[arg(long, value_delimiter = ',', conflicts_with = "new_objects")]
+    objects: Vec<String>,
+    /// The K objects most similar to the first source's object, excluding it.
+    #[arg(long)]
+    new_objects: Option<usize>,
+    /// Use the first K environments (default: all).
+    #[arg(long)]
+    envs: Option<usize>,
+    /// Use the first K poses, near → far (default: 10).
+    #[arg(long)]
+    poses: Option<usize>,
+    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    preset: Preset,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: available parallelism).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override the preset's tries per scenario.
+    #[arg(long)]
+    max_tries: Option<u32>,
+    /// Override the preset's successes per scenario.
+    #[arg(long)]
+    successes_per_scenario: Option<u32>,
+    /// Downsample the kept trajectories to this many.
+    #[arg(long)]
+    target: Option<usize>,
+    /// Blend steps at the start of each object/target segment.
+    #[arg(long)]
+    blend_steps: Option<u32>,
+    /// Steps the last action is held after the source's actions end.
+    #[arg(long)]
+    hold_steps: Option<u32>,
+    /// Action noise: position σ (m) per axis (default: the preset's).
+    #[arg(long)]
+    noise_pos_m: Option<f32>,
+    /// Action noise: rotation σ (rad) per axis.
+    #[arg(long)]
+    noise_rot_rad: Option<f32>,
+    /// Object pose jitter: uniform ± x/y (m), per attempt (default: the preset's).
+    #[arg(long)]
+    jitter_xy_m: Option<f32>,
+    /// Object pose jitter: uniform ± yaw (rad), per attempt.
+    #[arg(long)]
+    jitter_yaw_rad: Option<f32>,
+    /// How an attempt picks among several sources.
+    #[arg(long, value_enum, default_value_t = Select::Nearest)]
+    select: Select,
+    /// Flywheel iteration stamped on the trajectories.
+    #[arg(long, default_value_t = 1)]
+    iteration: u32,
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let cat = crate::catalog()?;
+    let sources = args
+        .source
+        .iter()
+        .map(|p| {
+            let s = SourceDemo::from_file(p).with_context(|| format!("reading {}", p.display()))?;
+            if s.task() != args.task {
+                bail!("{} is a {} demo, not {}", p.display(), s.task(), args.task);
+            }
+            Ok(s)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let seed_object = sources[0].scenario().object_id.clone();
+    let mut cfg = match args.preset {
+        Preset::Smoke => AugmentConfig::smoke(),
+        Preset::Paper => AugmentConfig::paper(),
+    };
+    cfg.seed = args.seed;
+    if let Some(n) = args.scenarios {
+        if n == 0 {
+            bail!("--scenarios must be at least 1");
+        }
+        cfg.scenarios = n;
+    }
+    cfg.factors.objects = if let Some(k) = args.new_objects {
+        let objs = curriculum::new_objects(&cat, args.task, &seed_object, k)?;
+        if objs.is_empty() {
+            bail!("--new-objects {k}: the task has no objects besides {seed_object}");
+        }
+        objs
+    } else {
+        args.objects
+            .iter()
+            .map(|o| ObjectId::parse(o.trim()))
+            .collect::<Result<Vec<_>, _>>()?
+    };
+    if let Some(k) = args.envs {
+        cfg.factors.envs = curriculum::first_envs(&cat, k);
+    }
+    if let Some(k) = args.poses {
+        cfg.factors.poses = curriculum::near_poses(&cat, args.task, k);
+    }
+    if let Some(t) = args.threads {
+        cfg.threads = t;
+    }
+    if let Some(n) = args.max_tries {
+        cfg.max_tries = n;
+        cfg.successes_per_scenario = cfg.successes_per_scenario.min(n);
+    }
+    if let Some(n) = args.successes_per_scenario {
+        cfg.successes_per_scenario = n;
+    }
+    cfg.target = args.target.or(cfg.target);
+    if let Some(k) = args.blend_steps {
+        cfg.blend_steps = k;
+    }
+    if let Some(k) = args.hold_steps {
+        cfg.hold_steps = k;
+    }
+    if let Some(v) = args.noise_pos_m {
+        cfg.noise.pos_sigma_m = v;
+    }
+    if let Some(v) = args.noise_rot_rad {
+        cfg.noise.rot_sigma_rad = v;
+    }
+    if let Some(v) = args.jitter_xy_m {
+        cfg.jitter.xy_m = v;
+    }
+    if let Some(v) = args.jitter_yaw_rad {
+        cfg.jitter.yaw_rad = v;
+    }
+    cfg.source_selection = match args.select {
+        Select::Random => SourceSelection::Random,
+        Select::Nearest => SourceSelection::NearestPose,
+    };
+    cfg.iteration = args.iteration;
+
+    let aug = Augmentor::new(&cat, args.task, sources, cfg)?;
+    for w in &aug.sampling().warnings {
+        eprintln!("warning: {w}");
+    }
+    let bar = crate::bench::bar(aug.scenarios().len() as u64, "augmenting scenarios");
+    let report = aug.run(&args.out, &|p| {
+        bar.set_position(p.scenarios_done as u64);
+    })?;
+    bar.finish_and_clear();
+
+    let figures = json!({
+        "task": report.task.as_str(),
+        "out": args.out.display().to_string(),
+        "scenarios": report.scenarios,
+        "attempts": report.attempts,
+        "successes": report.successes,
+        "generation_success_rate": report.generation_success_rate,
+        "scenarios_ok": report.scenarios_ok,
+        "scenarios_failed": report.scenarios_failed,
+        "objects": report.objects,
+        "envs": report.envs,
+        "poses": report.poses,
+        "configs": report.configs,
+        "trajectories": report.trajectories,
+        "seconds_per_success": report.seconds_per_success,
+        "wall_s": report.wall_s,
+        "config_hash": report.config_hash,
+        "per_object": report.per_object,
+        "per_category": report.per_category,
+        "warnings": report.warnings,
+    });
+    if !args.json {
+        println!("{:<24} {:<10} attempts successes", "object", "category");
+        for o in &report.per_object {
+            println!(
+                "{:<24} {:<10} {:>8} {:>9}",
+                o.object.as_str(),
+                o.category,
+                o.attempts,
+                o.successes
+            );
+        }
+        for w in &report.warnings {
+            eprintln!("note: {w}");
+        }
+    }
+    crate::emit(args.json, &figures, || {
+        format!(
+            "{task}: {ok}/{n} attempts succeeded ({rate:.1} %), {sc_ok}/{sc} scenarios ok, \
+             {traj} trajectories (O={o} E={e} P={p}, {cfgs} configs) in {wall:.1} s{per} -> {}",
+            args.out.display(),
+            task = report.task,
+            ok = report.successes,
+            n = report.attempts,
+            rate = 100.0 * report.generation_success_rate,
+            sc_ok = report.scenarios_ok,
+            sc = report.scenarios,
+            traj = report.trajectories,
+            o = report.objects,
+            e = report.envs,
+            p = report.poses,
+            cfgs = report.configs,
+            wall = report.wall_s,
+            per = report
+                .seconds_per_success
+                .map(|s| format!(", {s:.2} s per success"))
+                .unwrap_or_default(),
+        )
+    });
+    Ok(())
+}
