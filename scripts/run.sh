@@ -1,15 +1,7 @@
 #!/usr/bin/env bash
-# The main job on a fresh machine: set up, build, record the four scripted seeds, replay each in
-# simulation and write the results under out/ (the flywheel stages join here as they land).
+# The main job on a fresh machine: set up, build, and run the service (dexfly-server +
+# dexfly-worker on embedded SQLite under out/service with the bundled seeds uploaded); it prints
+# the dashboard URL. The offline pipeline is `dexfly flywheel` (README).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source scripts/setup.sh
-cargo build --release --locked -p dexfly-cli
-DEXFLY="$CARGO_TARGET_DIR/release/dexfly"
-OUT="${1:-out}"
-mkdir -p "$OUT/seeds"
-for task in grasp pour lift handover; do
-  "$DEXFLY" seed --task "$task" --out "$OUT/seeds/$task.mcap"
-  "$DEXFLY" replay "$OUT/seeds/$task.mcap"
-done
-"$DEXFLY" bench sim
+exec scripts/serve.sh "$@"

@@ -30,6 +30,35 @@ if ! "$VPY" -c "import pytest, mcap, mcap_protobuf" 2>/dev/null; then
   "$VPY" -m pip install --quiet --disable-pip-version-check "${PY_TEST_PKGS[@]}"
 fi
 
+# Dataset exports (dexfly-export): the hdf5-metno crate links Debian's libhdf5.
+if ! dpkg -s libhdf5-dev >/dev/null 2>&1; then
+  log "installing libhdf5-dev (HDF5 export)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libhdf5-dev >/dev/null
+fi
+
+# Export tests load what we write with the readers users train with: h5py (robomimic) and lerobot.
+# lerobot 0.4.x reads dataset format v3.0 but pins torch<2.11 in its metadata, so a plain
+# `pip install lerobot` next to torch 2.13 resolves to lerobot 0.3.2, which only reads v2.1. Its
+# dataset code runs on torch 2.13: install it without deps, plus what LeRobotDataset imports.
+LEROBOT_VERSION="0.4.4"
+PY_EXPORT_PKGS=(h5py "datasets>=4,<5" "huggingface-hub<0.36" pandas pyarrow pillow "av>=15,<16"
+  "torchvision==0.28.*" "draccus==0.10.0" jsonlines "accelerate>=1.10,<2")
+if ! "$VPY" - <<PYEOF 2>/dev/null; then
+import importlib.metadata as m
+assert m.version("lerobot") == "$LEROBOT_VERSION"
+for p in ["h5py", "datasets", "huggingface-hub", "pandas", "pyarrow", "pillow", "av", "torchvision",
+          "draccus", "jsonlines", "accelerate"]:
+    m.version(p)
+PYEOF
+  log "installing python export readers: lerobot==$LEROBOT_VERSION (no deps) ${PY_EXPORT_PKGS[*]}"
+  "$VPY" -m pip install --quiet --disable-pip-version-check -c <(echo "torch==$TORCH_VERSION") \
+    "${PY_EXPORT_PKGS[@]}"
+  "$VPY" -m pip install --quiet --disable-pip-version-check --no-deps "lerobot==$LEROBOT_VERSION"
+fi
+
 TORCH_LIB="$("$VPY" -c 'import os, torch; print(os.path.join(os.path.dirname(torch.__file__), "lib"))')"
 export PATH="$DEXFLY_VENV/bin:$PATH"
 export LIBTORCH_USE_PYTORCH=1

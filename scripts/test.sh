@@ -12,6 +12,9 @@ echo "== cargo test"
 cargo test --workspace --locked
 echo "== python interop tests"
 cargo build --locked -p dexfly-cli --bin dexfly -p dexfly-dataset --example write_fixture
+cargo build --locked -p dexfly-server -p dexfly-worker
+export DEXFLY_SERVER_BIN="$CARGO_TARGET_DIR/debug/dexfly-server"
+export DEXFLY_WORKER_BIN="$CARGO_TARGET_DIR/debug/dexfly-worker"
 export DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly"
 export DEXFLY_DATASET_EXAMPLE="$CARGO_TARGET_DIR/debug/examples/write_fixture"
 python -m pytest -q tests/python

@@ -87,3 +87,40 @@ def test_layout_names_every_dimension(task, obs_dim, action_dim):
     assert layout["obs_dim"] == obs_dim == len(layout["obs_names"])
     assert layout["action_dim"] == action_dim == len(layout["action_names"])
     assert layout["action_names"][0] == "right.ee_target.x"
+
+
+def test_flywheel_smoke_writes_a_consistent_report_and_resumes(tmp_path):
+    out = tmp_path / "run"
+    args = ["flywheel", "--task", "grasp", "--seed", str(SEEDS / "grasp.mcap"), "--preset", "smoke",
+            "--out", str(out), "--json"]
+    figures = last_json(dexfly(*args))
+    assert figures["task"] == "grasp" and figures["complete"] is True
+    assert len(figures["iterations"]) == 2 and figures["wall_s"] > 0
+    for it in figures["iterations"]:
+        assert it["configs"] <= it["o"] * it["e"] * it["p"] and it["configs"] <= it["trajectories"]
+        for k in ["sr_to_base", "sr_to_combined", "sr_oep_mean", "gen_success_rate"]:
+            assert it[k] is None or 0.0 <= it[k] <= 1.0
+    assert figures["iterations"][0]["sr_to_combined"] is None  # iteration 1 is IL only
+    report = json.loads((out / "report.json").read_text())
+    for it in report["iterations"]:
+        assert len(it["dataset"]) == it["trajectories"]
+        assert all((out / f["path"]).is_file() for f in it["dataset"])
+    assert "<svg" in (out / "report.html").read_text()
+    # A second run finds every stage done.
+    again = dexfly(*args)
+    assert "skipped" in again.stderr
+    assert last_json(again)["iterations"] == figures["iterations"]
+    ev = last_json(dexfly("eval", "--run", str(out), "--set", "oep", "--runs", "1", "--json"))
+    assert ev["runs"] == 1 and 0.0 <= ev["sr_base_mean"] <= 1.0
+
+
+@pytest.mark.parametrize("args", [
+    ["flywheel", "--task", "grasp", "--seed", "/no/such.mcap", "--preset", "smoke", "--out", "/tmp/x"],
+    ["eval", "--run", "/no/such/run", "--set", "oep"],
+    ["eval", "--run", "/tmp", "--set", "sideways"],
+    ["baseline", "--kind", "teleop", "--task", "grasp", "--out", "/tmp/x", "--preset", "smoke"],
+])
+def test_flywheel_commands_reject_bad_input_with_one_line(args):
+    proc = dexfly(*args, check=False)
+    assert proc.returncode != 0
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr

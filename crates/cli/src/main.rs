@@ -4,6 +4,8 @@
 
 mod augment;
 mod bench;
+mod export;
+mod flywheel;
 mod train;
 
 use std::path::{Path, PathBuf};
@@ -74,6 +76,26 @@ enum Cmd {
         #[command(subcommand)]
         cmd: train::TrainCmd,
     },
+    /// Export a dataset directory as LeRobot v3.0 or robomimic HDF5.
+    Export {
+        #[command(flatten)]
+        args: export::Args,
+    },
+    /// The flywheel: warm-up, iterations (base, residual, rollouts, A_EP), evaluation, report.
+    Flywheel {
+        #[command(flatten)]
+        args: flywheel::FlywheelArgs,
+    },
+    /// Re-evaluate a run's policies on T_OEP or T_O(N), mean ± std over runs.
+    Eval {
+        #[command(flatten)]
+        args: flywheel::EvalArgs,
+    },
+    /// A baseline or ablation run (same base config, same T_OEP).
+    Baseline {
+        #[command(flatten)]
+        args: flywheel::BaselineArgs,
+    },
     /// Benchmarks (wall-clock figures; not tests).
     Bench {
         #[arg(value_enum)]
@@ -143,6 +165,10 @@ fn run(cli: Cli) -> Result<()> {
         } => cmd_replay(&file, object, all_objects, env, pose, json),
         Cmd::Augment { args } => augment::run(args),
         Cmd::Train { cmd } => train::run(cmd),
+        Cmd::Flywheel { args } => flywheel::flywheel(args),
+        Cmd::Eval { args } => flywheel::eval(args),
+        Cmd::Baseline { args } => flywheel::baseline(args),
+        Cmd::Export { args } => export::run(args),
         Cmd::Bench { what, json } => bench::run(what, json),
         Cmd::Layout { task } => {
             let l = dexfly_core::Layout::of(task);

@@ -178,3 +178,240 @@ fn smoke_base_on_grasp_seed_rolls_out() {
     let again = rollout(&mut env, &base, None, &rc).unwrap();
     assert_eq!(r, again);
 }
+
+// ---- The pipeline ---------------------------------------------------------------------------
+
+mod pipeline {
+    use std::cell::Cell;
+    use std::path::Path;
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    use dexfly_core::{EnvId, PoseId, Source, Task};
+    use dexfly_flywheel::player::{Job, PlayOptions, play};
+    use dexfly_flywheel::{
+        FlywheelConfig, Hooks, Manifest, Preset, Progress, RunKind, RunReport, Stage,
+    };
+    use dexfly_policy::BaseActor;
+
+    use super::{catalog, seeds_dir};
+
+    fn check_report(root: &Path, rep: &RunReport, cfg: &FlywheelConfig) {
+        assert!(rep.complete, "{:?}", rep.stages_done);
+        let n = if cfg.kind.is_loop() {
+            cfg.iterations
+        } else {
+            1
+        };
+        assert_eq!(rep.iterations.len(), n);
+        assert_eq!(rep.oep.len(), cfg.eval.oep_size);
+        let unit = |v: Option<f64>| v.is_none_or(|x| (0.0..=1.0).contains(&x));
+        for it in &rep.iterations {
+            assert_eq!(
+                it.trajectories,
+                it.dataset.len(),
+                "iteration {}",
+                it.iteration
+            );
+            assert!(it.trajectories >= 1);
+            assert!(it.o >= 1 && it.e >= 1 && it.p >= 1);
+            assert!(it.configs <= it.o * it.e * it.p && it.configs <= it.trajectories);
+            assert!(it.configs >= it.o.max(it.e).max(it.p));
+            for v in [
+                it.sr_to_base,
+                it.sr_to_combined,
+                it.sr_oep_mean,
+                it.gen_success_rate,
+                it.rollout_success_rate,
+                it.augment_success_rate,
+            ] {
+                assert!(unit(v), "{v:?}");
+            }
+            let oep = it.oep.as_ref().expect("T_OEP evaluated");
+            assert_eq!(oep.per_run.len(), cfg.eval.runs);
+            assert_eq!(oep.configs, cfg.eval.oep_size);
+            assert!(oep.per_run.iter().all(|x| (0.0..=1.0).contains(x)));
+            let mean = oep.per_run.iter().sum::<f64>() / oep.per_run.len() as f64;
+            assert!((mean - oep.sr.mean).abs() < 1e-12);
+            if cfg.kind.is_loop() && !it.new_objects.is_empty() {
+                let to = it.to_base.as_ref().expect("T_O(i) evaluated");
+                assert_eq!(to.configs, it.new_objects.len());
+            }
+            if it.iteration == 1 {
+                assert!(it.sr_to_combined.is_none(), "iteration 1 is IL only");
+            }
+            for f in &it.dataset {
+                let p = root.join(&f.path);
+                assert!(p.is_file(), "{} listed but missing", p.display());
+                dexfly_dataset::verify_file(&p, &f.sha256).unwrap();
+                let t = dexfly_dataset::read_trajectory(&p).unwrap();
+                assert!(t.meta.success);
+                assert_eq!(t.meta.task, cfg.task);
+            }
+        }
+        assert!(root.join("run.json").is_file() && root.join("report.json").is_file());
+        let html = std::fs::read_to_string(root.join("report.html")).unwrap();
+        assert!(html.contains("<svg") && html.contains("Table 1") && !html.contains("http://cdn"));
+        let m: Manifest =
+            serde_json::from_slice(&std::fs::read(root.join("run.json")).unwrap()).unwrap();
+        assert_eq!(m.config, *cfg);
+        // serde_json's default float parsing is not bit-exact: compare what is not a float.
+        let back: RunReport =
+            serde_json::from_slice(&std::fs::read(root.join("report.json")).unwrap()).unwrap();
+        assert_eq!((&back.oep, &back.stages_done), (&rep.oep, &rep.stages_done));
+        for (a, b) in back.iterations.iter().zip(&rep.iterations) {
+            assert_eq!((a.o, a.e, a.p, a.configs), (b.o, b.e, b.p, b.configs));
+            assert_eq!(a.dataset, b.dataset);
+        }
+    }
+
+    /// The smoke preset end to end, killed once (cancel) after the warm-up and resumed, then run
+    /// a third time with every stage read back from its marker.
+    #[test]
+    fn smoke_flywheel_runs_resumes_and_reports() {
+        dexfly_policy::set_torch_threads(1);
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("run");
+        let seed = seeds_dir().join("grasp.mcap");
+        let cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
+
+        // 1: stop as soon as base training of iteration 1 starts.
+        let stop = AtomicBool::new(false);
+        let progress = |p: &Progress| {
+            if p.stage == Stage::TrainBase {
+                stop.store(true, Ordering::Relaxed);
+            }
+        };
+        let cancel = || stop.load(Ordering::Relaxed);
+        let hooks = Hooks {
+            progress: &progress,
+            cancel: &cancel,
+        };
+        let err = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &hooks).unwrap_err();
+        assert!(matches!(err, dexfly_flywheel::Error::Canceled), "{err}");
+        let stages = out.join("stages");
+        assert!(stages.join("warmup.json").is_file());
+        assert!(!stages.join("iter-1-train_base.json").exists());
+
+        // 2: resume; the warm-up is read back, not redone.
+        let seen: Mutex<Vec<Progress>> = Mutex::new(Vec::new());
+        let progress = |p: &Progress| seen.lock().unwrap().push(*p);
+        let hooks = Hooks {
+            progress: &progress,
+            cancel: &|| false,
+        };
+        let rep = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &hooks).unwrap();
+        let seen = std::mem::take(&mut *seen.lock().unwrap());
+        assert!(seen.iter().any(|p| p.stage == Stage::Warmup && p.skipped));
+        assert!(
+            seen.iter()
+                .any(|p| p.stage == Stage::TrainBase && !p.skipped)
+        );
+        check_report(&out, &rep, &cfg);
+        // The iteration-1 rollouts wrote rollout-source trajectories (possibly none in a smoke
+        // run: the policy is barely trained), listed in their manifest.
+        let rollout = out.join("iter-1/rollout/manifest.json");
+        assert!(rollout.is_file());
+
+        // 3: everything is done: nothing runs, the report is the same.
+        let ran = AtomicBool::new(false);
+        let progress = |p: &Progress| {
+            if !p.skipped {
+                ran.store(true, Ordering::Relaxed);
+            }
+        };
+        let hooks = Hooks {
+            progress: &progress,
+            cancel: &|| false,
+        };
+        let again = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &hooks).unwrap();
+        assert!(!ran.load(Ordering::Relaxed), "a finished stage ran again");
+        assert_eq!(again.iterations, rep.iterations);
+
+        // Another config on the same directory is refused.
+        let other = FlywheelConfig {
+            seed: 9,
+            ..cfg.clone()
+        };
+        assert!(dexfly_flywheel::run(catalog(), &other, &seed, &out, &Hooks::none()).is_err());
+
+        // Re-evaluation of the finished run.
+        let (i, base, comb) = dexfly_flywheel::reevaluate(
+            catalog(),
+            &out,
+            dexfly_flywheel::SetId::Oep,
+            1,
+            None,
+            &Hooks::none(),
+        )
+        .unwrap();
+        assert_eq!(i, cfg.iterations);
+        assert_eq!(base.per_run.len(), 1);
+        assert!(comb.is_some(), "iteration 2 has a residual");
+
+        // A baseline under baselines/ shows up in the run's comparison rows.
+        let bcfg = FlywheelConfig::preset(Task::Grasp, RunKind::HumanDemoDefault, Preset::Smoke);
+        let bout = out.join("baselines/human_demo_default");
+        let brep = dexfly_flywheel::run(catalog(), &bcfg, &seed, &bout, &Hooks::none()).unwrap();
+        check_report(&bout, &brep, &bcfg);
+        assert_eq!(brep.iterations[0].o, 1);
+        assert_eq!(brep.iterations[0].configs, 1, "one fixed scenario");
+        let rep = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &Hooks::none()).unwrap();
+        assert_eq!(rep.comparisons.len(), 1);
+        assert_eq!(rep.comparisons[0].kind, RunKind::HumanDemoDefault);
+    }
+
+    /// Replays the seed's actions chunk by chunk (a "policy" that succeeds), to check that a
+    /// recorded rollout becomes a valid rollout-source trajectory file.
+    struct SeedReplay {
+        actions: Vec<Vec<f32>>,
+        next: Cell<usize>,
+    }
+
+    impl BaseActor for SeedReplay {
+        fn act_chunk(&self, _obs: &[f32], _seed: u64) -> dexfly_policy::Result<Vec<Vec<f32>>> {
+            let k = self.next.get();
+            self.next.set(k + 8);
+            let last = self.actions.len() - 1;
+            Ok((k..k + 8)
+                .map(|t| self.actions[t.min(last)].clone())
+                .collect())
+        }
+    }
+
+    #[test]
+    fn recorded_rollouts_are_valid_trajectory_files() {
+        let cat = catalog();
+        let traj = dexfly_dataset::read_trajectory(seeds_dir().join("grasp.mcap")).unwrap();
+        let actor = SeedReplay {
+            actions: traj.steps.iter().map(|s| s.action.to_vec()).collect(),
+            next: Cell::new(0),
+        };
+        let obj = cat.seed_object(Task::Grasp).id.clone();
+        let sc = dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(0), PoseId(0)).unwrap();
+        let jobs = [Job {
+            scenario: sc,
+            sim_seed: traj.meta.sim_seed,
+            policy_seed: 0,
+        }];
+        let opts = PlayOptions {
+            max_steps: Task::Grasp.max_steps(),
+            n_action_steps: 8,
+            threads: 1,
+            record: true,
+        };
+        let played = play(&cat, &jobs, &actor, None, opts, &|| false, &mut |_| {}).unwrap();
+        assert!(played[0].success, "{:?}", played[0].error);
+        let t = played[0].trajectory.clone().unwrap();
+        assert_eq!(t.meta.source, Source::Rollout);
+        assert!(t.meta.success && t.steps.len() as u32 == played[0].steps);
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join("r.mcap");
+        let w = dexfly_dataset::write_trajectory(&p, &t).unwrap();
+        dexfly_dataset::verify_file(&p, &w.sha256).unwrap();
+        assert_eq!(
+            dexfly_dataset::read_trajectory(&p).unwrap().steps.len(),
+            t.steps.len()
+        );
+    }
+}

@@ -1,0 +1,372 @@
+//! `dexfly flywheel`, `dexfly eval` and `dexfly baseline`: the pipeline of dexfly-flywheel from
+//! the command line, with one progress bar per stage on stderr and the per-iteration figures as
+//! the last stdout line under `--json`. A killed run resumes from its last finished stage when the
+//! same command is run again.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use dexfly_core::Task;
+use dexfly_flywheel::{FlywheelConfig, Hooks, Preset, Progress, RunKind, RunReport, SetId};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PresetArg {
+    Smoke,
+    Paper,
+}
+
+impl From<PresetArg> for Preset {
+    fn from(p: PresetArg) -> Self {
+        match p {
+            PresetArg::Smoke => Preset::Smoke,
+            PresetArg::Paper => Preset::Paper,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct FlywheelArgs {
+    #[arg(long)]
+    task: Task,
+    /// The seed demonstration (MCAP), e.g. assets/seeds/grasp.mcap or `dexfly seed`'s output.
+    #[arg(long)]
+    seed: PathBuf,
+    #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
+    preset: PresetArg,
+    /// Iterations (default: the preset's; the curriculum keeps growing past its schedule).
+    #[arg(long)]
+    iterations: Option<usize>,
+    /// Run directory; an existing one with the same config resumes.
+    #[arg(long)]
+    out: PathBuf,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    run_seed: u64,
+    /// Run an ablation of the loop instead (no-residual, no-aep, no-both).
+    #[arg(long, hide = true)]
+    kind: Option<String>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A run directory (`dexfly flywheel --out`).
+    #[arg(long)]
+    run: PathBuf,
+    /// `oep` or `o:N`.
+    #[arg(long)]
+    set: String,
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Whose policies (default: the set's iteration for o:N, the last for oep).
+    #[arg(long)]
+    iteration: Option<usize>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BaselineArgs {
+    /// human_demo_default, human_demo_enhanced, replay_only_default, replay_only_enhanced,
+    /// no_residual, no_aep or no_both.
+    #[arg(long)]
+    kind: String,
+    #[arg(long)]
+    task: Task,
+    /// Put it under a flywheel run's `baselines/<kind>` to have the run's report compare it.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
+    preset: PresetArg,
+    /// Seed demonstration (default: the bundled seed of the task).
+    #[arg(long)]
+    seed: Option<PathBuf>,
+    #[arg(long)]
+    iterations: Option<usize>,
+    #[arg(long)]
+    json: bool,
+}
+
+/// One bar per (stage, iteration), replaced when the stage changes.
+struct Bars {
+    current: Mutex<Option<(String, ProgressBar)>>,
+}
+
+impl Bars {
+    fn new() -> Self {
+        Bars {
+            current: Mutex::new(None),
+        }
+    }
+
+    fn update(&self, p: &Progress) {
+        let key = if p.iteration > 0 {
+            format!("iter {} {}", p.iteration, p.stage)
+        } else {
+            p.stage.to_string()
+        };
+        let Ok(mut cur) = self.current.lock() else {
+            return;
+        };
+        if cur.as_ref().is_none_or(|(k, _)| *k != key) {
+            if let Some((_, b)) = cur.take() {
+                b.finish();
+            }
+            if p.skipped {
+                eprintln!("{key}: done earlier, skipped");
+                return;
+            }
+            let b = ProgressBar::new(p.total.max(1));
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{prefix:>22} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            b.set_prefix(key.clone());
+            *cur = Some((key, b));
+        }
+        if let Some((_, b)) = cur.as_ref() {
+            b.set_length(p.total.max(1));
+            b.set_position(p.done.min(p.total));
+        }
+    }
+
+    fn finish(&self) {
+        if let Ok(mut cur) = self.current.lock()
+            && let Some((_, b)) = cur.take()
+        {
+            b.finish();
+        }
+    }
+}
+
+fn opt(v: Option<f64>) -> serde_json::Value {
+    v.map_or(serde_json::Value::Null, |x| json!(x))
+}
+
+/// The `--json` figures of a run.
+fn figures(rep: &RunReport, out: &Path, wall_s: f64) -> serde_json::Value {
+    let iterations: Vec<_> = rep
+        .iterations
+        .iter()
+        .map(|i| {
+            json!({
+                "iteration": i.iteration,
+                "o": i.o,
+                "e": i.e,
+                "p": i.p,
+                "configs": i.configs,
+                "trajectories": i.trajectories,
+                "sr_to_base": opt(i.sr_to_base),
+                "sr_to_combined": opt(i.sr_to_combined),
+                "sr_oep_mean": opt(i.sr_oep_mean),
+                "sr_oep_std": opt(i.sr_oep_std),
+                "gen_success_rate": opt(i.gen_success_rate),
+                "seconds_per_trajectory": opt(i.seconds_per_trajectory),
+                "joint_diff_rad": opt(i.joint_diff_rad),
+                "rnr": opt(i.rnr),
+            })
+        })
+        .collect();
+    json!({
+        "kind": rep.kind.as_str(),
+        "task": rep.task.as_str(),
+        "preset": rep.preset,
+        "out": out.display().to_string(),
+        "report": out.join("report.json").display().to_string(),
+        "complete": rep.complete,
+        "iterations": iterations,
+        "comparisons": rep.comparisons.iter().map(|c| json!({
+            "kind": c.kind.as_str(),
+            "sr_oep_mean": opt(c.sr_oep_mean),
+            "sr_oep_std": opt(c.sr_oep_std),
+        })).collect::<Vec<_>>(),
+        "stage_wall_s": rep.wall_s,
+        "wall_s": wall_s,
+    })
+}
+
+fn table(rep: &RunReport) -> String {
+    let pm = |m: Option<f64>, s: Option<f64>| match (m, s) {
+        (Some(m), Some(s)) => format!("{:5.1}±{:4.1}%", 100.0 * m, 100.0 * s),
+        _ => "      —     ".into(),
+    };
+    let mut t = format!(
+        "{} {} ({}):\n iter    O    E    P  configs  traj   T_O base      T_O combined  T_OEP         gen SR\n",
+        rep.kind, rep.task, rep.preset
+    );
+    for i in &rep.iterations {
+        t.push_str(&format!(
+            " {:>4} {:>4} {:>4} {:>4} {:>8} {:>5}   {}  {}  {}  {}\n",
+            i.iteration,
+            i.o,
+            i.e,
+            i.p,
+            i.configs,
+            i.trajectories,
+            pm(i.sr_to_base, i.sr_to_base_std),
+            pm(i.sr_to_combined, i.sr_to_combined_std),
+            pm(i.sr_oep_mean, i.sr_oep_std),
+            i.gen_success_rate
+                .map_or("—".into(), |g| format!("{:.1}%", 100.0 * g)),
+        ));
+    }
+    t
+}
+
+fn run_kind(cfg: FlywheelConfig, seed: &Path, out: &Path, json: bool) -> Result<()> {
+    // Physics runs on scoped threads beside torch: one torch thread.
+    dexfly_policy::set_torch_threads(1);
+    let t0 = Instant::now();
+    let cat = Arc::new(crate::catalog()?);
+    let bars = Bars::new();
+    let progress = |p: &Progress| bars.update(p);
+    // No signal-handling crate: a kill is the cancellation, and the stage markers make the next
+    // invocation resume. (The service worker passes a real cancellation check.)
+    let hooks = Hooks {
+        progress: &progress,
+        cancel: &|| false,
+    };
+    let rep = dexfly_flywheel::run(cat, &cfg, seed, out, &hooks)
+        .with_context(|| format!("{} run in {}", cfg.kind, out.display()))?;
+    bars.finish();
+    let wall = t0.elapsed().as_secs_f64();
+    if !json {
+        print!("{}", table(&rep));
+    }
+    crate::emit(json, &figures(&rep, out, wall), || {
+        format!(
+            "report: {} and {} ({wall:.0} s)",
+            out.join("report.json").display(),
+            out.join("report.html").display()
+        )
+    });
+    Ok(())
+}
+
+pub fn flywheel(a: FlywheelArgs) -> Result<()> {
+    if !a.seed.is_file() {
+        bail!("seed file {} does not exist", a.seed.display());
+    }
+    let kind = match &a.kind {
+        Some(k) => {
+            let k: RunKind = k.replace('-', "_").parse()?;
+            if !k.is_loop() {
+                bail!("{k} is a baseline: use `dexfly baseline --kind {k}`");
+            }
+            k
+        }
+        None => RunKind::Flywheel,
+    };
+    let mut cfg = FlywheelConfig::preset(a.task, kind, a.preset.into());
+    if let Some(n) = a.iterations {
+        if n == 0 {
+            bail!("--iterations must be at least 1");
+        }
+        cfg.iterations = n;
+    }
+    cfg.seed = a.run_seed;
+    run_kind(cfg, &a.seed, &a.out, a.json)
+}
+
+pub fn baseline(a: BaselineArgs) -> Result<()> {
+    let kind: RunKind = a.kind.replace('-', "_").parse()?;
+    if kind == RunKind::Flywheel {
+        bail!("flywheel is not a baseline: use `dexfly flywheel`");
+    }
+    let mut cfg = FlywheelConfig::preset(a.task, kind, a.preset.into());
+    if let Some(n) = a.iterations {
+        if n == 0 {
+            bail!("--iterations must be at least 1");
+        }
+        cfg.iterations = n;
+    }
+    let seed = match a.seed {
+        Some(s) => {
+            if !s.is_file() {
+                bail!("seed file {} does not exist", s.display());
+            }
+            s
+        }
+        None => {
+            // The scripted seed, recorded next to the run.
+            let cat = crate::catalog()?;
+            let traj = dexfly_sim::seed::record_seed(
+                &cat,
+                a.task,
+                0,
+                dexfly_sim::world::SimConfig::default(),
+            )?;
+            std::fs::create_dir_all(&a.out)
+                .with_context(|| format!("creating {}", a.out.display()))?;
+            let p = a.out.join("seed-source.mcap");
+            dexfly_dataset::write_trajectory(&p, &traj)
+                .with_context(|| format!("writing {}", p.display()))?;
+            p
+        }
+    };
+    run_kind(cfg, &seed, &a.out, a.json)
+}
+
+pub fn eval(a: EvalArgs) -> Result<()> {
+    dexfly_policy::set_torch_threads(1);
+    let t0 = Instant::now();
+    let set: SetId = a.set.parse()?;
+    if a.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    if !a.run.join("run.json").is_file() {
+        bail!("{} is not a run directory (no run.json)", a.run.display());
+    }
+    let cat = Arc::new(crate::catalog()?);
+    let bars = Bars::new();
+    let progress = |p: &Progress| bars.update(p);
+    let hooks = Hooks {
+        progress: &progress,
+        cancel: &|| false,
+    };
+    let (i, base, combined) =
+        dexfly_flywheel::reevaluate(cat, &a.run, set, a.runs, a.iteration, &hooks)?;
+    bars.finish();
+    let figures = json!({
+        "run": a.run.display().to_string(),
+        "set": set.name(),
+        "iteration": i,
+        "configs": base.configs,
+        "runs": base.runs,
+        "sr_base_mean": base.sr.mean,
+        "sr_base_std": base.sr.std,
+        "sr_base_per_run": base.per_run,
+        "sr_combined_mean": combined.as_ref().map(|c| c.sr.mean),
+        "sr_combined_std": combined.as_ref().map(|c| c.sr.std),
+        "sr_combined_per_run": combined.as_ref().map(|c| c.per_run.clone()),
+        "rnr": combined.as_ref().and_then(|c| c.rnr),
+        "per_object": combined.as_ref().unwrap_or(&base).per_object,
+        "wall_s": t0.elapsed().as_secs_f64(),
+    });
+    crate::emit(a.json, &figures, || {
+        let c = combined.as_ref().map_or(String::new(), |c| {
+            format!(
+                ", base + residual {:.1}% ± {:.1}%",
+                100.0 * c.sr.mean,
+                100.0 * c.sr.std
+            )
+        });
+        format!(
+            "{} with iteration {i}'s policies over {} runs: base {:.1}% ± {:.1}%{c}",
+            set.name(),
+            base.runs,
+            100.0 * base.sr.mean,
+            100.0 * base.sr.std
+        )
+    });
+    Ok(())
+}

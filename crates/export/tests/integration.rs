@@ -1,0 +1,323 @@
+//! Round trips: trajectories written as MCAP, exported, read back with the parquet and HDF5
+//! readers, compared value by value with the source.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float32Type, Int64Type};
+use arrow_array::{Array, RecordBatch};
+use dexfly_core::{Layout, Task, Trajectory};
+use dexfly_export::{ExportError, ExportOptions, Format, export};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+/// A dataset directory laid out like `dexfly augment`'s output, with `lengths.len()` grasp
+/// trajectories that differ in length, seed and object pose.
+fn dataset(dir: &Path, task: Task, lengths: &[u32]) -> Vec<Trajectory> {
+    let trajectories = dir.join("trajectories");
+    std::fs::create_dir_all(&trajectories).unwrap();
+    std::fs::write(dir.join("manifest.json"), "{}").unwrap();
+    lengths
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| {
+            let mut t = dexfly_dataset::synthetic_trajectory(task, n);
+            t.meta.sim_seed = 100 + i as u64;
+            t.meta.scenario.object_pose.pos[0] += 0.01 * i as f32;
+            let path = trajectories.join(format!("traj-{i:04}.mcap"));
+            dexfly_dataset::write_trajectory(&path, &t).unwrap();
+            t
+        })
+        .collect()
+}
+
+fn read_parquet(path: &Path) -> Vec<RecordBatch> {
+    let f = File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    ParquetRecordBatchReaderBuilder::try_new(f)
+        .unwrap()
+        .build()
+        .unwrap()
+        .map(|b| b.unwrap())
+        .collect()
+}
+
+fn column_f32_rows(batch: &RecordBatch, name: &str) -> Vec<Vec<f32>> {
+    let list = batch.column_by_name(name).unwrap().as_fixed_size_list();
+    (0..list.len())
+        .map(|i| {
+            list.value(i)
+                .as_primitive::<Float32Type>()
+                .values()
+                .to_vec()
+        })
+        .collect()
+}
+
+fn no_progress(_: usize, _: usize) {}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+#[test]
+fn lerobot_export_round_trips_frames_and_metadata() {
+    let dir = tmp();
+    let src = dir.path().join("ds");
+    let trajs = dataset(&src, Task::Grasp, &[5, 9, 3]);
+    let out = dir.path().join("lerobot");
+    let report = export(
+        &src,
+        Format::LeRobot,
+        &out,
+        &ExportOptions::default(),
+        &no_progress,
+    )
+    .unwrap();
+    assert_eq!(report.episodes, 3);
+    assert_eq!(report.frames, 17);
+
+    let info: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta/info.json")).unwrap()).unwrap();
+    let layout = Layout::of(Task::Grasp);
+    assert_eq!(info["codebase_version"], "v3.0");
+    assert_eq!(info["total_episodes"], 3);
+    assert_eq!(info["total_frames"], 17);
+    assert_eq!(info["splits"]["train"], "0:3");
+    assert_eq!(
+        info["features"]["observation.state"]["shape"][0],
+        layout.obs_dim()
+    );
+    let names: Vec<String> =
+        serde_json::from_value(info["features"]["action"]["names"].clone()).unwrap();
+    assert_eq!(names, layout.action_names());
+
+    let batches = read_parquet(&out.join("data/chunk-000/file-000.parquet"));
+    let rows: Vec<Vec<f32>> = batches
+        .iter()
+        .flat_map(|b| column_f32_rows(b, "observation.state"))
+        .collect();
+    let actions: Vec<Vec<f32>> = batches
+        .iter()
+        .flat_map(|b| column_f32_rows(b, "action"))
+        .collect();
+    let expected: Vec<Vec<f32>> = trajs
+        .iter()
+        .flat_map(|t| t.steps.iter().map(|s| s.obs.to_vec()))
+        .collect();
+    let expected_actions: Vec<Vec<f32>> = trajs
+        .iter()
+        .flat_map(|t| t.steps.iter().map(|s| s.action.to_vec()))
+        .collect();
+    assert_eq!(rows, expected);
+    assert_eq!(actions, expected_actions);
+    let index: Vec<i64> = batches
+        .iter()
+        .flat_map(|b| {
+            b.column_by_name("index")
+                .unwrap()
+                .as_primitive::<Int64Type>()
+                .values()
+                .to_vec()
+        })
+        .collect();
+    assert_eq!(index, (0..17).collect::<Vec<_>>());
+
+    let episodes = read_parquet(&out.join("meta/episodes/chunk-000/file-000.parquet"));
+    let e = &episodes[0];
+    let col = |name: &str| {
+        e.column_by_name(name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+            .as_primitive::<Int64Type>()
+            .values()
+            .to_vec()
+    };
+    assert_eq!(col("length"), vec![5, 9, 3]);
+    assert_eq!(col("dataset_from_index"), vec![0, 5, 14]);
+    assert_eq!(col("dataset_to_index"), vec![5, 14, 17]);
+    assert!(e.column_by_name("stats/observation.state/mean").is_some());
+    let seeds = e
+        .column_by_name("dexfly/sim_seed")
+        .unwrap()
+        .as_primitive::<arrow_array::types::UInt64Type>()
+        .values()
+        .to_vec();
+    assert_eq!(seeds, vec![100, 101, 102]);
+
+    let tasks = read_parquet(&out.join("meta/tasks.parquet"));
+    assert_eq!(tasks[0].num_rows(), 1);
+    let task = tasks[0].column_by_name("task").unwrap().as_string::<i32>();
+    assert!(task.value(0).starts_with("grasp the "));
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta/stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["index"]["max"][0], 16.0);
+    assert_eq!(stats["observation.state"]["count"][0], 17);
+}
+
+#[test]
+fn lerobot_data_files_roll_over_at_the_size_limit_between_episodes() {
+    let dir = tmp();
+    let src = dir.path().join("ds");
+    dataset(&src, Task::Grasp, &[2000, 2000, 2000, 2000]);
+    let out = dir.path().join("lerobot");
+    let options = ExportOptions {
+        threads: 2,
+        data_file_size_mb: 1,
+    };
+    export(&src, Format::LeRobot, &out, &options, &no_progress).unwrap();
+    let episodes = read_parquet(&out.join("meta/episodes/chunk-000/file-000.parquet"));
+    let files: Vec<i64> = episodes[0]
+        .column_by_name("data/file_index")
+        .unwrap()
+        .as_primitive::<Int64Type>()
+        .values()
+        .to_vec();
+    assert!(
+        files.last().unwrap() > &0,
+        "expected several files: {files:?}"
+    );
+    for (ep, file) in files.iter().enumerate() {
+        let path = out.join(format!("data/chunk-000/file-{file:03}.parquet"));
+        let frames: Vec<i64> = read_parquet(&path)
+            .iter()
+            .flat_map(|b| {
+                b.column_by_name("episode_index")
+                    .unwrap()
+                    .as_primitive::<Int64Type>()
+                    .values()
+                    .to_vec()
+            })
+            .filter(|&e| e == ep as i64)
+            .collect();
+        assert_eq!(
+            frames.len(),
+            2000,
+            "episode {ep} must sit whole in file {file}"
+        );
+    }
+}
+
+#[test]
+fn hdf5_export_has_the_robomimic_layout_and_source_values() {
+    let dir = tmp();
+    let src = dir.path().join("ds");
+    let trajs = dataset(&src, Task::Lift, &[4, 6, 2, 3, 5]);
+    let out: PathBuf = dir.path().join("demo.hdf5");
+    let report = export(
+        &src,
+        Format::Hdf5,
+        &out,
+        &ExportOptions::default(),
+        &no_progress,
+    )
+    .unwrap();
+    assert_eq!(report.out, out);
+    let f = hdf5::File::open(&out).unwrap();
+    let data = f.group("data").unwrap();
+    assert_eq!(
+        data.attr("total").unwrap().read_scalar::<u64>().unwrap(),
+        20
+    );
+    for (i, t) in trajs.iter().enumerate() {
+        let demo = data.group(&format!("demo_{i}")).unwrap();
+        let n = t.steps.len();
+        assert_eq!(
+            demo.attr("num_samples")
+                .unwrap()
+                .read_scalar::<i64>()
+                .unwrap(),
+            n as i64
+        );
+        let actions = demo.dataset("actions").unwrap().read_2d::<f32>().unwrap();
+        assert_eq!(actions.shape(), [n, 26]);
+        assert_eq!(actions.row(n - 1).to_vec(), t.steps[n - 1].action.to_vec());
+        let states = demo.dataset("states").unwrap().read_2d::<f32>().unwrap();
+        assert_eq!(states.row(0).to_vec(), t.steps[0].obs.to_vec());
+        let eef = demo
+            .dataset("obs/robot1_eef_pos")
+            .unwrap()
+            .read_2d::<f32>()
+            .unwrap();
+        assert_eq!(eef.row(0).to_vec(), t.steps[0].obs.arms[1].ee.pos.to_vec());
+        let next = demo
+            .dataset("next_obs/object")
+            .unwrap()
+            .read_2d::<f32>()
+            .unwrap();
+        let obj = demo
+            .dataset("obs/object")
+            .unwrap()
+            .read_2d::<f32>()
+            .unwrap();
+        assert_eq!(next.row(0), obj.row(1));
+        assert_eq!(next.row(n - 1), obj.row(n - 1));
+        let dones = demo.dataset("dones").unwrap().read_1d::<i64>().unwrap();
+        assert_eq!(dones.sum(), 1);
+        assert_eq!(dones[n - 1], 1);
+    }
+    let train = f.dataset("mask/train").unwrap().shape()[0];
+    let valid = f.dataset("mask/valid").unwrap().shape()[0];
+    assert_eq!((train, valid), (4, 1));
+}
+
+#[test]
+fn bad_inputs_are_typed_errors_and_leave_nothing_behind() {
+    let dir = tmp();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = dir.path().join("out");
+    let r = export(
+        &empty,
+        Format::LeRobot,
+        &out,
+        &ExportOptions::default(),
+        &no_progress,
+    );
+    assert!(matches!(r, Err(ExportError::NoTrajectories(_))), "{r:?}");
+
+    let mixed = dir.path().join("mixed");
+    dataset(&mixed, Task::Grasp, &[3]);
+    let pour = dexfly_dataset::synthetic_trajectory(Task::Pour, 3);
+    dexfly_dataset::write_trajectory(mixed.join("trajectories/zz.mcap"), &pour).unwrap();
+    let r = export(
+        &mixed,
+        Format::Hdf5,
+        &out,
+        &ExportOptions::default(),
+        &no_progress,
+    );
+    assert!(matches!(r, Err(ExportError::MixedTasks { .. })), "{r:?}");
+
+    std::fs::write(mixed.join("trajectories/zz.mcap"), b"not an mcap").unwrap();
+    let r = export(
+        &mixed,
+        Format::LeRobot,
+        &out,
+        &ExportOptions::default(),
+        &no_progress,
+    );
+    assert!(matches!(r, Err(ExportError::Read { .. })), "{r:?}");
+    assert!(!out.exists());
+    // Only the inputs remain: no staging folder was left in the parent.
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(left.iter().all(|n| !n.starts_with('.')), "{left:?}");
+
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("x"), b"x").unwrap();
+    let r = export(
+        &src_ok(&dir),
+        Format::LeRobot,
+        &out,
+        &ExportOptions::default(),
+        &no_progress,
+    );
+    assert!(matches!(r, Err(ExportError::OutputExists(_))), "{r:?}");
+}
+
+fn src_ok(dir: &tempfile::TempDir) -> PathBuf {
+    let p = dir.path().join("ok");
+    dataset(&p, Task::Grasp, &[2]);
+    p
+}

@@ -1,0 +1,180 @@
+//! The evaluation sets (paper appendix "Evaluation Test Set"): `T_O(i)`, the objects introduced
+//! in iteration i in environment 0 at pose 0, and `T_OEP`, 40 scenario configurations mixing
+//! objects, environments and poses, drawn once per task from a recorded seed. A set's success
+//! rate is the mean ± std over independent runs (different sim and policy seeds).
+
+use std::collections::BTreeMap;
+
+use dexfly_augment::{ScenarioSampler, ScenarioSpec};
+use dexfly_core::{EnvId, ObjectId, PoseId, Scenario, Task};
+use dexfly_policy::{BaseActor, ResidualPolicy};
+use dexfly_sim::catalog::Catalog;
+use serde::{Deserialize, Serialize};
+
+use crate::metrics::{MeanStd, mean_std};
+use crate::plan::{EvalConfig, Plan};
+use crate::player::{Job, PlayOptions, play};
+use crate::seeds::{Stream, derive};
+use crate::{Error, Result};
+
+/// Which set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "set", content = "iteration")]
+pub enum SetId {
+    /// `T_O(i)`.
+    Objects(usize),
+    /// `T_OEP`.
+    Oep,
+}
+
+impl SetId {
+    pub fn name(self) -> String {
+        match self {
+            SetId::Objects(i) => format!("T_O({i})"),
+            SetId::Oep => "T_OEP".into(),
+        }
+    }
+
+    fn stream_key(self) -> u64 {
+        match self {
+            SetId::Objects(i) => i as u64,
+            SetId::Oep => 1 << 32,
+        }
+    }
+}
+
+impl std::str::FromStr for SetId {
+    type Err = Error;
+    /// `oep` or `o:N`.
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "oep" {
+            return Ok(SetId::Oep);
+        }
+        if let Some(n) = s.strip_prefix("o:")
+            && let Ok(i) = n.parse::<usize>()
+            && i >= 1
+        {
+            return Ok(SetId::Objects(i));
+        }
+        Err(Error::Invalid(format!(
+            "unknown evaluation set {s:?} (oep or o:N with N >= 1)"
+        )))
+    }
+}
+
+/// `T_O(i)`: each of the iteration's new objects, environment 0, pose 0.
+pub fn objects_set(plan: &Plan, i: usize) -> Vec<ScenarioSpec> {
+    plan.iteration(i)
+        .new_objects
+        .iter()
+        .map(|o| ScenarioSpec {
+            object: o.clone(),
+            env: EnvId(0),
+            pose: PoseId(0),
+        })
+        .collect()
+}
+
+/// `T_OEP`: `size` configurations from (every object of the run) × (every environment) × (the
+/// widest pose range of the run), sampled by `ScenarioSampler` (every factor represented when
+/// `size` allows) with `seed`. It depends only on the task, the preset's curriculum and the seed,
+/// so every run kind of a task is scored on the same set.
+pub fn oep_set(plan: &Plan, size: usize, seed: u64) -> Result<Vec<ScenarioSpec>> {
+    let objects: Vec<ObjectId> = plan.all_objects();
+    let poses: Vec<PoseId> = plan.poses[..plan.max_target().poses.max(1)].to_vec();
+    let sampler = ScenarioSampler::new(&objects, &plan.envs, &poses)?;
+    let size = size.min(sampler.space_size());
+    Ok(sampler.sample(size, seed)?.scenarios)
+}
+
+/// Success rate of one policy on one set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SetResult {
+    pub set: SetId,
+    pub configs: usize,
+    pub runs: usize,
+    /// Success rate of each run.
+    pub per_run: Vec<f64>,
+    pub sr: MeanStd,
+    /// Success rate per object over all runs.
+    pub per_object: BTreeMap<String, f64>,
+    /// Mean residual norm ratio (combined policy only).
+    pub rnr: Option<f64>,
+    /// Episodes the simulator ended early (counted as failures).
+    pub sim_errors: usize,
+}
+
+/// Plays `specs` `cfg.runs` times. Run r of config k gets seeds derived from (`run_seed`, the
+/// set, r, k): base and combined evaluations of one set see the same worlds.
+pub fn evaluate_set(
+    catalog: &Catalog,
+    task: Task,
+    set: SetId,
+    specs: &[ScenarioSpec],
+    base: &dyn BaseActor,
+    residual: Option<&ResidualPolicy>,
+    n_action_steps: usize,
+    cfg: &EvalConfig,
+    run_seed: u64,
+    cancel: &dyn Fn() -> bool,
+    on_done: &mut dyn FnMut(usize, usize),
+) -> Result<SetResult> {
+    if specs.is_empty() {
+        return Err(Error::Invalid(format!("{} is empty", set.name())));
+    }
+    let scenarios: Vec<Scenario> = specs
+        .iter()
+        .map(|s| dexfly_sim::tasks::scenario(catalog, task, &s.object, s.env, s.pose))
+        .collect::<Result<_, _>>()?;
+    let mut jobs = Vec::with_capacity(specs.len() * cfg.runs);
+    for r in 0..cfg.runs as u64 {
+        for (k, sc) in scenarios.iter().enumerate() {
+            let key = set.stream_key() << 16 | r;
+            jobs.push(Job {
+                scenario: sc.clone(),
+                sim_seed: derive(run_seed, Stream::EvalSim, key, k as u64),
+                policy_seed: derive(run_seed, Stream::EvalPolicy, key, k as u64),
+            });
+        }
+    }
+    let total = jobs.len();
+    let opts = PlayOptions {
+        max_steps: cfg.max_steps,
+        n_action_steps,
+        threads: cfg.threads,
+        record: false,
+    };
+    let played = play(catalog, &jobs, base, residual, opts, cancel, &mut |d| {
+        on_done(d, total)
+    })?;
+    let n = specs.len();
+    let per_run: Vec<f64> = played
+        .chunks(n)
+        .map(|c| c.iter().filter(|p| p.success).count() as f64 / n as f64)
+        .collect();
+    let mut per_object: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for (j, p) in played.iter().enumerate() {
+        let e = per_object
+            .entry(specs[j % n].object.to_string())
+            .or_default();
+        e.0 += usize::from(p.success);
+        e.1 += 1;
+    }
+    let rnr = residual.map(|_| {
+        let v: Vec<f64> = played.iter().filter_map(|p| p.rnr).collect();
+        mean_std(&v).mean
+    });
+    Ok(SetResult {
+        set,
+        configs: n,
+        runs: cfg.runs,
+        sr: mean_std(&per_run),
+        per_run,
+        per_object: per_object
+            .into_iter()
+            .map(|(k, (s, t))| (k, s as f64 / t.max(1) as f64))
+            .collect(),
+        rnr,
+        sim_errors: played.iter().filter(|p| p.error.is_some()).count(),
+    })
+}

@@ -1,0 +1,516 @@
+//! What a run does, as data: the run kind (the flywheel, a baseline or an ablation), the preset
+//! sizes, and the curriculum plan — which objects, environments and poses each iteration covers —
+//! resolved against the catalog before anything runs, so the evaluation sets are fixed up front.
+
+use std::fmt;
+use std::str::FromStr;
+
+use dexfly_augment::{ActionNoise, AugmentConfig, PoseJitter};
+use dexfly_core::{EnvId, ObjectId, PoseId, Task};
+use dexfly_policy::{BaseConfig, ResidualConfig};
+use dexfly_sim::catalog::Catalog;
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// The flywheel and its comparison rows (paper Tables 2 and 4), all trained with the same base
+/// policy configuration and evaluated on the same `T_OEP`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunKind {
+    /// The full loop: base + residual + A_EP.
+    Flywheel,
+    /// 20 demos in one fixed scenario (scripted seed replayed with noise: different sim seeds).
+    HumanDemoDefault,
+    /// 20 demos across diverse scenarios.
+    HumanDemoEnhanced,
+    /// A_EP from the one seed across objects, environments and poses; no policy (DexMimicGen).
+    ReplayOnlyDefault,
+    /// The same from 10 seed demos.
+    ReplayOnlyEnhanced,
+    /// The loop without the residual policy (rollouts of the base alone).
+    NoResidual,
+    /// The loop without A_EP (D_i+1 = D_i ∪ D_O^i).
+    NoAep,
+    /// Neither.
+    NoBoth,
+}
+
+impl RunKind {
+    pub const ALL: [RunKind; 8] = [
+        RunKind::Flywheel,
+        RunKind::HumanDemoDefault,
+        RunKind::HumanDemoEnhanced,
+        RunKind::ReplayOnlyDefault,
+        RunKind::ReplayOnlyEnhanced,
+        RunKind::NoResidual,
+        RunKind::NoAep,
+        RunKind::NoBoth,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunKind::Flywheel => "flywheel",
+            RunKind::HumanDemoDefault => "human_demo_default",
+            RunKind::HumanDemoEnhanced => "human_demo_enhanced",
+            RunKind::ReplayOnlyDefault => "replay_only_default",
+            RunKind::ReplayOnlyEnhanced => "replay_only_enhanced",
+            RunKind::NoResidual => "no_residual",
+            RunKind::NoAep => "no_aep",
+            RunKind::NoBoth => "no_both",
+        }
+    }
+
+    /// Runs the iterative loop (as opposed to building one dataset and training once).
+    pub fn is_loop(self) -> bool {
+        matches!(
+            self,
+            RunKind::Flywheel | RunKind::NoResidual | RunKind::NoAep | RunKind::NoBoth
+        )
+    }
+
+    pub fn uses_residual(self) -> bool {
+        matches!(self, RunKind::Flywheel | RunKind::NoAep)
+    }
+
+    pub fn uses_aep(self) -> bool {
+        matches!(self, RunKind::Flywheel | RunKind::NoResidual)
+    }
+
+    /// The label the paper's tables use.
+    pub fn label(self) -> &'static str {
+        match self {
+            RunKind::Flywheel => "DexFlyWheel (ours)",
+            RunKind::HumanDemoDefault => "Human Demo (Default)",
+            RunKind::HumanDemoEnhanced => "Human Demo (Enhanced)",
+            RunKind::ReplayOnlyDefault => "DexMimicGen (Default)",
+            RunKind::ReplayOnlyEnhanced => "DexMimicGen (Enhanced)",
+            RunKind::NoResidual => "w/o residual",
+            RunKind::NoAep => "w/o A_EP",
+            RunKind::NoBoth => "w/o both",
+        }
+    }
+}
+
+impl fmt::Display for RunKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for RunKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        RunKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = RunKind::ALL.iter().map(|k| k.as_str()).collect();
+                Error::Invalid(format!(
+                    "unknown run kind {s:?} (one of {})",
+                    names.join(", ")
+                ))
+            })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    Smoke,
+    Paper,
+}
+
+impl Preset {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Preset::Smoke => "smoke",
+            Preset::Paper => "paper",
+        }
+    }
+}
+
+impl FromStr for Preset {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "smoke" => Ok(Preset::Smoke),
+            "paper" => Ok(Preset::Paper),
+            _ => Err(Error::Invalid(format!(
+                "unknown preset {s:?} (smoke or paper)"
+            ))),
+        }
+    }
+}
+
+/// Diversity targets of `D_i`: objects, environments and poses it may cover (the first k of each
+/// curriculum order) and the trajectories it is downsampled to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DatasetTarget {
+    pub objects: usize,
+    pub envs: usize,
+    pub poses: usize,
+    pub trajectories: usize,
+}
+
+/// Evaluation protocol.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalConfig {
+    /// Scenario configurations in `T_OEP` (paper: 40).
+    pub oep_size: usize,
+    /// Independent runs (sim and policy seeds) per set (paper: 5).
+    pub runs: usize,
+    /// Episodes are cut here (a failure); the task's horizon unless a smoke run shortens it.
+    pub max_steps: u32,
+    /// Worlds stepped side by side.
+    pub threads: usize,
+}
+
+/// Finite-mode policy rollouts on new objects (`D_O^i`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RolloutCollectConfig {
+    pub max_tries: u32,
+    pub successes_per_scenario: u32,
+}
+
+/// Every knob of a run. Serialised into `run.json`; a resumed run must have the same config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlywheelConfig {
+    pub task: Task,
+    pub kind: RunKind,
+    pub preset: Preset,
+    /// Run seed; every stage's seed derives from it.
+    pub seed: u64,
+    pub iterations: usize,
+    /// `D_1`, `D_2`, …; iterations past the end repeat the last target.
+    pub schedule: Vec<DatasetTarget>,
+    /// Finite-mode knobs of every A_EP stage (factors, scenarios and target are set per stage).
+    pub augment: AugmentConfig,
+    pub base: BaseConfig,
+    pub residual: ResidualConfig,
+    /// Residual training episodes are cut here.
+    pub residual_max_steps: u32,
+    pub rollout: RolloutCollectConfig,
+    pub eval: EvalConfig,
+    /// Seed of `T_OEP`, fixed per task (recorded in the report).
+    pub oep_seed: u64,
+}
+
+impl FlywheelConfig {
+    /// The preset for a task and run kind.
+    ///
+    /// `paper`: the paper's counts (20 / 100 / 500 trajectories; O 1 / 11 / 22, E 3 / 8 / 12,
+    /// P 5 / 10 / 15 as in its grasp row; finite mode 10 tries / 4 successes; T_OEP 40 × 5
+    /// runs) with CPU-sized learning: the base's `BaseConfig::paper()` (MLP denoiser, 20 000
+    /// steps cut to 6 000 here) and a residual of 6 000 transitions instead of 1.5 M — see
+    /// crates/flywheel/README.md for what that costs.
+    ///
+    /// `smoke`: every stage with tiny counts, seconds each.
+    pub fn preset(task: Task, kind: RunKind, preset: Preset) -> Self {
+        let oep_seed = 0x0E9_0000 + task as u64;
+        match preset {
+            Preset::Paper => {
+                let mut augment = AugmentConfig::paper();
+                // Without noise or jitter the tries of one scenario are identical simulations.
+                augment.noise = ActionNoise {
+                    pos_sigma_m: 0.002,
+                    rot_sigma_rad: 0.01,
+                };
+                augment.jitter = PoseJitter {
+                    xy_m: 0.01,
+                    yaw_rad: 0.1,
+                };
+                let base = BaseConfig {
+                    steps: 6_000,
+                    ..BaseConfig::paper()
+                };
+                let residual = ResidualConfig {
+                    total_steps: 6_000,
+                    exploration_start: 1_000,
+                    exploration_full: 4_000,
+                    eval_episodes: 0,
+                    ..ResidualConfig::paper()
+                };
+                FlywheelConfig {
+                    task,
+                    kind,
+                    preset,
+                    seed: 0,
+                    iterations: 3,
+                    schedule: vec![
+                        DatasetTarget {
+                            objects: 1,
+                            envs: 3,
+                            poses: 5,
+                            trajectories: 20,
+                        },
+                        DatasetTarget {
+                            objects: 11,
+                            envs: 8,
+                            poses: 10,
+                            trajectories: 100,
+                        },
+                        DatasetTarget {
+                            objects: 22,
+                            envs: 12,
+                            poses: 15,
+                            trajectories: 500,
+                        },
+                    ],
+                    augment,
+                    base,
+                    residual,
+                    residual_max_steps: task.max_steps(),
+                    rollout: RolloutCollectConfig {
+                        max_tries: 10,
+                        successes_per_scenario: 4,
+                    },
+                    eval: EvalConfig {
+                        oep_size: 40,
+                        runs: 5,
+                        max_steps: task.max_steps(),
+                        threads: 2,
+                    },
+                    oep_seed,
+                }
+            }
+            Preset::Smoke => {
+                let mut augment = AugmentConfig::smoke();
+                augment.jitter = PoseJitter {
+                    xy_m: 0.005,
+                    yaw_rad: 0.05,
+                };
+                augment.noise = ActionNoise {
+                    pos_sigma_m: 0.001,
+                    rot_sigma_rad: 0.0,
+                };
+                let residual = ResidualConfig {
+                    total_steps: 120,
+                    learning_starts: 40,
+                    exploration_start: 20,
+                    exploration_full: 80,
+                    batch_size: 32,
+                    eval_episodes: 0,
+                    ..ResidualConfig::smoke()
+                };
+                let max = 150.min(task.max_steps());
+                FlywheelConfig {
+                    task,
+                    kind,
+                    preset,
+                    seed: 0,
+                    iterations: 2,
+                    schedule: vec![
+                        DatasetTarget {
+                            objects: 1,
+                            envs: 2,
+                            poses: 2,
+                            trajectories: 2,
+                        },
+                        DatasetTarget {
+                            objects: 2,
+                            envs: 2,
+                            poses: 2,
+                            trajectories: 2,
+                        },
+                    ],
+                    augment,
+                    base: BaseConfig {
+                        steps: 60,
+                        ..BaseConfig::smoke()
+                    },
+                    residual,
+                    residual_max_steps: 40,
+                    rollout: RolloutCollectConfig {
+                        max_tries: 1,
+                        successes_per_scenario: 1,
+                    },
+                    eval: EvalConfig {
+                        oep_size: 3,
+                        runs: 2,
+                        max_steps: max.min(60),
+                        threads: 2,
+                    },
+                    oep_seed,
+                }
+            }
+        }
+    }
+
+    /// The dataset target of `D_i` (1-based).
+    pub fn target(&self, i: usize) -> DatasetTarget {
+        let k = i.clamp(1, self.schedule.len().max(1)) - 1;
+        self.schedule[k]
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: &str| Err(Error::Invalid(m.to_string()));
+        if self.iterations == 0 {
+            return bad("iterations must be at least 1");
+        }
+        if self.schedule.is_empty() {
+            return bad("the schedule needs at least one dataset target");
+        }
+        for t in &self.schedule {
+            if t.objects == 0 || t.envs == 0 || t.poses == 0 || t.trajectories == 0 {
+                return bad("every dataset target needs objects, envs, poses and trajectories");
+            }
+        }
+        if self.eval.runs == 0 || self.eval.oep_size == 0 || self.eval.max_steps == 0 {
+            return bad("evaluation needs runs, a T_OEP size and a step limit");
+        }
+        if self.rollout.max_tries == 0
+            || self.rollout.successes_per_scenario == 0
+            || self.rollout.successes_per_scenario > self.rollout.max_tries
+        {
+            return bad("rollouts need 1 <= successes_per_scenario <= max_tries");
+        }
+        self.base.validate()?;
+        Ok(())
+    }
+}
+
+/// The resolved curriculum: objects by similarity to the seed object, envs and poses near → far.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub task: Task,
+    pub seed_object: ObjectId,
+    /// The task's objects ordered by similarity to the seed object, seed first.
+    pub objects: Vec<ObjectId>,
+    pub envs: Vec<EnvId>,
+    pub poses: Vec<PoseId>,
+    pub iterations: Vec<IterationPlan>,
+}
+
+/// One iteration's part of the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationPlan {
+    pub iteration: usize,
+    /// What `D_i` may cover.
+    pub target: DatasetTarget,
+    /// Objects introduced in this iteration: the residual trains on them, the rollouts collect
+    /// them, and they form `T_O(i)`. Iteration 1's are the next ones after the seed's.
+    pub new_objects: Vec<ObjectId>,
+}
+
+impl Plan {
+    pub fn new(catalog: &Catalog, cfg: &FlywheelConfig, seed_object: &ObjectId) -> Result<Self> {
+        let task = cfg.task;
+        let objects: Vec<ObjectId> = catalog
+            .objects_by_similarity(task, seed_object)?
+            .into_iter()
+            .filter(|o| !o.is_pour_target())
+            .map(|o| o.id.clone())
+            .collect();
+        if objects.first() != Some(seed_object) {
+            return Err(Error::Invalid(format!(
+                "seed object {seed_object} is not a {task} object"
+            )));
+        }
+        let envs: Vec<EnvId> = catalog.environments().iter().map(|e| e.id).collect();
+        let poses: Vec<PoseId> = catalog.pose_set(task).into_iter().map(|p| p.id).collect();
+        let cap = |t: DatasetTarget| DatasetTarget {
+            objects: t.objects.min(objects.len()),
+            envs: t.envs.min(envs.len()),
+            poses: t.poses.min(poses.len()),
+            trajectories: t.trajectories,
+        };
+        let mut iterations = Vec::with_capacity(cfg.iterations);
+        for i in 1..=cfg.iterations {
+            let target = cap(cfg.target(i));
+            let next = cap(cfg.target(i + 1)).objects;
+            // Past the schedule, keep bringing in as many objects as the last step did.
+            let step = if next > target.objects {
+                next - target.objects
+            } else {
+                let prev = if i > 1 {
+                    cap(cfg.target(i - 1)).objects
+                } else {
+                    0
+                };
+                (target.objects - prev.min(target.objects)).max(1)
+            };
+            let from = target.objects.min(objects.len());
+            let to = (from + step).min(objects.len());
+            iterations.push(IterationPlan {
+                iteration: i,
+                target,
+                new_objects: objects[from..to].to_vec(),
+            });
+        }
+        Ok(Plan {
+            task,
+            seed_object: seed_object.clone(),
+            objects,
+            envs,
+            poses,
+            iterations,
+        })
+    }
+
+    pub fn iteration(&self, i: usize) -> &IterationPlan {
+        &self.iterations[i - 1]
+    }
+
+    /// Every object the run ever trains or evaluates on: the seed's and each `T_O(i)`.
+    pub fn all_objects(&self) -> Vec<ObjectId> {
+        let mut v = vec![self.seed_object.clone()];
+        for it in &self.iterations {
+            for o in &it.new_objects {
+                if !v.contains(o) {
+                    v.push(o.clone());
+                }
+            }
+        }
+        v
+    }
+
+    /// The widest environment and pose ranges of the run.
+    pub fn max_target(&self) -> DatasetTarget {
+        let mut t = self.iterations[0].target;
+        for it in &self.iterations {
+            t.objects = t.objects.max(it.target.objects);
+            t.envs = t.envs.max(it.target.envs);
+            t.poses = t.poses.max(it.target.poses);
+            t.trajectories = t.trajectories.max(it.target.trajectories);
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinds_round_trip_and_flags() {
+        for k in RunKind::ALL {
+            assert_eq!(k.as_str().parse::<RunKind>().unwrap(), k);
+            assert_eq!(
+                serde_json::to_string(&k).unwrap(),
+                format!("\"{}\"", k.as_str())
+            );
+        }
+        assert!("teleop".parse::<RunKind>().is_err());
+        assert!(RunKind::Flywheel.uses_residual() && RunKind::Flywheel.uses_aep());
+        assert!(!RunKind::NoBoth.uses_residual() && !RunKind::NoBoth.uses_aep());
+        assert!(!RunKind::ReplayOnlyDefault.is_loop());
+    }
+
+    #[test]
+    fn paper_plan_follows_the_curriculum() {
+        let cat = Catalog::bundled().unwrap();
+        let cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Paper);
+        cfg.validate().unwrap();
+        let seed = cat.seed_object(Task::Grasp).id.clone();
+        let plan = Plan::new(&cat, &cfg, &seed).unwrap();
+        assert_eq!(plan.iterations.len(), 3);
+        assert_eq!(plan.iteration(1).new_objects.len(), 10);
+        assert_eq!(plan.iteration(2).new_objects.len(), 11);
+        assert_eq!(plan.iteration(3).new_objects.len(), 11);
+        assert_eq!(plan.iteration(1).new_objects[0], plan.objects[1]);
+        assert_eq!(plan.all_objects().len(), 33);
+        let sm = FlywheelConfig::preset(Task::Lift, RunKind::NoBoth, Preset::Smoke);
+        sm.validate().unwrap();
+    }
+}

@@ -1,0 +1,123 @@
+//! Seed demonstrations uploaded to the service. Each upload queues a `replay_seed` job in the
+//! same transaction; the seed's replay result arrives when that job finishes (replay needs the
+//! simulator, which only workers link).
+
+use serde::Serialize;
+use serde_json::json;
+use sqlx::SqlitePool;
+
+use crate::Result;
+use crate::jobs::{self, Job, NewJob};
+use crate::spec::JobKind;
+
+#[derive(Debug, Clone, PartialEq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
+pub struct Seed {
+    pub id: i64,
+    pub task: String,
+    pub robot: String,
+    pub object_id: String,
+    pub env_id: i64,
+    pub pose_id: i64,
+    /// Control steps.
+    pub steps: i64,
+    /// The success flag the file records.
+    pub recorded_success: bool,
+    /// Relative to the data directory (not shown by the API).
+    #[serde(skip)]
+    pub path: String,
+    pub size_bytes: i64,
+    pub sha256: String,
+    /// pending, succeeded (replayed; see `replay_success`), failed or canceled.
+    pub replay_status: String,
+    /// Whether re-simulating the seed's actions succeeded (null until replayed).
+    pub replay_success: Option<bool>,
+    pub replay_steps: Option<i64>,
+    pub replay_job_id: Option<i64>,
+    pub created_at: i64,
+}
+
+/// A validated upload, already moved to its final path.
+#[derive(Debug, Clone)]
+pub struct NewSeed {
+    pub task: String,
+    pub robot: String,
+    pub object_id: String,
+    pub env_id: i64,
+    pub pose_id: i64,
+    pub steps: i64,
+    pub recorded_success: bool,
+    pub path: String,
+    pub size_bytes: i64,
+    pub sha256: String,
+}
+
+/// Repository of `seeds`.
+#[derive(Debug, Clone, Copy)]
+pub struct Seeds<'a> {
+    pub(crate) pool: &'a SqlitePool,
+}
+
+impl Seeds<'_> {
+    /// Records a seed and queues its replay job, atomically.
+    pub async fn create(&self, s: &NewSeed, now: i64) -> Result<(Seed, Job)> {
+        let mut tx = self.pool.begin().await?;
+        let id: i64 = sqlx::query_scalar(
+            "INSERT INTO seeds (task, robot, object_id, env_id, pose_id, steps, recorded_success, \
+               path, size_bytes, sha256, created_at) \
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) RETURNING id",
+        )
+        .bind(&s.task)
+        .bind(&s.robot)
+        .bind(&s.object_id)
+        .bind(s.env_id)
+        .bind(s.pose_id)
+        .bind(s.steps)
+        .bind(s.recorded_success)
+        .bind(&s.path)
+        .bind(s.size_bytes)
+        .bind(&s.sha256)
+        .bind(now)
+        .fetch_one(&mut *tx)
+        .await?;
+        let job = jobs::enqueue_in(
+            &mut tx,
+            NewJob {
+                kind: JobKind::ReplaySeed,
+                task: Some(s.task.clone()),
+                payload: json!({ "task": s.task, "seed_ids": [id], "preset": "smoke" }),
+                max_attempts: 3,
+            },
+            now,
+        )
+        .await?;
+        let seed = sqlx::query_as::<_, Seed>(
+            "UPDATE seeds SET replay_job_id = ?2 WHERE id = ?1 RETURNING *",
+        )
+        .bind(id)
+        .bind(job.id)
+        .fetch_one(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok((seed, job))
+    }
+
+    pub async fn get(&self, id: i64) -> Result<Option<Seed>> {
+        Ok(
+            sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = ?1")
+                .bind(id)
+                .fetch_optional(self.pool)
+                .await?,
+        )
+    }
+
+    /// Newest first.
+    pub async fn list(&self, limit: i64, offset: i64) -> Result<Vec<Seed>> {
+        Ok(
+            sqlx::query_as::<_, Seed>("SELECT * FROM seeds ORDER BY id DESC LIMIT ?1 OFFSET ?2")
+                .bind(limit)
+                .bind(offset)
+                .fetch_all(self.pool)
+                .await?,
+        )
+    }
+}

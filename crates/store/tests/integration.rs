@@ -1,0 +1,393 @@
+//! Store and queue tests on temp-file SQLite databases (WAL, like production). Queue methods take
+//! `now` explicitly, so lease expiry is tested without sleeping.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use dexfly_store::{
+    CancelOutcome, Claimed, Finish, Heartbeat, JobKind, JobStatus, NewDataset, NewJob, NewScenario,
+    NewSeed, NewTrajectory, Store, StoreOptions, TrajectoryFilter,
+};
+use serde_json::json;
+
+async fn open(dir: &tempfile::TempDir) -> Store {
+    let url = format!("sqlite://{}", dir.path().join("store.db").display());
+    Store::open(&StoreOptions::new(url)).await.unwrap()
+}
+
+fn job(n: i64) -> NewJob {
+    NewJob {
+        kind: JobKind::Augment,
+        task: Some("grasp".into()),
+        payload: json!({ "task": "grasp", "seed_ids": [], "n": n }),
+        max_attempts: 3,
+    }
+}
+
+fn succeeded() -> Finish {
+    Finish::Succeeded {
+        result: json!({}),
+        dataset: None,
+        seed_replay: None,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn racing_claimers_run_every_job_exactly_once() {
+    const JOBS: i64 = 60;
+    const CLAIMERS: usize = 6;
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    for n in 0..JOBS {
+        store
+            .jobs()
+            .enqueue(job(n), dexfly_store::now_ms())
+            .await
+            .unwrap();
+    }
+    let runs: Arc<Mutex<HashMap<i64, Vec<String>>>> = Arc::default();
+    let mut tasks = Vec::new();
+    for c in 0..CLAIMERS {
+        // A separate pool per claimer, as separate worker processes would have.
+        let url = format!("sqlite://{}", dir.path().join("store.db").display());
+        let runs = runs.clone();
+        tasks.push(tokio::spawn(async move {
+            let s = Store::open(&StoreOptions::new(url)).await.unwrap();
+            let owner = format!("claimer-{c}");
+            loop {
+                let now = dexfly_store::now_ms();
+                match s.jobs().claim(&owner, now, 60_000).await.unwrap() {
+                    Claimed::EmptyQueue => break,
+                    Claimed::Job(j) => {
+                        runs.lock()
+                            .unwrap()
+                            .entry(j.id)
+                            .or_default()
+                            .push(owner.clone());
+                        let done = s
+                            .jobs()
+                            .finish(j.id, &owner, now, succeeded())
+                            .await
+                            .unwrap();
+                        assert!(done.is_some(), "the claimer holds the lease");
+                    }
+                }
+            }
+        }));
+    }
+    for t in tasks {
+        t.await.unwrap();
+    }
+    let runs = runs.lock().unwrap().clone();
+    assert_eq!(runs.len() as i64, JOBS, "every job ran");
+    for (id, owners) in runs.iter() {
+        assert_eq!(owners.len(), 1, "job {id} ran {owners:?}");
+    }
+    let jobs = store.jobs().list(None, 1000, 0).await.unwrap();
+    assert!(
+        jobs.iter()
+            .all(|j| j.status == JobStatus::Succeeded && j.attempts == 1)
+    );
+}
+
+#[tokio::test]
+async fn a_silent_worker_loses_its_job_to_another() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let q = store.jobs();
+    let t0 = 1_000_000;
+    let id = q.enqueue(job(0), t0).await.unwrap().id;
+    let Claimed::Job(a) = q.claim("a", t0, 1_000).await.unwrap() else {
+        panic!("a claims")
+    };
+    assert_eq!((a.id, a.attempts, a.status), (id, 1, JobStatus::Running));
+    // Within the lease, nothing is reaped and there is nothing else to claim.
+    assert!(q.reap_expired(t0 + 500).await.unwrap().is_empty());
+    assert_eq!(
+        q.claim("b", t0 + 500, 1_000).await.unwrap(),
+        Claimed::EmptyQueue
+    );
+    assert_eq!(
+        q.heartbeat(id, "a", t0 + 600, 1_000).await.unwrap(),
+        Heartbeat::Alive
+    );
+    // a stops heartbeating: its lease (renewed to t0 + 1600) runs out.
+    assert!(q.reap_expired(t0 + 1_500).await.unwrap().is_empty());
+    let reaped = q.reap_expired(t0 + 1_700).await.unwrap();
+    assert_eq!(reaped.len(), 1);
+    assert_eq!(reaped[0].status, JobStatus::Queued);
+    let Claimed::Job(b) = q.claim("b", t0 + 1_700, 1_000).await.unwrap() else {
+        panic!("b claims")
+    };
+    assert_eq!(
+        (b.id, b.attempts, b.lease_owner.as_deref()),
+        (id, 2, Some("b"))
+    );
+    // a wakes up: it can neither heartbeat, report progress nor finish.
+    assert_eq!(
+        q.heartbeat(id, "a", t0 + 1_800, 1_000).await.unwrap(),
+        Heartbeat::Lost
+    );
+    let p = dexfly_store::Progress {
+        stage: "augment".into(),
+        iteration: None,
+        done: 1,
+        total: 2,
+        detail: json!({}),
+    };
+    assert!(!q.progress(id, "a", t0 + 1_800, &p).await.unwrap());
+    assert!(
+        q.finish(id, "a", t0 + 1_800, succeeded())
+            .await
+            .unwrap()
+            .is_none()
+    );
+    let done = q
+        .finish(id, "b", t0 + 1_900, succeeded())
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(done.status, JobStatus::Succeeded);
+    let kinds: Vec<String> = store
+        .events()
+        .after(id, 0, 100)
+        .await
+        .unwrap()
+        .into_iter()
+        .map(|e| e.kind)
+        .collect();
+    assert_eq!(
+        kinds,
+        ["queued", "started", "lease_expired", "started", "succeeded"]
+    );
+}
+
+#[tokio::test]
+async fn attempts_are_capped() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let q = store.jobs();
+    let id = q
+        .enqueue(
+            NewJob {
+                max_attempts: 2,
+                ..job(0)
+            },
+            0,
+        )
+        .await
+        .unwrap()
+        .id;
+    for (i, now) in [0, 10_000].into_iter().enumerate() {
+        let Claimed::Job(j) = q.claim("w", now, 1_000).await.unwrap() else {
+            panic!("claim {i}")
+        };
+        assert_eq!(j.attempts, i as i64 + 1);
+        q.reap_expired(now + 2_000).await.unwrap();
+    }
+    let j = q.get(id).await.unwrap().unwrap();
+    assert_eq!(j.status, JobStatus::Failed);
+    assert_eq!(j.error.as_deref(), Some("lease expired on attempt 2 of 2"));
+    assert_eq!(
+        q.claim("w", 20_000, 1_000).await.unwrap(),
+        Claimed::EmptyQueue
+    );
+}
+
+#[tokio::test]
+async fn cancel_queued_now_and_running_at_the_next_heartbeat() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let q = store.jobs();
+    let running = q.enqueue(job(0), 0).await.unwrap().id;
+    let queued = q.enqueue(job(1), 0).await.unwrap().id;
+    let Claimed::Job(_) = q.claim("w", 0, 10_000).await.unwrap() else {
+        panic!()
+    };
+    assert!(
+        matches!(q.cancel(queued, 1).await.unwrap(), CancelOutcome::Canceled(j) if j.status == JobStatus::Canceled)
+    );
+    assert!(
+        matches!(q.cancel(running, 1).await.unwrap(), CancelOutcome::Requested(j) if j.status == JobStatus::Running)
+    );
+    assert_eq!(
+        q.heartbeat(running, "w", 2, 10_000).await.unwrap(),
+        Heartbeat::CancelRequested
+    );
+    let j = q
+        .finish(running, "w", 3, Finish::Canceled)
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(j.status, JobStatus::Canceled);
+    assert!(matches!(
+        q.cancel(running, 4).await.unwrap(),
+        CancelOutcome::AlreadyFinished(_)
+    ));
+    assert_eq!(q.cancel(999, 4).await.unwrap(), CancelOutcome::NotFound);
+}
+
+fn seed() -> NewSeed {
+    NewSeed {
+        task: "grasp".into(),
+        robot: "panda_inspire".into(),
+        object_id: "box_small".into(),
+        env_id: 0,
+        pose_id: 0,
+        steps: 10,
+        recorded_success: true,
+        path: "seeds/x.mcap".into(),
+        size_bytes: 5,
+        sha256: "00".into(),
+    }
+}
+
+#[tokio::test]
+async fn artifacts_register_with_the_finish_and_only_then() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let (s, replay) = store.seeds().create(&seed(), 0).await.unwrap();
+    assert_eq!(
+        (s.replay_status.as_str(), s.replay_job_id),
+        ("pending", Some(replay.id))
+    );
+    assert_eq!(replay.kind, JobKind::ReplaySeed);
+    let q = store.jobs();
+    let Claimed::Job(j) = q.claim("w", 1, 10_000).await.unwrap() else {
+        panic!()
+    };
+    assert_eq!(j.id, replay.id);
+    let fin = Finish::Succeeded {
+        result: json!({ "ok": true }),
+        dataset: None,
+        seed_replay: Some(dexfly_store::SeedReplay {
+            seed_id: s.id,
+            success: true,
+            steps: 10,
+        }),
+    };
+    q.finish(j.id, "w", 2, fin).await.unwrap().unwrap();
+    let s = store.seeds().get(s.id).await.unwrap().unwrap();
+    assert_eq!(
+        (s.replay_status.as_str(), s.replay_success),
+        ("succeeded", Some(true))
+    );
+
+    let aug = q.enqueue(job(0), 3).await.unwrap().id;
+    let Claimed::Job(_) = q.claim("w", 3, 10_000).await.unwrap() else {
+        panic!()
+    };
+    let traj = |name: &str, success| NewTrajectory {
+        name: name.into(),
+        task: "grasp".into(),
+        source: "augmented".into(),
+        object_id: "box_small".into(),
+        env_id: 1,
+        pose_id: 2,
+        iteration: 1,
+        sim_seed: u64::MAX,
+        success,
+        length: 100,
+        config_hash: "h".into(),
+        parent: None,
+        path: format!("jobs/1/{name}.mcap"),
+        size_bytes: 10,
+        sha256: "ab".into(),
+    };
+    let ds = NewDataset {
+        task: "grasp".into(),
+        source: "augmented".into(),
+        dir: "jobs/1".into(),
+        config_hash: "h".into(),
+        objects: 1,
+        envs: 1,
+        poses: 1,
+        configs: 1,
+        attempts: 3,
+        successes: 2,
+    };
+    let sc = NewScenario {
+        scenario_index: 0,
+        object_id: "box_small".into(),
+        env_id: 1,
+        pose_id: 2,
+        attempts: 3,
+        successes: 2,
+    };
+    let fin = |owner_ok: bool| Finish::Succeeded {
+        result: json!({ "owner_ok": owner_ok }),
+        dataset: Some(Box::new((
+            ds.clone(),
+            vec![sc.clone()],
+            vec![traj("a", true), traj("b", false)],
+        ))),
+        seed_replay: None,
+    };
+    assert!(
+        q.finish(aug, "intruder", 4, fin(false))
+            .await
+            .unwrap()
+            .is_none()
+    );
+    assert!(
+        store.datasets().list(10, 0).await.unwrap().is_empty(),
+        "nothing registered without the lease"
+    );
+    let done = q.finish(aug, "w", 4, fin(true)).await.unwrap().unwrap();
+    let ds_id = done.result.unwrap()["dataset_id"].as_i64().unwrap();
+    let sum = store.datasets().summary(ds_id).await.unwrap().unwrap();
+    assert_eq!(
+        (
+            sum.trajectories,
+            sum.successful_trajectories,
+            sum.scenarios.len()
+        ),
+        (2, 1, 1)
+    );
+    let only_ok = TrajectoryFilter {
+        success: Some(true),
+        limit: 10,
+        ..Default::default()
+    };
+    let ok = store
+        .datasets()
+        .trajectories(ds_id, &only_ok)
+        .await
+        .unwrap();
+    assert_eq!(ok.len(), 1);
+    assert_eq!(ok[0].sim_seed, u64::MAX.to_string());
+    let env9 = TrajectoryFilter {
+        env: Some(9),
+        limit: 10,
+        ..Default::default()
+    };
+    assert!(
+        store
+            .datasets()
+            .trajectories(ds_id, &env9)
+            .await
+            .unwrap()
+            .is_empty()
+    );
+}
+
+#[tokio::test]
+async fn tokens_are_stored_hashed_and_revocable() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let (rec, token) = store.tokens().create("ci").await.unwrap();
+    assert!(token.starts_with("dfw_"));
+    let stored: String = sqlx::query_scalar("SELECT token_sha256 FROM api_tokens")
+        .fetch_one(store.pool())
+        .await
+        .unwrap();
+    assert_ne!(stored, token);
+    assert_eq!(
+        store.tokens().verify(&token).await.unwrap().map(|t| t.id),
+        Some(rec.id)
+    );
+    assert!(store.tokens().verify("dfw_nope").await.unwrap().is_none());
+    assert!(store.tokens().revoke(rec.id).await.unwrap());
+    assert!(!store.tokens().revoke(rec.id).await.unwrap());
+    assert!(store.tokens().verify(&token).await.unwrap().is_none());
+}

@@ -1,0 +1,121 @@
+//! The application: shared state, the `/api/v1` router with its OpenAPI document, the docs page,
+//! `/healthz` and the dashboard's static files.
+
+use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::{DefaultBodyLimit, State};
+use axum::middleware;
+use axum::response::IntoResponse;
+use dexfly_store::Store;
+use tokio::sync::watch;
+use tower_http::services::ServeDir;
+use tower_http::trace::TraceLayer;
+use utoipa::OpenApi;
+use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_swagger_ui::SwaggerUi;
+
+use crate::error::{ApiError, ErrorBody};
+use crate::{auth, datasets, jobs, seeds};
+
+/// Settings the handlers need.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub data_dir: PathBuf,
+    pub web_dir: PathBuf,
+    pub max_upload_bytes: u64,
+    /// Also require a token for reads.
+    pub auth_reads: bool,
+    /// How often an SSE stream polls the event log.
+    pub sse_poll: Duration,
+}
+
+/// State shared by every handler (cheap to clone).
+#[derive(Debug, Clone)]
+pub struct AppState {
+    pub store: Store,
+    pub settings: Arc<Settings>,
+    /// Flips to true on shutdown so long-lived SSE streams end and the server can drain.
+    pub shutdown: watch::Receiver<bool>,
+}
+
+impl AppState {
+    /// Resolves a path stored relative to the data directory, refusing anything that escapes it.
+    pub fn data_path(&self, rel: &str) -> Result<PathBuf, ApiError> {
+        let p = Path::new(rel);
+        if p.components().any(|c| !matches!(c, Component::Normal(_))) {
+            return Err(ApiError::Internal(format!(
+                "stored path {rel:?} is not relative"
+            )));
+        }
+        Ok(self.settings.data_dir.join(p))
+    }
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "DexFlyWheel API",
+        description = "Upload seeds, run augment/flywheel jobs, follow them, download datasets."
+    ),
+    modifiers(&BearerAuth),
+    components(schemas(ErrorBody))
+)]
+struct ApiDoc;
+
+struct BearerAuth;
+
+impl utoipa::Modify for BearerAuth {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)),
+        );
+    }
+}
+
+/// The `/api/v1` routes and their OpenAPI document (paths prefixed with `/api/v1`).
+pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
+    let api = OpenApiRouter::<AppState>::new()
+        .merge(seeds::router())
+        .merge(jobs::router())
+        .merge(datasets::router())
+        .fallback(api_not_found)
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ))
+        // Our own cap (streamed, counted) governs uploads; this only bounds buffered bodies.
+        .layer(DefaultBodyLimit::max(
+            usize::try_from(state.settings.max_upload_bytes).unwrap_or(usize::MAX),
+        ));
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .nest("/api/v1", api)
+        .split_for_parts()
+}
+
+/// The whole service.
+pub fn router(state: AppState) -> Router {
+    let (api, openapi) = api(&state);
+    let web = ServeDir::new(&state.settings.web_dir).append_index_html_on_directories(true);
+    Router::new()
+        .route("/healthz", axum::routing::get(healthz))
+        .merge(api)
+        .merge(SwaggerUi::new("/api/v1/docs").url("/api/v1/openapi.json", openapi))
+        .fallback_service(web)
+        .layer(TraceLayer::new_for_http())
+        .with_state(state)
+}
+
+async fn api_not_found(uri: axum::http::Uri) -> ApiError {
+    ApiError::NotFound(format!("route {}", uri.path()))
+}
+
+async fn healthz(State(st): State<AppState>) -> Result<impl IntoResponse, ApiError> {
+    st.store.ping().await?;
+    Ok(axum::Json(serde_json::json!({ "status": "ok" })))
+}

@@ -1,0 +1,203 @@
+//! Datasets and trajectories: listings with filters, single-file downloads (Range, ETag) and
+//! whole-dataset archives streamed as tar.
+
+use axum::Json;
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::{HeaderMap, HeaderValue, Response, header};
+use dexfly_store::{Dataset, DatasetSummary, TrajectoryFilter, TrajectoryRecord};
+use serde::Deserialize;
+use utoipa::IntoParams;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use crate::app::AppState;
+use crate::error::{ApiError, ApiResult, ErrorBody};
+use crate::extract::{ApiPath, ApiQuery};
+use crate::files::{self, TarMember};
+use crate::seeds::Page;
+
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(list_datasets))
+        .routes(routes!(get_dataset))
+        .routes(routes!(list_trajectories))
+        .routes(routes!(get_trajectory))
+        .routes(routes!(trajectory_file))
+        .routes(routes!(dataset_archive))
+}
+
+/// Datasets, newest first.
+#[utoipa::path(get, path = "/datasets", tag = "datasets", params(Page),
+    responses((status = 200, body = Vec<Dataset>)))]
+async fn list_datasets(
+    State(st): State<AppState>,
+    ApiQuery(p): ApiQuery<Page>,
+) -> ApiResult<Json<Vec<Dataset>>> {
+    let (limit, offset) = p.get();
+    Ok(Json(st.store.datasets().list(limit, offset).await?))
+}
+
+/// A dataset: O, E, P, configurations, trajectory and success counts, scenarios.
+#[utoipa::path(get, path = "/datasets/{id}", tag = "datasets", params(("id" = i64, Path)),
+    responses((status = 200, body = DatasetSummary), (status = 404, body = ErrorBody)))]
+async fn get_dataset(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<DatasetSummary>> {
+    st.store
+        .datasets()
+        .summary(id)
+        .await?
+        .map(Json)
+        .ok_or_else(|| ApiError::NotFound(format!("dataset {id}")))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct TrajectoryQuery {
+    /// Object id.
+    object: Option<String>,
+    /// Environment id.
+    env: Option<i64>,
+    success: Option<bool>,
+    limit: Option<i64>,
+    offset: Option<i64>,
+}
+
+/// Trajectories of a dataset, filtered.
+#[utoipa::path(get, path = "/datasets/{id}/trajectories", tag = "datasets",
+    params(("id" = i64, Path), TrajectoryQuery),
+    responses((status = 200, body = Vec<TrajectoryRecord>), (status = 404, body = ErrorBody)))]
+async fn list_trajectories(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<TrajectoryQuery>,
+) -> ApiResult<Json<Vec<TrajectoryRecord>>> {
+    if st.store.datasets().get(id).await?.is_none() {
+        return Err(ApiError::NotFound(format!("dataset {id}")));
+    }
+    let f = TrajectoryFilter {
+        object: q.object,
+        env: q.env,
+        success: q.success,
+        limit: q.limit.unwrap_or(1000).clamp(1, 10_000),
+        offset: q.offset.unwrap_or(0).max(0),
+    };
+    Ok(Json(st.store.datasets().trajectories(id, &f).await?))
+}
+
+async fn load_trajectory(st: &AppState, id: i64) -> ApiResult<TrajectoryRecord> {
+    st.store
+        .datasets()
+        .trajectory(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("trajectory {id}")))
+}
+
+/// One trajectory's metadata.
+#[utoipa::path(get, path = "/trajectories/{id}", tag = "datasets", params(("id" = i64, Path)),
+    responses((status = 200, body = TrajectoryRecord), (status = 404, body = ErrorBody)))]
+async fn get_trajectory(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<TrajectoryRecord>> {
+    Ok(Json(load_trajectory(&st, id).await?))
+}
+
+/// The trajectory's MCAP file; `Range` gives 206, the ETag is its SHA-256.
+#[utoipa::path(get, path = "/trajectories/{id}/file", tag = "datasets", params(("id" = i64, Path)),
+    responses((status = 200, content_type = "application/octet-stream", body = Vec<u8>),
+              (status = 206), (status = 304), (status = 416), (status = 404, body = ErrorBody)))]
+async fn trajectory_file(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    headers: HeaderMap,
+) -> ApiResult<Response<Body>> {
+    let t = load_trajectory(&st, id).await?;
+    let path = st.data_path(&t.path)?;
+    files::serve(path, &t.sha256, &format!("{}.mcap", t.name), &headers).await
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct ArchiveQuery {
+    /// mcap (a tar of the trajectory files plus dataset.json); lerobot is not served yet.
+    format: Option<String>,
+}
+
+/// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`.
+#[utoipa::path(get, path = "/datasets/{id}/archive", tag = "datasets",
+    params(("id" = i64, Path), ArchiveQuery),
+    responses((status = 200, content_type = "application/x-tar", body = Vec<u8>), (status = 404, body = ErrorBody),
+              (status = 422, description = "unsupported_format", body = ErrorBody)))]
+async fn dataset_archive(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<ArchiveQuery>,
+) -> ApiResult<Response<Body>> {
+    match q.format.as_deref().unwrap_or("mcap") {
+        "mcap" => {}
+        "lerobot" => {
+            return Err(ApiError::unprocessable(
+                "unsupported_format",
+                "lerobot archives are not served yet; use `dexfly export` on the mcap archive",
+            ));
+        }
+        f => {
+            return Err(ApiError::unprocessable(
+                "unsupported_format",
+                format!("unknown format `{f}`"),
+            ));
+        }
+    }
+    let ds = st
+        .store
+        .datasets()
+        .summary(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("dataset {id}")))?;
+    let all = TrajectoryFilter {
+        limit: i64::MAX,
+        ..Default::default()
+    };
+    let trajectories = st.store.datasets().trajectories(id, &all).await?;
+    let root = format!("dataset-{id}");
+    let manifest = serde_json::to_vec_pretty(&serde_json::json!({
+        "dataset": ds,
+        "trajectories": trajectories,
+    }))
+    .map_err(|e| ApiError::internal("encoding dataset.json", e))?;
+    let mut members = vec![TarMember::Bytes {
+        name: format!("{root}/dataset.json"),
+        data: manifest,
+    }];
+    for t in &trajectories {
+        let path = st.data_path(&t.path)?;
+        let size = tokio::fs::metadata(&path)
+            .await
+            .map_err(|e| ApiError::internal("stat of a trajectory file", e))?
+            .len();
+        if size != t.size_bytes as u64 {
+            return Err(ApiError::Internal(format!(
+                "trajectory {} is {size} bytes on disk, {} recorded",
+                t.id, t.size_bytes
+            )));
+        }
+        members.push(TarMember::File {
+            name: format!("{root}/trajectories/{}.mcap", t.name),
+            path,
+            size,
+        });
+    }
+    let len = files::tar_len(&members);
+    let mut resp = Response::new(files::tar_body(members));
+    let h = resp.headers_mut();
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/x-tar"),
+    );
+    h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{root}.tar\"")) {
+        h.insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(resp)
+}

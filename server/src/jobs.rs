@@ -1,0 +1,313 @@
+//! Jobs: create (validated into a `JobPayload`), list, get, cancel, the SSE event stream and the
+//! reports a job wrote. Which kinds this deployment runs is one constant, [`NOT_YET_RUNNABLE`].
+
+use std::collections::VecDeque;
+use std::convert::Infallible;
+use std::str::FromStr;
+use std::time::Duration;
+
+use axum::Json;
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::Response;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use dexfly_core::Task;
+use dexfly_store::spec::PRESETS;
+use dexfly_store::{
+    AugmentOverrides, CancelOutcome, Job, JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
+};
+use futures_util::Stream;
+use serde::Deserialize;
+use utoipa::{IntoParams, ToSchema};
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use crate::app::AppState;
+use crate::error::{ApiError, ApiResult, ErrorBody};
+use crate::extract::{ApiJson, ApiPath, ApiQuery};
+use crate::files;
+
+/// Kinds the API accepts in its schema but refuses to queue (422 `unsupported_kind`) until the
+/// worker runs them. Remove a kind here when `worker/src/jobs.rs` dispatches it.
+pub const NOT_YET_RUNNABLE: &[JobKind] = &[JobKind::Flywheel, JobKind::Evaluate, JobKind::Baseline];
+
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(create_job, list_jobs))
+        .routes(routes!(get_job))
+        .routes(routes!(cancel_job))
+        .routes(routes!(job_events))
+        .routes(routes!(job_report))
+        .routes(routes!(job_report_html))
+}
+
+/// A job request.
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct JobRequest {
+    /// flywheel, augment, evaluate or baseline.
+    kind: JobKind,
+    /// grasp, pour, lift or handover.
+    task: String,
+    /// Seeds to start from (`/seeds/{id}`).
+    #[serde(default)]
+    seed_ids: Vec<i64>,
+    /// smoke or paper (default smoke).
+    preset: Option<String>,
+    /// Kind-specific overrides; for augment the fields of `AugmentOverrides`.
+    #[schema(value_type = Option<Object>)]
+    overrides: Option<serde_json::Value>,
+    /// Claims allowed before a job whose worker keeps dying is failed (default 3).
+    max_attempts: Option<i64>,
+}
+
+/// Queue a job.
+#[utoipa::path(post, path = "/jobs", tag = "jobs", request_body = JobRequest,
+    responses((status = 202, body = Job), (status = 400, body = ErrorBody), (status = 401, body = ErrorBody),
+              (status = 422, description = "unsupported_kind, unknown_task, unknown_preset, unknown_seed, task_mismatch, invalid_overrides", body = ErrorBody)),
+    security(("bearer" = [])))]
+async fn create_job(
+    State(st): State<AppState>,
+    ApiJson(req): ApiJson<JobRequest>,
+) -> ApiResult<(StatusCode, Json<Job>)> {
+    if NOT_YET_RUNNABLE.contains(&req.kind) || req.kind == JobKind::ReplaySeed {
+        return Err(ApiError::unprocessable(
+            "unsupported_kind",
+            format!(
+                "job kind {} is not runnable by this deployment yet",
+                req.kind
+            ),
+        ));
+    }
+    let task = Task::from_str(&req.task)
+        .map_err(|e| ApiError::unprocessable("unknown_task", e.to_string()))?;
+    let preset = req.preset.unwrap_or_else(|| "smoke".into());
+    if !PRESETS.contains(&preset.as_str()) {
+        return Err(ApiError::unprocessable(
+            "unknown_preset",
+            format!("preset `{preset}` is not one of {PRESETS:?}"),
+        ));
+    }
+    if req.seed_ids.is_empty() {
+        return Err(ApiError::unprocessable(
+            "unknown_seed",
+            "seed_ids must name at least one seed",
+        ));
+    }
+    for &id in &req.seed_ids {
+        let seed = st
+            .store
+            .seeds()
+            .get(id)
+            .await?
+            .ok_or_else(|| ApiError::unprocessable("unknown_seed", format!("no seed {id}")))?;
+        if seed.task != task.as_str() {
+            return Err(ApiError::unprocessable(
+                "task_mismatch",
+                format!("seed {id} is a {} demonstration, not {task}", seed.task),
+            ));
+        }
+    }
+    let overrides = req.overrides.unwrap_or(serde_json::Value::Null);
+    if req.kind == JobKind::Augment {
+        AugmentOverrides::parse(&overrides)
+            .map_err(|e| ApiError::unprocessable("invalid_overrides", e))?;
+    }
+    let payload = JobPayload {
+        task,
+        seed_ids: req.seed_ids,
+        preset,
+        overrides,
+    };
+    let job = st
+        .store
+        .jobs()
+        .enqueue(
+            NewJob {
+                kind: req.kind,
+                task: Some(task.as_str().into()),
+                payload: serde_json::to_value(&payload)
+                    .map_err(|e| ApiError::internal("encoding a payload", e))?,
+                max_attempts: req.max_attempts.unwrap_or(3).clamp(1, 20),
+            },
+            now_ms(),
+        )
+        .await?;
+    tracing::info!(job = job.id, kind = %job.kind, "job queued");
+    Ok((StatusCode::ACCEPTED, Json(job)))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct JobListQuery {
+    /// queued, running, succeeded, failed or canceled.
+    status: Option<String>,
+    limit: Option<i64>,
+    offset: Option<i64>,
+}
+
+/// Jobs, newest first.
+#[utoipa::path(get, path = "/jobs", tag = "jobs", params(JobListQuery),
+    responses((status = 200, body = Vec<Job>), (status = 400, body = ErrorBody)))]
+async fn list_jobs(
+    State(st): State<AppState>,
+    ApiQuery(q): ApiQuery<JobListQuery>,
+) -> ApiResult<Json<Vec<Job>>> {
+    let status = q
+        .status
+        .as_deref()
+        .map(JobStatus::from_str)
+        .transpose()
+        .map_err(ApiError::BadRequest)?;
+    let limit = q.limit.unwrap_or(100).clamp(1, 1000);
+    let offset = q.offset.unwrap_or(0).max(0);
+    Ok(Json(st.store.jobs().list(status, limit, offset).await?))
+}
+
+async fn load(st: &AppState, id: i64) -> ApiResult<Job> {
+    st.store
+        .jobs()
+        .get(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("job {id}")))
+}
+
+/// One job: status, stage, iteration, progress, error, result.
+#[utoipa::path(get, path = "/jobs/{id}", tag = "jobs", params(("id" = i64, Path)),
+    responses((status = 200, body = Job), (status = 404, body = ErrorBody)))]
+async fn get_job(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Job>> {
+    Ok(Json(load(&st, id).await?))
+}
+
+/// Cancel: a queued job ends at once (200); a running one stops within one heartbeat (202).
+#[utoipa::path(post, path = "/jobs/{id}/cancel", tag = "jobs", params(("id" = i64, Path)),
+    responses((status = 200, body = Job), (status = 202, body = Job), (status = 404, body = ErrorBody),
+              (status = 409, description = "job_finished", body = ErrorBody)),
+    security(("bearer" = [])))]
+async fn cancel_job(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<(StatusCode, Json<Job>)> {
+    match st.store.jobs().cancel(id, now_ms()).await? {
+        CancelOutcome::Canceled(j) => Ok((StatusCode::OK, Json(*j))),
+        CancelOutcome::Requested(j) => Ok((StatusCode::ACCEPTED, Json(*j))),
+        CancelOutcome::AlreadyFinished(j) => Err(ApiError::Conflict(
+            "job_finished",
+            format!("job {id} already ended ({})", j.status),
+        )),
+        CancelOutcome::NotFound => Err(ApiError::NotFound(format!("job {id}"))),
+    }
+}
+
+struct Tail {
+    st: AppState,
+    job_id: i64,
+    after: i64,
+    buf: VecDeque<JobEvent>,
+    /// The job ended: one more read of the log, then the stream ends.
+    last_read: bool,
+    done: bool,
+}
+
+/// The job's event log as Server-Sent Events (`event:` = the event kind, `data:` = the event as
+/// JSON, `id:` = its id; resumes after `Last-Event-ID`). The stream ends after the job's final
+/// event (succeeded, failed or canceled).
+#[utoipa::path(get, path = "/jobs/{id}/events", tag = "jobs", params(("id" = i64, Path)),
+    responses((status = 200, content_type = "text/event-stream", body = JobEvent), (status = 404, body = ErrorBody)))]
+async fn job_events(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    headers: HeaderMap,
+) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
+    load(&st, id).await?;
+    let after = headers
+        .get("last-event-id")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<i64>().ok())
+        .unwrap_or(0);
+    let tail = Tail {
+        st,
+        job_id: id,
+        after,
+        buf: VecDeque::new(),
+        last_read: false,
+        done: false,
+    };
+    let stream = futures_util::stream::unfold(tail, |mut t| async move {
+        loop {
+            if let Some(ev) = t.buf.pop_front() {
+                let event = Event::default()
+                    .id(ev.id.to_string())
+                    .event(ev.kind.clone())
+                    .json_data(&ev)
+                    .unwrap_or_else(|_| Event::default().comment("unencodable event"));
+                return Some((Ok(event), t));
+            }
+            if t.done || *t.st.shutdown.borrow() {
+                return None;
+            }
+            let events = match t.st.store.events().after(t.job_id, t.after, 256).await {
+                Ok(e) => e,
+                Err(e) => {
+                    tracing::error!(error = %e, job = t.job_id, "event stream read failed");
+                    return None;
+                }
+            };
+            if let Some(last) = events.last() {
+                t.after = last.id;
+                t.buf.extend(events);
+                continue;
+            }
+            if t.last_read {
+                t.done = true;
+                continue;
+            }
+            match t.st.store.jobs().get(t.job_id).await {
+                Ok(Some(j)) if j.status.is_terminal() => {
+                    // Its final event commits with the status: read the log once more.
+                    t.last_read = true;
+                    continue;
+                }
+                Ok(Some(_)) => {}
+                _ => return None,
+            }
+            let mut shutdown = t.st.shutdown.clone();
+            tokio::select! {
+                _ = tokio::time::sleep(t.st.settings.sse_poll) => {}
+                _ = shutdown.changed() => {}
+            }
+        }
+    });
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
+}
+
+async fn report_file(st: &AppState, id: i64, key: &str) -> ApiResult<Response<Body>> {
+    let job = load(st, id).await?;
+    let rel = job
+        .result
+        .as_ref()
+        .and_then(|r| r.get(key))
+        .and_then(|v| v.as_str())
+        .ok_or_else(|| ApiError::NotFound(format!("report of job {id}")))?;
+    files::serve_inline(st.data_path(rel)?).await
+}
+
+/// The report (JSON) a finished job wrote.
+#[utoipa::path(get, path = "/jobs/{id}/report", tag = "jobs", params(("id" = i64, Path)),
+    responses((status = 200, content_type = "application/json", body = Object), (status = 404, body = ErrorBody)))]
+async fn job_report(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Response<Body>> {
+    report_file(&st, id, "report_json").await
+}
+
+/// The report (HTML) a finished job wrote.
+#[utoipa::path(get, path = "/jobs/{id}/report.html", tag = "jobs", params(("id" = i64, Path)),
+    responses((status = 200, content_type = "text/html", body = String), (status = 404, body = ErrorBody)))]
+async fn job_report_html(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Response<Body>> {
+    report_file(&st, id, "report_html").await
+}

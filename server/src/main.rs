@@ -1,0 +1,236 @@
+//! `dexfly-server`: the HTTP API of the dataset service (DESIGN.md, "HTTP API contract") over the
+//! store, plus the dashboard's static files. It never links the simulator or libtorch: anything
+//! that simulates or trains is a job for `dexfly-worker`.
+
+mod app;
+mod auth;
+mod bench;
+mod datasets;
+mod error;
+mod extract;
+mod files;
+mod jobs;
+mod seeds;
+
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use dexfly_store::{Store, StoreOptions, now_ms};
+use tokio::sync::watch;
+use tracing_subscriber::EnvFilter;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dexfly-server",
+    version,
+    about = "DexFlyWheel dataset service: HTTP API and dashboard"
+)]
+struct Cli {
+    /// Database URL.
+    #[arg(
+        long,
+        global = true,
+        env = "DEXFLY_DB",
+        default_value = "sqlite://dexfly.db"
+    )]
+    db: String,
+    #[command(subcommand)]
+    cmd: Option<Cmd>,
+    #[command(flatten)]
+    serve: ServeArgs,
+}
+
+#[derive(Args, Debug)]
+struct ServeArgs {
+    /// Data directory (seeds/, jobs/, tmp/); shared with the workers.
+    #[arg(long, env = "DEXFLY_DATA", default_value = "data")]
+    data: PathBuf,
+    /// Address to listen on (port 0 picks a free one; the URL is printed on stdout).
+    #[arg(long, env = "DEXFLY_BIND", default_value = "127.0.0.1:8080")]
+    bind: SocketAddr,
+    /// Static files served at `/` (the dashboard).
+    #[arg(long, env = "DEXFLY_WEB", default_value = "web")]
+    web: PathBuf,
+    /// Largest seed upload accepted, bytes.
+    #[arg(long, env = "DEXFLY_MAX_UPLOAD_BYTES", default_value_t = 256 * 1024 * 1024)]
+    max_upload_bytes: u64,
+    /// Require a token for reads too (writes always need one).
+    #[arg(long, env = "DEXFLY_AUTH_READS")]
+    auth_reads: bool,
+    /// How often SSE streams poll the job event log, ms.
+    #[arg(long, env = "DEXFLY_SSE_POLL_MS", default_value_t = 200)]
+    sse_poll_ms: u64,
+    /// How often expired leases are returned to the queue, ms.
+    #[arg(long, env = "DEXFLY_REAP_MS", default_value_t = 5000)]
+    reap_ms: u64,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Manage API tokens (the token is printed once, on stdout).
+    Token {
+        #[command(subcommand)]
+        cmd: TokenCmd,
+    },
+    /// Load generator against a running server (figures for BENCHMARKS.md).
+    Bench(bench::BenchArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum TokenCmd {
+    Create {
+        /// Who or what the token is for.
+        #[arg(long, default_value = "default")]
+        name: String,
+    },
+    Revoke {
+        id: i64,
+    },
+    List,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| EnvFilter::new("info,tower_http=info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let rt = tokio::runtime::Runtime::new().context("starting the tokio runtime")?;
+    rt.block_on(async move {
+        match cli.cmd {
+            None => serve(&cli.db, cli.serve).await,
+            Some(Cmd::Token { cmd }) => token(&cli.db, cmd).await,
+            Some(Cmd::Bench(args)) => bench::run(args).await,
+        }
+    })
+}
+
+async fn open(db: &str) -> Result<Store> {
+    Store::open(&StoreOptions::new(db))
+        .await
+        .with_context(|| format!("opening the database {db}"))
+}
+
+async fn token(db: &str, cmd: TokenCmd) -> Result<()> {
+    let store = open(db).await?;
+    match cmd {
+        TokenCmd::Create { name } => {
+            let (rec, token) = store.tokens().create(&name).await?;
+            eprintln!(
+                "created token {} ({}); it is shown only now",
+                rec.id, rec.name
+            );
+            println!("{token}");
+        }
+        TokenCmd::Revoke { id } => {
+            if !store.tokens().revoke(id).await? {
+                anyhow::bail!("no live token with id {id}");
+            }
+            eprintln!("revoked token {id}");
+        }
+        TokenCmd::List => {
+            for t in store.tokens().list().await? {
+                println!("{}", serde_json::to_string(&t)?);
+            }
+        }
+    }
+    store.close().await;
+    Ok(())
+}
+
+async fn serve(db: &str, args: ServeArgs) -> Result<()> {
+    for d in ["tmp", "seeds", "jobs"] {
+        std::fs::create_dir_all(args.data.join(d))
+            .with_context(|| format!("creating {}", args.data.join(d).display()))?;
+    }
+    // Uploads interrupted by a crash leave temp files; nothing references them.
+    if let Ok(entries) = std::fs::read_dir(args.data.join("tmp")) {
+        for e in entries.flatten() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+    let store = open(db).await?;
+    let (shutdown_tx, shutdown_rx) = watch::channel(false);
+    let state = app::AppState {
+        store: store.clone(),
+        settings: Arc::new(app::Settings {
+            data_dir: args.data.clone(),
+            web_dir: args.web.clone(),
+            max_upload_bytes: args.max_upload_bytes,
+            auth_reads: args.auth_reads,
+            sse_poll: Duration::from_millis(args.sse_poll_ms.max(10)),
+        }),
+        shutdown: shutdown_rx.clone(),
+    };
+    let reaper = tokio::spawn(reap_loop(
+        store.clone(),
+        Duration::from_millis(args.reap_ms.max(100)),
+        shutdown_rx,
+    ));
+    let listener = tokio::net::TcpListener::bind(args.bind)
+        .await
+        .with_context(|| format!("binding {}", args.bind))?;
+    let addr = listener.local_addr()?;
+    tracing::info!(%addr, db, data = %args.data.display(), "dexfly-server listening");
+    // The first stdout line is the base URL (scripts and tests read it).
+    println!("dexfly-server listening on http://{addr}");
+    let _ = std::io::stdout().flush();
+    axum::serve(listener, app::router(state))
+        .with_graceful_shutdown(async move {
+            shutdown_signal().await;
+            tracing::info!("shutting down: draining requests");
+            let _ = shutdown_tx.send(true);
+        })
+        .await
+        .context("serving")?;
+    reaper.abort();
+    store.close().await;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn reap_loop(store: Store, every: Duration, mut shutdown: watch::Receiver<bool>) {
+    loop {
+        match store.jobs().reap_expired(now_ms()).await {
+            Ok(jobs) => {
+                for j in jobs {
+                    tracing::warn!(job = j.id, status = %j.status, "lease expired");
+                }
+            }
+            Err(e) => tracing::error!(error = %e, "reaping expired leases failed"),
+        }
+        tokio::select! {
+            _ = tokio::time::sleep(every) => {}
+            _ = shutdown.changed() => return,
+        }
+    }
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+    }
+}

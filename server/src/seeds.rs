@@ -1,0 +1,262 @@
+//! Seeds: `POST /seeds` streams an MCAP body (raw, or the first file of a multipart form) to a
+//! temp file under `data/tmp` with a size cap, validates it with the trajectory format's reader,
+//! and renames it to `data/seeds/<sha256>.mcap`. A bad upload gets a 4xx and leaves nothing: the
+//! temp file is deleted when the handler returns without persisting it. The replay runs in a
+//! worker (`replay_seed` job queued with the record), since the server never links the simulator.
+
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use axum::Json;
+use axum::body::{Body, Bytes};
+use axum::extract::{FromRequest, Multipart, Request, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::Response;
+use dexfly_core::Task;
+use dexfly_dataset::DatasetError;
+use dexfly_store::{NewSeed, Seed, now_ms};
+use futures_util::{Stream, StreamExt};
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+use tokio::io::AsyncWriteExt;
+use utoipa::IntoParams;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+use crate::app::AppState;
+use crate::error::{ApiError, ApiResult, ErrorBody};
+use crate::extract::{ApiPath, ApiQuery};
+use crate::files;
+
+pub fn router() -> OpenApiRouter<AppState> {
+    OpenApiRouter::new()
+        .routes(routes!(upload_seed, list_seeds))
+        .routes(routes!(get_seed))
+        .routes(routes!(seed_file))
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct UploadQuery {
+    /// The task the seed must demonstrate (grasp, pour, lift, handover).
+    task: Option<String>,
+}
+
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct Page {
+    #[param(default = 100)]
+    limit: Option<i64>,
+    offset: Option<i64>,
+}
+
+impl Page {
+    pub fn get(&self) -> (i64, i64) {
+        (
+            self.limit.unwrap_or(100).clamp(1, 1000),
+            self.offset.unwrap_or(0).max(0),
+        )
+    }
+}
+
+/// Stop reading an oversized body after this many bytes beyond the cap (the client still gets
+/// its 413 once it has sent the rest, instead of a reset connection).
+const DRAIN_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Upload a seed demonstration (MCAP).
+#[utoipa::path(
+    post,
+    path = "/seeds",
+    tag = "seeds",
+    params(UploadQuery),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream",
+                 description = "The MCAP file (raw body, or the first file field of multipart/form-data)"),
+    responses(
+        (status = 201, description = "Stored; its replay job is queued", body = Seed),
+        (status = 401, body = ErrorBody), (status = 413, body = ErrorBody),
+        (status = 422, description = "truncated_file, not_mcap, invalid_trajectory, task_mismatch, unknown_task", body = ErrorBody),
+    ),
+    security(("bearer" = []))
+)]
+async fn upload_seed(
+    State(st): State<AppState>,
+    ApiQuery(q): ApiQuery<UploadQuery>,
+    req: Request,
+) -> ApiResult<(StatusCode, Json<Seed>)> {
+    let task = q
+        .task
+        .as_deref()
+        .map(|t| {
+            Task::from_str(t).map_err(|e| ApiError::unprocessable("unknown_task", e.to_string()))
+        })
+        .transpose()?;
+    let cap = st.settings.max_upload_bytes;
+    let tmp_dir = st.settings.data_dir.join("tmp");
+    let tmp = tempfile::Builder::new()
+        .prefix("upload-")
+        .suffix(".mcap")
+        .tempfile_in(&tmp_dir)
+        .map_err(|e| ApiError::internal("creating the upload temp file", e))?;
+    let file = tmp
+        .as_file()
+        .try_clone()
+        .map_err(|e| ApiError::internal("opening the upload temp file", e))?;
+    let mut file = tokio::fs::File::from_std(file);
+    let (size, sha256) = if is_multipart(req.headers()) {
+        let mut mp = Multipart::from_request(req, &st)
+            .await
+            .map_err(|e| ApiError::BadRequest(e.body_text()))?;
+        let field = loop {
+            match mp
+                .next_field()
+                .await
+                .map_err(|e| ApiError::BadRequest(e.body_text()))?
+            {
+                Some(f) if f.file_name().is_some() || f.name() == Some("file") => break f,
+                Some(_) => continue,
+                None => return Err(ApiError::BadRequest("the form has no file field".into())),
+            }
+        };
+        spool(field, &mut file, cap).await?
+    } else {
+        spool(req.into_body().into_data_stream(), &mut file, cap).await?
+    };
+    file.sync_all()
+        .await
+        .map_err(|e| ApiError::internal("syncing the upload", e))?;
+    drop(file);
+
+    // Parse at the edge: the file becomes a validated Trajectory or a typed error.
+    let path = tmp.path().to_owned();
+    let traj = tokio::task::spawn_blocking(move || dexfly_dataset::read_trajectory(path))
+        .await
+        .map_err(|e| ApiError::internal("validating the upload", e))?
+        .map_err(dataset_error)?;
+    let meta = &traj.meta;
+    if let Some(t) = task
+        && t != meta.task
+    {
+        return Err(ApiError::unprocessable(
+            "task_mismatch",
+            format!("the file is a {} demonstration, not {t}", meta.task),
+        ));
+    }
+    let rel = format!("seeds/{sha256}.mcap");
+    let dest = st.settings.data_dir.join(&rel);
+    files::persist(tmp, &dest).await?;
+    let (seed, _job) = st
+        .store
+        .seeds()
+        .create(
+            &NewSeed {
+                task: meta.task.as_str().into(),
+                robot: meta.robot.as_str().into(),
+                object_id: meta.scenario.object_id.to_string(),
+                env_id: i64::from(meta.scenario.env_id.0),
+                pose_id: i64::from(meta.scenario.pose_id.0),
+                steps: traj.steps.len() as i64,
+                recorded_success: meta.success,
+                path: rel,
+                size_bytes: size as i64,
+                sha256,
+            },
+            now_ms(),
+        )
+        .await?;
+    tracing::info!(seed = seed.id, task = %seed.task, size, "seed stored");
+    Ok((StatusCode::CREATED, Json(seed)))
+}
+
+fn is_multipart(h: &HeaderMap) -> bool {
+    h.get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("multipart/form-data"))
+}
+
+/// Writes the body to `file`, hashing it; 413 once past `cap`.
+async fn spool<S, E>(body: S, file: &mut tokio::fs::File, cap: u64) -> ApiResult<(u64, String)>
+where
+    S: Stream<Item = Result<Bytes, E>>,
+    E: std::fmt::Display,
+{
+    let mut body = std::pin::pin!(body);
+    let mut hasher = Sha256::new();
+    let mut size = 0u64;
+    while let Some(chunk) = body.next().await {
+        let chunk = chunk.map_err(|e| ApiError::BadRequest(format!("reading the upload: {e}")))?;
+        size += chunk.len() as u64;
+        if size > cap {
+            while size <= cap + DRAIN_BYTES {
+                match body.next().await {
+                    Some(Ok(c)) => size += c.len() as u64,
+                    _ => break,
+                }
+            }
+            return Err(ApiError::PayloadTooLarge { max: cap });
+        }
+        hasher.update(&chunk);
+        file.write_all(&chunk)
+            .await
+            .map_err(|e| ApiError::internal("writing the upload", e))?;
+    }
+    if size == 0 {
+        return Err(ApiError::unprocessable("not_mcap", "the upload is empty"));
+    }
+    Ok((size, hex::encode(hasher.finalize())))
+}
+
+fn dataset_error(e: DatasetError) -> ApiError {
+    match e {
+        DatasetError::Io { .. } => ApiError::internal("reading the upload", e),
+        DatasetError::FileTooLarge { max, .. } => ApiError::PayloadTooLarge { max },
+        DatasetError::Truncated => ApiError::unprocessable("truncated_file", e.to_string()),
+        DatasetError::BadMagic => ApiError::unprocessable("not_mcap", e.to_string()),
+        e => ApiError::unprocessable("invalid_trajectory", e.to_string()),
+    }
+}
+
+/// Seeds, newest first.
+#[utoipa::path(get, path = "/seeds", tag = "seeds", params(Page),
+    responses((status = 200, body = Vec<Seed>)))]
+async fn list_seeds(
+    State(st): State<AppState>,
+    ApiQuery(p): ApiQuery<Page>,
+) -> ApiResult<Json<Vec<Seed>>> {
+    let (limit, offset) = p.get();
+    Ok(Json(st.store.seeds().list(limit, offset).await?))
+}
+
+/// One seed, with its replay result once its replay job has finished.
+#[utoipa::path(get, path = "/seeds/{id}", tag = "seeds", params(("id" = i64, Path)),
+    responses((status = 200, body = Seed), (status = 404, body = ErrorBody)))]
+async fn get_seed(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Seed>> {
+    st.store
+        .seeds()
+        .get(id)
+        .await?
+        .map(Json)
+        .ok_or_else(|| ApiError::NotFound(format!("seed {id}")))
+}
+
+/// The seed's MCAP file (Range and ETag supported).
+#[utoipa::path(get, path = "/seeds/{id}/file", tag = "seeds", params(("id" = i64, Path)),
+    responses((status = 200, content_type = "application/octet-stream", body = Vec<u8>),
+              (status = 206), (status = 304), (status = 404, body = ErrorBody)))]
+async fn seed_file(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    headers: HeaderMap,
+) -> ApiResult<Response<Body>> {
+    let seed = st
+        .store
+        .seeds()
+        .get(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("seed {id}")))?;
+    let path: PathBuf = st.data_path(&seed.path)?;
+    files::serve(
+        path,
+        &seed.sha256,
+        &format!("seed-{id}-{}.mcap", seed.task),
+        &headers,
+    )
+    .await
+}

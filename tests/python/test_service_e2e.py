@@ -1,0 +1,347 @@
+"""End-to-end tests of the service: the real `dexfly-server` and `dexfly-worker` binaries on a temp
+SQLite database and a free port, driven over HTTP as a user would (stdlib http.client only).
+
+The binaries come from DEXFLY_SERVER_BIN and DEXFLY_WORKER_BIN (scripts/test.sh builds them).
+No sleeps as synchronisation: every wait polls with a deadline."""
+
+import hashlib
+import http.client
+import io
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import tarfile
+import time
+import urllib.parse
+
+import pytest
+from mcap.reader import make_reader
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SEEDS = ROOT / "assets" / "seeds"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+# Generous: simulation speed depends on the machine and its load; correctness does not.
+JOB_DEADLINE_S = 900
+
+
+def binary(var):
+    path = os.environ.get(var)
+    if not path:
+        pytest.skip(f"{var} not set (scripts/test.sh sets it)")
+    return path
+
+
+class Service:
+    """A server (and optionally a worker) on a temp directory."""
+
+    def __init__(self, tmp, server_args=(), worker=True):
+        self.tmp = tmp
+        self.db = f"sqlite://{tmp / 'service.db'}"
+        self.data = tmp / "data"
+        self.server_bin = binary("DEXFLY_SERVER_BIN")
+        self.procs = []
+        self.server_log = open(tmp / "server.log", "w")
+        self.server = subprocess.Popen(
+            [self.server_bin, "--db", self.db, "--data", str(self.data), "--bind", "127.0.0.1:0",
+             "--web", str(ROOT / "web"), "--sse-poll-ms", "50", *server_args],
+            stdout=subprocess.PIPE, stderr=self.server_log, text=True)
+        self.procs.append(self.server)
+        line = self.server.stdout.readline()  # the server prints its URL first, then nothing
+        assert "listening on http://" in line, f"server did not start: {line!r}; see {tmp / 'server.log'}"
+        self.base = urllib.parse.urlsplit(line.split()[-1])
+        if worker:
+            self.worker_log = open(tmp / "worker.log", "w")
+            self.procs.append(subprocess.Popen(
+                [binary("DEXFLY_WORKER_BIN"), "--db", self.db, "--data", str(self.data), "--id", "e2e-worker",
+                 "--poll-ms", "50", "--heartbeat-ms", "300", "--threads", "2"],
+                stdout=subprocess.DEVNULL, stderr=self.worker_log))
+
+    def token(self, name="e2e"):
+        p = subprocess.run([self.server_bin, "--db", self.db, "token", "create", "--name", name],
+                           capture_output=True, text=True, timeout=60, check=True)
+        token_id = int(p.stderr.split("created token ")[1].split()[0])
+        return p.stdout.strip().splitlines()[-1], token_id
+
+    def revoke(self, token_id):
+        subprocess.run([self.server_bin, "--db", self.db, "token", "revoke", str(token_id)],
+                       capture_output=True, text=True, timeout=60, check=True)
+
+    def conn(self, timeout=120):
+        return http.client.HTTPConnection(self.base.hostname, self.base.port, timeout=timeout)
+
+    def request(self, method, path, body=None, token=None, headers=None):
+        h = dict(headers or {})
+        if token:
+            h["Authorization"] = f"Bearer {token}"
+        if isinstance(body, (dict, list)):
+            body = json.dumps(body).encode()
+            h.setdefault("Content-Type", "application/json")
+        c = self.conn()
+        c.request(method, path, body=body, headers=h)
+        r = c.getresponse()
+        data = r.read()
+        c.close()
+        return r.status, dict((k.lower(), v) for k, v in r.getheaders()), data
+
+    def json(self, method, path, body=None, token=None, expect=200, headers=None):
+        status, _, data = self.request(method, path, body, token, headers)
+        assert status == expect, f"{method} {path}: {status} {data[:500]!r}"
+        return json.loads(data) if data else None
+
+    def poll(self, what, fn, deadline_s=JOB_DEADLINE_S):
+        end = time.monotonic() + deadline_s
+        while time.monotonic() < end:
+            v = fn()
+            if v:
+                return v
+            time.sleep(0.05)  # poll interval, not synchronisation: the deadline bounds the wait
+        raise AssertionError(f"timed out waiting for {what}; logs in {self.tmp}")
+
+    def close(self):
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        for p in reversed(self.procs):
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+@pytest.fixture
+def service(tmp_path):
+    s = Service(tmp_path)
+    yield s
+    s.close()
+
+
+def sse_events(svc, job_id, deadline_s=JOB_DEADLINE_S):
+    """Follows /jobs/{id}/events until the server ends the stream; yields (event, data)."""
+    end = time.monotonic() + deadline_s
+    c = svc.conn(timeout=deadline_s)
+    c.request("GET", f"/api/v1/jobs/{job_id}/events", headers={"Accept": "text/event-stream"})
+    r = c.getresponse()
+    assert r.status == 200, r.read()
+    assert r.getheader("Content-Type").startswith("text/event-stream")
+    event, data = None, []
+    while time.monotonic() < end:
+        line = r.readline()
+        if not line:
+            break
+        line = line.decode().rstrip("\r\n")
+        if line == "":
+            if data:
+                yield event, json.loads("\n".join(data))
+            event, data = None, []
+        elif line.startswith(":"):
+            continue
+        elif line.startswith("event:"):
+            event = line[6:].strip()
+        elif line.startswith("data:"):
+            data.append(line[5:].lstrip())
+    c.close()
+
+
+def validate_mcap(path, length):
+    """The downloaded file is a complete, readable trajectory MCAP (official reader)."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        steps = sum(1 for _, ch, _ in reader.iter_messages() if ch.topic == "/dexfly/step")
+        f.seek(0)
+        metas = [m for m in make_reader(f).iter_metadata() if m.name == "dexfly.trajectory"]
+    assert steps == length
+    assert len(metas) == 1
+    meta = json.loads(metas[0].metadata["meta"])
+    assert meta["length"] == length
+    return meta
+
+
+def test_upload_augment_follow_download(service, tmp_path):
+    svc = service
+    assert svc.json("GET", "/healthz") == {"status": "ok"}
+    token, token_id = svc.token()
+    grasp = (SEEDS / "grasp.mcap").read_bytes()
+
+    # Writes without (or with a bad) token are refused; reads are open by default.
+    for bad in (None, "dfw_not_a_token"):
+        status, _, body = svc.request("POST", "/api/v1/seeds?task=grasp", grasp, token=bad)
+        assert status == 401 and json.loads(body)["code"] == "unauthorized"
+        status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp"}, token=bad)
+        assert status == 401 and json.loads(body)["code"] == "unauthorized"
+    assert svc.json("GET", "/api/v1/seeds") == []
+
+    seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201,
+                    headers={"Content-Type": "application/octet-stream"})
+    assert seed["task"] == "grasp" and seed["recorded_success"] is True
+    assert seed["sha256"] == hashlib.sha256(grasp).hexdigest() and seed["size_bytes"] == len(grasp)
+    assert seed["replay_status"] == "pending" and seed["replay_job_id"]
+
+    # Kinds not runnable yet are refused with a stable code.
+    for kind in ("flywheel", "evaluate", "baseline"):
+        status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": kind, "task": "grasp", "seed_ids": [seed["id"]]}, token=token)
+        assert status == 422 and json.loads(body)["code"] == "unsupported_kind"
+    status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "augment", "task": "pour", "seed_ids": [seed["id"]]}, token=token)
+    assert status == 422 and json.loads(body)["code"] == "task_mismatch"
+    status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                                           "overrides": {"nonsense": 1}}, token=token)
+    assert status == 422 and json.loads(body)["code"] == "invalid_overrides"
+
+    job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                            "preset": "smoke", "overrides": {"scenarios": 2, "threads": 2}},
+                   token=token, expect=202)
+    assert job["status"] == "queued" and job["kind"] == "augment"
+
+    kinds, last = [], None
+    for event, data in sse_events(svc, job["id"]):
+        assert data["job_id"] == job["id"] and data["kind"] == event
+        kinds.append(event)
+        last = data
+    assert kinds[0] == "queued" and "started" in kinds and "progress" in kinds, kinds
+    assert kinds[-1] == "succeeded", f"{kinds}: {last}; see {tmp_path / 'worker.log'}"
+    progress = [k for k in kinds if k == "progress"]
+    assert len(progress) >= 1
+
+    done = svc.json("GET", f"/api/v1/jobs/{job['id']}")
+    assert done["status"] == "succeeded" and done["error"] is None
+    assert done["progress_done"] == done["progress_total"] == 2
+    result = done["result"]
+    ds_id = result["dataset_id"]
+
+    # The seed's replay ran as its own job (queued first, so already done).
+    seed = svc.poll("seed replay", lambda: (s := svc.json("GET", f"/api/v1/seeds/{seed['id']}"))["replay_status"] != "pending" and s)
+    assert seed["replay_status"] == "succeeded" and seed["replay_success"] is True
+
+    assert ds_id in [d["id"] for d in svc.json("GET", "/api/v1/datasets")]
+    ds = svc.json("GET", f"/api/v1/datasets/{ds_id}")
+    assert ds["job_id"] == job["id"] and ds["task"] == "grasp"
+    assert ds["trajectories"] == result["trajectories"] >= 1, ds
+    assert ds["successful_trajectories"] == ds["trajectories"]
+    assert len(ds["scenarios"]) == 2 and sum(s["attempts"] for s in ds["scenarios"]) == result["attempts"]
+
+    trajs = svc.json("GET", f"/api/v1/datasets/{ds_id}/trajectories?success=true")
+    assert len(trajs) == ds["trajectories"]
+    assert svc.json("GET", f"/api/v1/datasets/{ds_id}/trajectories?object=no_such_object") == []
+    env = trajs[0]["env_id"]
+    assert all(t["env_id"] == env for t in svc.json("GET", f"/api/v1/datasets/{ds_id}/trajectories?env={env}"))
+    t = trajs[0]
+    size = t["size_bytes"]
+
+    # Range download in two pieces, then the whole file: same bytes, matching SHA-256.
+    url = f"/api/v1/trajectories/{t['id']}/file"
+    status, h, head = svc.request("GET", url, headers={"Range": "bytes=0-99"})
+    assert status == 206 and len(head) == 100 and head.startswith(MCAP_MAGIC)
+    assert h["content-range"] == f"bytes 0-99/{size}"
+    status, _, rest = svc.request("GET", url, headers={"Range": "bytes=100-"})
+    assert status == 206 and len(rest) == size - 100
+    status, h, full = svc.request("GET", url)
+    assert status == 200 and full == head + rest
+    assert hashlib.sha256(full).hexdigest() == t["sha256"]
+    assert h["etag"] == f'"{t["sha256"]}"' and h["accept-ranges"] == "bytes"
+    status, _, _ = svc.request("GET", url, headers={"If-None-Match": h["etag"]})
+    assert status == 304
+    status, _, _ = svc.request("GET", url, headers={"Range": f"bytes={size + 10}-"})
+    assert status == 416
+    path = tmp_path / "download.mcap"
+    path.write_bytes(full)
+    meta = validate_mcap(path, t["length"])
+    assert meta["task"] == "grasp" and meta["source"] == "augmented" and meta["success"] is True
+
+    # The dataset archive: a tar with dataset.json and every trajectory, byte-identical.
+    status, h, tar_bytes = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=mcap")
+    assert status == 200 and h["content-type"] == "application/x-tar"
+    assert int(h["content-length"]) == len(tar_bytes)
+    with tarfile.open(fileobj=io.BytesIO(tar_bytes)) as tf:
+        names = tf.getnames()
+        assert f"dataset-{ds_id}/dataset.json" in names
+        member = tf.extractfile(f"dataset-{ds_id}/trajectories/{t['name']}.mcap").read()
+        assert member == full
+        assert len([n for n in names if n.endswith(".mcap")]) == ds["trajectories"]
+    status, _, body = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=lerobot")
+    assert status == 422 and json.loads(body)["code"] == "unsupported_format"
+
+    report = svc.json("GET", f"/api/v1/jobs/{job['id']}/report")
+    assert report["attempts"] == result["attempts"] and report["task"] == "grasp"
+    status, h, html = svc.request("GET", f"/api/v1/jobs/{job['id']}/report.html")
+    assert status == 200 and h["content-type"].startswith("text/html") and b"A_EP" in html
+
+    status, _, body = svc.request("POST", f"/api/v1/jobs/{job['id']}/cancel", token=token)
+    assert status == 409 and json.loads(body)["code"] == "job_finished"
+    status, _, body = svc.request("GET", "/api/v1/jobs/12345")
+    assert status == 404 and json.loads(body)["code"] == "not_found"
+
+    # Docs, OpenAPI and the dashboard.
+    spec = svc.json("GET", "/api/v1/openapi.json")
+    for p in ("/api/v1/seeds", "/api/v1/jobs", "/api/v1/jobs/{id}/events", "/api/v1/trajectories/{id}/file"):
+        assert p in spec["paths"], p
+    status, _, _ = svc.request("GET", "/api/v1/docs/")
+    assert status == 200
+    status, h, _ = svc.request("GET", "/")
+    assert status == 200 and h["content-type"].startswith("text/html")
+
+    # Cancel reaches a running job: a long augment job, canceled once running.
+    long_job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                                 "preset": "smoke", "overrides": {"scenarios": 40, "threads": 1}},
+                        token=token, expect=202)
+    svc.poll("the long job to run", lambda: svc.json("GET", f"/api/v1/jobs/{long_job['id']}")["status"] == "running")
+    status, _, body = svc.request("POST", f"/api/v1/jobs/{long_job['id']}/cancel", token=token)
+    assert status == 202, body
+    canceled = svc.poll("cancel to reach the worker",
+                        lambda: (j := svc.json("GET", f"/api/v1/jobs/{long_job['id']}"))["status"] != "running" and j,
+                        deadline_s=60)
+    assert canceled["status"] == "canceled" and canceled["result"] is None
+
+    # A revoked token no longer writes.
+    svc.revoke(token_id)
+    status, _, body = svc.request("POST", "/api/v1/seeds?task=grasp", grasp, token=token)
+    assert status == 401
+
+
+def multipart(field, filename, data):
+    boundary = "dexflyboundary1234"
+    body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"{field}\"; filename=\"{filename}\"\r\n"
+            f"Content-Type: application/octet-stream\r\n\r\n").encode() + data + f"\r\n--{boundary}--\r\n".encode()
+    return body, {"Content-Type": f"multipart/form-data; boundary={boundary}"}
+
+
+def test_bad_uploads_get_codes_and_leave_nothing(tmp_path):
+    cap = 200_000
+    grasp = (SEEDS / "grasp.mcap").read_bytes()
+    handover = (SEEDS / "handover.mcap").read_bytes()
+    assert len(grasp) < cap < len(handover)
+    svc = Service(tmp_path, server_args=("--max-upload-bytes", str(cap)), worker=False)
+    try:
+        token, _ = svc.token()
+        cases = [
+            ("truncated", "grasp", grasp[: len(grasp) // 2], 422, "truncated_file"),
+            ("not mcap", "grasp", b"hello world\n" * 100, 422, "not_mcap"),
+            ("empty", "grasp", b"", 422, "not_mcap"),
+            ("wrong task", "pour", grasp, 422, "task_mismatch"),
+            ("unknown task", "juggle", grasp, 422, "unknown_task"),
+            ("oversized", "handover", handover, 413, "payload_too_large"),
+        ]
+        for name, task, data, status, code in cases:
+            got, h, body = svc.request("POST", f"/api/v1/seeds?task={task}", data, token=token)
+            err = json.loads(body)
+            assert (got, err["code"]) == (status, code), f"{name}: {got} {err}"
+            assert err["message"] and h["content-type"] == "application/json"
+        # A corrupted byte in the middle: the reader names the problem, still a 4xx.
+        bad = bytearray(grasp)
+        bad[len(bad) // 2] ^= 0xFF
+        got, _, body = svc.request("POST", "/api/v1/seeds?task=grasp", bytes(bad), token=token)
+        assert got == 422 and json.loads(body)["code"] in ("invalid_trajectory", "truncated_file"), body
+        # Nothing was left behind: no record, no file, no temp file.
+        assert svc.json("GET", "/api/v1/seeds") == []
+        assert list((svc.data / "seeds").iterdir()) == []
+        assert list((svc.data / "tmp").iterdir()) == []
+        assert svc.json("GET", "/api/v1/jobs") == []
+        # The same file as a multipart form is accepted.
+        body, headers = multipart("file", "grasp.mcap", grasp)
+        seed = svc.json("POST", "/api/v1/seeds?task=grasp", body, token=token, expect=201, headers=headers)
+        assert seed["sha256"] == hashlib.sha256(grasp).hexdigest()
+        status, _, got = svc.request("GET", f"/api/v1/seeds/{seed['id']}/file")
+        assert status == 200 and got == grasp
+    finally:
+        svc.close()

@@ -1,0 +1,275 @@
+//! `augment`: A_EP over the job's seeds, driven exactly as `dexfly augment` drives it (preset,
+//! then the same overrides as its flags), writing under `data/jobs/<id>/attempt-<n>/`. The written
+//! trajectories become one dataset with a row per file.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow, bail};
+use dexfly_augment::{
+    AugmentConfig, AugmentReport, Augmentor, SourceDemo, SourceSelection, curriculum,
+};
+use dexfly_core::ObjectId;
+use dexfly_sim::catalog::Catalog;
+use dexfly_store::{
+    AugmentOverrides, JobPayload, NewDataset, NewScenario, NewTrajectory, Progress,
+};
+use serde_json::json;
+
+use crate::jobs::{JobCtx, JobOutput};
+
+pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
+    let payload: JobPayload =
+        serde_json::from_value(ctx.job.payload.clone()).context("reading the job payload")?;
+    let ov = AugmentOverrides::parse(&payload.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
+    let task = payload.task;
+    let cat = Catalog::bundled().context("loading the bundled catalogs")?;
+    let sources = ctx
+        .seeds
+        .iter()
+        .map(|s| {
+            let src = SourceDemo::from_file(ctx.data_dir.join(&s.path))
+                .with_context(|| format!("reading seed {}", s.id))?;
+            if src.task() != task {
+                bail!("seed {} is a {} demo, not {task}", s.id, src.task());
+            }
+            Ok(src)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let Some(first) = sources.first() else {
+        bail!("an augment job needs at least one seed");
+    };
+    let seed_object = first.scenario().object_id.clone();
+
+    // The same resolution as crates/cli/src/augment.rs, flag by flag.
+    let mut cfg = AugmentConfig::preset(&payload.preset)
+        .ok_or_else(|| anyhow!("unknown preset `{}`", payload.preset))?;
+    cfg.seed = ov.seed.unwrap_or(0);
+    if let Some(n) = ov.scenarios {
+        if n == 0 {
+            bail!("scenarios must be at least 1");
+        }
+        cfg.scenarios = n;
+    }
+    cfg.factors.objects = if let Some(k) = ov.new_objects {
+        let objs = curriculum::new_objects(&cat, task, &seed_object, k)?;
+        if objs.is_empty() {
+            bail!("new_objects {k}: the task has no objects besides {seed_object}");
+        }
+        objs
+    } else {
+        ov.objects
+            .iter()
+            .flatten()
+            .map(|o| ObjectId::parse(o.trim()))
+            .collect::<Result<Vec<_>, _>>()?
+    };
+    if let Some(k) = ov.envs {
+        cfg.factors.envs = curriculum::first_envs(&cat, k);
+    }
+    if let Some(k) = ov.poses {
+        cfg.factors.poses = curriculum::near_poses(&cat, task, k);
+    }
+    cfg.threads = ov.threads.unwrap_or(ctx.threads);
+    if let Some(n) = ov.max_tries {
+        cfg.max_tries = n;
+        cfg.successes_per_scenario = cfg.successes_per_scenario.min(n);
+    }
+    if let Some(n) = ov.successes_per_scenario {
+        cfg.successes_per_scenario = n;
+    }
+    cfg.target = ov.target.or(cfg.target);
+    if let Some(k) = ov.blend_steps {
+        cfg.blend_steps = k;
+    }
+    if let Some(k) = ov.hold_steps {
+        cfg.hold_steps = k;
+    }
+    cfg.noise.pos_sigma_m = ov.noise_pos_m.unwrap_or(0.0);
+    cfg.noise.rot_sigma_rad = ov.noise_rot_rad.unwrap_or(0.0);
+    cfg.jitter.xy_m = ov.jitter_xy_m.unwrap_or(0.0);
+    cfg.jitter.yaw_rad = ov.jitter_yaw_rad.unwrap_or(0.0);
+    cfg.source_selection = match ov.select.as_deref() {
+        Some("random") => SourceSelection::Random,
+        _ => SourceSelection::NearestPose,
+    };
+    cfg.iteration = ov.iteration.unwrap_or(1);
+    let iteration = i64::from(cfg.iteration);
+
+    let aug = Augmentor::new(&cat, task, sources, cfg)?;
+    for w in &aug.sampling().warnings {
+        tracing::warn!(job = ctx.job.id, "{w}");
+    }
+    let out_rel = ctx.out_rel();
+    let out = ctx.data_dir.join(&out_rel);
+    if out.exists() {
+        std::fs::remove_dir_all(&out).with_context(|| format!("clearing {}", out.display()))?;
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let total = aug.scenarios().len() as i64;
+    ctx.report(Progress {
+        stage: "augment".into(),
+        iteration: Some(iteration),
+        done: 0,
+        total,
+        detail: json!({ "attempts": 0, "successes": 0 }),
+    });
+    let outcome = aug.run_detailed(&out, &|p| {
+        ctx.report(Progress {
+            stage: "augment".into(),
+            iteration: Some(iteration),
+            done: p.scenarios_done as i64,
+            total: p.scenarios_total as i64,
+            detail: json!({ "attempts": p.attempts, "successes": p.successes }),
+        });
+    })?;
+    let report = &outcome.report;
+
+    let mut trajectories = Vec::with_capacity(outcome.files.len());
+    for f in &outcome.files {
+        let rel = format!("{out_rel}/{}", f.path);
+        let meta = dexfly_dataset::read_meta(ctx.data_dir.join(&rel))
+            .with_context(|| format!("reading back {rel}"))?;
+        trajectories.push(NewTrajectory {
+            name: f.id.clone(),
+            task: meta.task.as_str().into(),
+            source: meta.source.as_str().into(),
+            object_id: f.object_id.clone(),
+            env_id: i64::from(f.env_id),
+            pose_id: i64::from(f.pose_id),
+            iteration: i64::from(meta.iteration),
+            sim_seed: f.sim_seed,
+            success: meta.success,
+            length: i64::from(meta.length),
+            config_hash: meta.config_hash.clone(),
+            parent: Some(f.parent.clone()),
+            path: rel,
+            size_bytes: f.size_bytes as i64,
+            sha256: f.sha256.clone(),
+        });
+    }
+    let mut per_scenario: BTreeMap<usize, NewScenario> = BTreeMap::new();
+    for a in &outcome.attempts {
+        let s = per_scenario
+            .entry(a.scenario_index)
+            .or_insert_with(|| NewScenario {
+                scenario_index: a.scenario_index as i64,
+                object_id: a.object_id.to_string(),
+                env_id: i64::from(a.env_id.0),
+                pose_id: i64::from(a.pose_id.0),
+                attempts: 0,
+                successes: 0,
+            });
+        s.attempts += 1;
+        s.successes += i64::from(a.success);
+    }
+    let report_json = format!("{out_rel}/report.json");
+    let report_html = format!("{out_rel}/report.html");
+    write_atomic(
+        &ctx.data_dir.join(&report_json),
+        &serde_json::to_vec_pretty(report).context("encoding the report")?,
+    )?;
+    write_atomic(
+        &ctx.data_dir.join(&report_html),
+        html(ctx.job.id, report).as_bytes(),
+    )?;
+
+    let dataset = NewDataset {
+        task: task.as_str().into(),
+        source: "augmented".into(),
+        dir: out_rel.clone(),
+        config_hash: report.config_hash.clone(),
+        objects: report.objects as i64,
+        envs: report.envs as i64,
+        poses: report.poses as i64,
+        configs: report.configs as i64,
+        attempts: report.attempts as i64,
+        successes: report.successes as i64,
+    };
+    Ok(JobOutput {
+        result: json!({
+            "kind": "augment",
+            "task": task.as_str(),
+            "dir": out_rel,
+            "scenarios": report.scenarios,
+            "attempts": report.attempts,
+            "successes": report.successes,
+            "generation_success_rate": report.generation_success_rate,
+            "scenarios_ok": report.scenarios_ok,
+            "scenarios_failed": report.scenarios_failed,
+            "objects": report.objects,
+            "envs": report.envs,
+            "poses": report.poses,
+            "configs": report.configs,
+            "trajectories": report.trajectories,
+            "seconds_per_success": report.seconds_per_success,
+            "wall_s": report.wall_s,
+            "config_hash": report.config_hash,
+            "warnings": report.warnings,
+            "report_json": report_json,
+            "report_html": report_html,
+        }),
+        dataset: Some((dataset, per_scenario.into_values().collect(), trajectories)),
+        seed_replay: None,
+    })
+}
+
+/// Temp file in the same directory, fsync, rename, fsync the directory.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().context("a report path has a parent")?;
+    let mut tmp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("temp file in {}", dir.display()))?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("writing {}", path.display()))?;
+    std::fs::File::open(dir)?.sync_all()?;
+    Ok(())
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+fn html(job_id: i64, r: &AugmentReport) -> String {
+    let mut rows = String::new();
+    for o in &r.per_object {
+        rows.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            esc(o.object.as_str()),
+            esc(&o.category),
+            o.attempts,
+            o.successes
+        ));
+    }
+    let warnings: String = r
+        .warnings
+        .iter()
+        .map(|w| format!("<li>{}</li>", esc(w)))
+        .collect();
+    format!(
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>Job {job_id}: augment</title></head><body>\n\
+         <h1>Job {job_id}: A_EP augmentation ({task})</h1>\n\
+         <p>{ok}/{n} attempts succeeded ({rate:.1} %), {sc_ok}/{sc} scenarios ok, {traj} trajectories \
+         (O={o} E={e} P={p}, {cfgs} configurations) in {wall:.1} s.</p>\n\
+         <table border=\"1\"><tr><th>object</th><th>category</th><th>attempts</th><th>successes</th></tr>\n{rows}</table>\n\
+         <ul>{warnings}</ul>\n<p>config hash <code>{hash}</code></p>\n</body></html>\n",
+        task = r.task,
+        ok = r.successes,
+        n = r.attempts,
+        rate = 100.0 * r.generation_success_rate,
+        sc_ok = r.scenarios_ok,
+        sc = r.scenarios,
+        traj = r.trajectories,
+        o = r.objects,
+        e = r.envs,
+        p = r.poses,
+        cfgs = r.configs,
+        wall = r.wall_s,
+        hash = esc(&r.config_hash),
+    )
+}

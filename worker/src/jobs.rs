@@ -1,0 +1,51 @@
+//! Which code runs which job kind: one `match`. A kind that is accepted by the API schema but not
+//! wired here fails with a clear error (and the server refuses to queue it; see its
+//! `NOT_YET_RUNNABLE`).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use dexfly_store::{DatasetArtifacts, Job, JobKind, Progress, Seed, SeedReplay};
+use tokio::sync::watch;
+
+/// What a job runs with (all resolved before the blocking part starts).
+#[derive(Debug)]
+pub struct JobCtx {
+    pub job: Job,
+    pub seeds: Vec<Seed>,
+    pub data_dir: PathBuf,
+    /// Simulation threads (0 = every core).
+    pub threads: usize,
+    pub progress: watch::Sender<Option<Progress>>,
+}
+
+impl JobCtx {
+    /// This attempt's output directory, relative to the data directory. Each claim gets a fresh
+    /// one, so a retried job never mixes files with a dead attempt.
+    pub fn out_rel(&self) -> String {
+        format!("jobs/{}/attempt-{}", self.job.id, self.job.attempts)
+    }
+
+    pub fn report(&self, p: Progress) {
+        self.progress.send_replace(Some(p));
+    }
+}
+
+/// What a finished job hands to the store, registered in the transaction that ends the job.
+#[derive(Debug, Default)]
+pub struct JobOutput {
+    pub result: serde_json::Value,
+    pub dataset: Option<DatasetArtifacts>,
+    pub seed_replay: Option<SeedReplay>,
+}
+
+/// Runs a claimed job to the end (blocking: call from a blocking thread).
+pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
+    match ctx.job.kind {
+        JobKind::Augment => crate::augment::run(ctx),
+        JobKind::ReplaySeed => crate::replay::run(ctx),
+        kind @ (JobKind::Flywheel | JobKind::Evaluate | JobKind::Baseline) => {
+            bail!("kind {kind} is not implemented by this worker yet")
+        }
+    }
+}

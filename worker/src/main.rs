@@ -1,0 +1,110 @@
+//! `dexfly-worker`: claims jobs from the store and runs them through the same library code as the
+//! offline `dexfly` CLI, with heartbeats and persisted progress. Any number of workers may share
+//! one database and data directory.
+
+mod augment;
+mod jobs;
+mod replay;
+mod runner;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use dexfly_store::{Store, StoreOptions};
+use tracing_subscriber::EnvFilter;
+
+use crate::runner::{Outcome, Worker};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dexfly-worker",
+    version,
+    about = "DexFlyWheel worker: runs queued jobs"
+)]
+struct Cli {
+    /// Database URL (the server's).
+    #[arg(long, env = "DEXFLY_DB", default_value = "sqlite://dexfly.db")]
+    db: String,
+    /// Data directory (the server's).
+    #[arg(long, env = "DEXFLY_DATA", default_value = "data")]
+    data: PathBuf,
+    /// Worker id, the lease owner (default: host-pid).
+    #[arg(long, env = "DEXFLY_WORKER_ID")]
+    id: Option<String>,
+    /// Run at most one job, then exit.
+    #[arg(long)]
+    once: bool,
+    /// Exit when the queue is empty instead of polling.
+    #[arg(long)]
+    exit_when_empty: bool,
+    /// Poll interval while the queue is empty, ms.
+    #[arg(long, env = "DEXFLY_POLL_MS", default_value_t = 500)]
+    poll_ms: u64,
+    /// Lease length, ms: a worker silent this long loses its job to another.
+    #[arg(long, env = "DEXFLY_LEASE_MS", default_value_t = 30_000)]
+    lease_ms: i64,
+    /// Heartbeat interval, ms (also how soon a cancel reaches a running job).
+    #[arg(long, env = "DEXFLY_HEARTBEAT_MS", default_value_t = 2_000)]
+    heartbeat_ms: u64,
+    /// Simulation threads per job (0 = every core).
+    #[arg(long, env = "DEXFLY_THREADS", default_value_t = 0)]
+    threads: usize,
+}
+
+fn default_id() -> String {
+    let host = std::env::var("HOSTNAME")
+        .ok()
+        .or_else(|| std::fs::read_to_string("/etc/hostname").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "worker".into());
+    format!("{host}-{}", std::process::id())
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let rt = tokio::runtime::Runtime::new().context("starting the tokio runtime")?;
+    rt.block_on(run(cli))
+}
+
+async fn run(cli: Cli) -> Result<()> {
+    let store = Store::open(&StoreOptions::new(&cli.db))
+        .await
+        .with_context(|| format!("opening the database {}", cli.db))?;
+    let worker = Worker {
+        store: store.clone(),
+        id: cli.id.unwrap_or_else(default_id),
+        data_dir: cli.data,
+        lease_ms: cli.lease_ms.max(1000),
+        heartbeat: Duration::from_millis(cli.heartbeat_ms.max(50)),
+        threads: cli.threads,
+    };
+    tracing::info!(worker = %worker.id, "dexfly-worker started");
+    let poll = Duration::from_millis(cli.poll_ms.max(10));
+    let mut ctrl_c = std::pin::pin!(tokio::signal::ctrl_c());
+    loop {
+        // A job in progress finishes before a signal is honoured (its lease would expire anyway).
+        match worker.step().await? {
+            Outcome::Completed if cli.once => break,
+            Outcome::Completed => continue,
+            Outcome::EmptyQueue if cli.exit_when_empty || cli.once => break,
+            Outcome::EmptyQueue => {
+                tokio::select! {
+                    _ = tokio::time::sleep(poll) => {}
+                    _ = &mut ctrl_c => break,
+                }
+            }
+        }
+    }
+    store.close().await;
+    tracing::info!(worker = %worker.id, "dexfly-worker stopped");
+    Ok(())
+}

@@ -1,0 +1,159 @@
+//! One step of the worker loop: reap expired leases, claim a job, run it on a blocking thread
+//! while this task heartbeats and persists progress, then finish it (registering its artifacts
+//! in the finishing transaction). The step's outcome is an enum, so the loop stays dumb.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use dexfly_store::{Claimed, Finish, Heartbeat, Job, JobPayload, Store, now_ms};
+use tokio::sync::watch;
+
+use crate::jobs::{self, JobCtx, JobOutput};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// A job was claimed and ended (in whatever status).
+    Completed,
+    EmptyQueue,
+}
+
+#[derive(Debug, Clone)]
+pub struct Worker {
+    pub store: Store,
+    pub id: String,
+    pub data_dir: PathBuf,
+    pub lease_ms: i64,
+    pub heartbeat: Duration,
+    pub threads: usize,
+}
+
+enum End {
+    Done(Box<Result<JobOutput>>),
+    Cancel,
+    Lost,
+}
+
+impl Worker {
+    pub async fn step(&self) -> Result<Outcome> {
+        let jobs = self.store.jobs();
+        for j in jobs.reap_expired(now_ms()).await? {
+            tracing::warn!(job = j.id, status = %j.status, "lease expired");
+        }
+        let job = match jobs.claim(&self.id, now_ms(), self.lease_ms).await? {
+            Claimed::EmptyQueue => return Ok(Outcome::EmptyQueue),
+            Claimed::Job(j) => *j,
+        };
+        tracing::info!(job = job.id, kind = %job.kind, attempt = job.attempts, "claimed");
+        let (id, kind) = (job.id, job.kind);
+        let ctx = match self.prepare(job).await {
+            Ok(ctx) => ctx,
+            Err(e) => {
+                self.finish(
+                    id,
+                    Finish::Failed {
+                        error: format!("{e:#}"),
+                    },
+                )
+                .await?;
+                return Ok(Outcome::Completed);
+            }
+        };
+        let mut progress = ctx.progress.subscribe();
+        let mut work = tokio::task::spawn_blocking(move || jobs::run(&ctx));
+        let mut beat = tokio::time::interval(self.heartbeat);
+        beat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let end = loop {
+            tokio::select! {
+                r = &mut work => break End::Done(Box::new(r.unwrap_or_else(|e| Err(anyhow::anyhow!("the job thread panicked: {e}"))))),
+                _ = beat.tick() => match jobs.heartbeat(id, &self.id, now_ms(), self.lease_ms).await {
+                    Ok(Heartbeat::Alive) => {}
+                    Ok(Heartbeat::CancelRequested) => break End::Cancel,
+                    Ok(Heartbeat::Lost) => break End::Lost,
+                    // The lease has slack for a few missed beats.
+                    Err(e) => tracing::warn!(job = id, error = %e, "heartbeat failed"),
+                },
+                Ok(()) = progress.changed() => {
+                    let p = progress.borrow_and_update().clone();
+                    if let Some(p) = p {
+                        match jobs.progress(id, &self.id, now_ms(), &p).await {
+                            Ok(true) => {}
+                            Ok(false) => break End::Lost,
+                            Err(e) => tracing::warn!(job = id, error = %e, "progress update failed"),
+                        }
+                    }
+                }
+            }
+        };
+        match end {
+            End::Done(r) if r.is_ok() => {
+                let Ok(out) = *r else { unreachable!() };
+                let finish = Finish::Succeeded {
+                    result: out.result,
+                    dataset: out.dataset.map(Box::new),
+                    seed_replay: out.seed_replay,
+                };
+                self.finish(id, finish).await?;
+            }
+            End::Done(r) => {
+                let Err(e) = *r else { unreachable!() };
+                tracing::warn!(job = id, %kind, error = %format!("{e:#}"), "job failed");
+                self.finish(
+                    id,
+                    Finish::Failed {
+                        error: format!("{e:#}"),
+                    },
+                )
+                .await?;
+            }
+            End::Cancel => {
+                self.finish(id, Finish::Canceled).await?;
+                // The library stages have no cancellation hook yet: let the thread run out so
+                // this worker does not start a second job on busy cores. Its files are orphaned.
+                tracing::info!(job = id, "canceled; waiting for its computation to stop");
+                let _ = work.await;
+            }
+            End::Lost => {
+                tracing::warn!(job = id, "lease lost; abandoning the job's results");
+                let _ = work.await;
+            }
+        }
+        Ok(Outcome::Completed)
+    }
+
+    async fn prepare(&self, job: Job) -> Result<JobCtx> {
+        let payload: JobPayload =
+            serde_json::from_value(job.payload.clone()).context("reading the job payload")?;
+        let mut seeds = Vec::with_capacity(payload.seed_ids.len());
+        for &sid in &payload.seed_ids {
+            seeds.push(
+                self.store
+                    .seeds()
+                    .get(sid)
+                    .await?
+                    .with_context(|| format!("seed {sid} does not exist"))?,
+            );
+        }
+        let (progress, _) = watch::channel(None);
+        Ok(JobCtx {
+            job,
+            seeds,
+            data_dir: self.data_dir.clone(),
+            threads: self.threads,
+            progress,
+        })
+    }
+
+    async fn finish(&self, id: i64, finish: Finish) -> Result<()> {
+        match self
+            .store
+            .jobs()
+            .finish(id, &self.id, now_ms(), finish)
+            .await?
+        {
+            Some(j) => tracing::info!(job = id, status = %j.status, "finished"),
+            None => tracing::warn!(job = id, "lease lost before finishing; nothing registered"),
+        }
+        Ok(())
+    }
+}
