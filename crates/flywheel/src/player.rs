@@ -215,6 +215,7 @@ fn play_batch(
         .collect())
 }
 
+/// Residual norm ratio of one step: ‖ã − a_base‖ / (‖a_base‖ + 1e-6).
 pub(crate) fn rnr(combined: &[f32], base: &[f32]) -> f64 {
     let diff = combined
         .iter()

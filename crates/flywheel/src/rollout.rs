@@ -4,6 +4,7 @@
 
 use dexfly_policy::{BaseActor, ChunkExecutor, Environment, ResidualPolicy};
 
+use crate::player::rnr;
 use crate::{Error, Result};
 
 /// What to play: episodes get seeds `seed, seed + 1, …` (a [`crate::SimEnv`] cycles its
@@ -114,21 +115,6 @@ pub fn rollout(
         all_actions_finite: all_finite,
         per_episode,
     })
-}
-
-fn rnr(combined: &[f32], base: &[f32]) -> f64 {
-    let diff = combined
-        .iter()
-        .zip(base)
-        .map(|(x, y)| f64::from(x - y).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let norm = base
-        .iter()
-        .map(|x| f64::from(*x).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    diff / (norm + 1e-6)
 }
 
 fn check_dim(what: &str, expected: usize, got: usize) -> Result<()> {

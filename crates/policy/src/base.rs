@@ -17,7 +17,7 @@ pub use crate::net::DenoiserKind;
 use crate::net::{Denoiser, normal_tensor, param_count, sorted_vars, to_vec};
 use crate::normalize::{Normalizer, Normalizers};
 use crate::optim::{AdamW, cosine_with_warmup, ema_decay};
-use crate::{Error, Result, default_device, dim_check};
+use crate::{Error, Result, check_shapes, default_device, dim_check};
 
 const FORMAT_VERSION: u32 = 1;
 
@@ -389,15 +389,7 @@ impl BasePolicy {
         cfg: &BaseConfig,
     ) -> Result<Self> {
         cfg.validate()?;
-        if obs_dim == 0 || action_dim == 0 {
-            return Err(Error::Invalid(
-                "obs_dim and action_dim must be positive".into(),
-            ));
-        }
-        normalizers.obs.validate()?;
-        normalizers.action.validate()?;
-        dim_check("obs normalizer", obs_dim, normalizers.obs.dim())?;
-        dim_check("action normalizer", action_dim, normalizers.action.dim())?;
+        check_shapes(obs_dim, action_dim, &normalizers)?;
         let device = default_device();
         let vs = nn::VarStore::new(device);
         let net = Denoiser::new(

@@ -69,6 +69,24 @@ pub(crate) fn dim_check(what: &'static str, expected: usize, got: usize) -> Resu
     }
 }
 
+/// The shape checks every policy constructor makes: positive dimensions and valid normalizers
+/// of those dimensions.
+pub(crate) fn check_shapes(
+    obs_dim: usize,
+    action_dim: usize,
+    normalizers: &Normalizers,
+) -> Result<()> {
+    if obs_dim == 0 || action_dim == 0 {
+        return Err(Error::Invalid(
+            "obs_dim and action_dim must be positive".into(),
+        ));
+    }
+    normalizers.obs.validate()?;
+    normalizers.action.validate()?;
+    dim_check("obs normalizer", obs_dim, normalizers.obs.dim())?;
+    dim_check("action normalizer", action_dim, normalizers.action.dim())
+}
+
 pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     move |source| Error::Io {
         path: path.display().to_string(),

@@ -20,7 +20,7 @@ use crate::net::{Activation, Mlp, normal_tensor, param_count, rows_tensor, sorte
 use crate::normalize::Normalizers;
 use crate::optim::AdamW;
 use crate::replay::{ReplayBuffer, ReplayMeta, Transition};
-use crate::{Error, Result, default_device, dim_check};
+use crate::{Error, Result, check_shapes, default_device, dim_check};
 
 const FORMAT_VERSION: u32 = 1;
 const LOG_STD_MIN: f64 = -5.0;
@@ -282,15 +282,7 @@ impl ResidualPolicy {
         cfg: &ResidualConfig,
     ) -> Result<Self> {
         cfg.validate()?;
-        if obs_dim == 0 || action_dim == 0 {
-            return Err(Error::Invalid(
-                "obs_dim and action_dim must be positive".into(),
-            ));
-        }
-        normalizers.obs.validate()?;
-        normalizers.action.validate()?;
-        dim_check("obs normalizer", obs_dim, normalizers.obs.dim())?;
-        dim_check("action normalizer", action_dim, normalizers.action.dim())?;
+        check_shapes(obs_dim, action_dim, &normalizers)?;
         let vs = nn::VarStore::new(default_device());
         let actor = Actor::new(vs.root() / "actor", obs_dim, action_dim, &cfg.hidden);
         seeded_init(&vs, mix_seed(cfg.seed, 1));
