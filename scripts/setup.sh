@@ -67,4 +67,19 @@ export LIBTORCH_BYPASS_VERSION_CHECK="${LIBTORCH_BYPASS_VERSION_CHECK:-0}"
 export LD_LIBRARY_PATH="$TORCH_LIB${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$DEXFLY_CACHE/target}"
 export DEXFLY_PYTHON="$VPY"
+
+# A full disk fails the link step (stop 2's CI did exactly that). The target dir is a cache: when
+# less than 20 GiB is free, drop its incremental state, and if that is not enough, all of it.
+free_gib() { df -Pk "$1" | awk 'NR==2 {print int($4 / 1048576)}'; }
+mkdir -p "$CARGO_TARGET_DIR"
+if [ "$(free_gib "$CARGO_TARGET_DIR")" -lt 20 ]; then
+  log "less than 20 GiB free: removing incremental build state under $CARGO_TARGET_DIR"
+  rm -rf "$CARGO_TARGET_DIR"/*/incremental
+  if [ "$(free_gib "$CARGO_TARGET_DIR")" -lt 20 ]; then
+    log "still less than 20 GiB free: removing the whole target dir (the build starts clean)"
+    rm -rf "${CARGO_TARGET_DIR:?}"/*
+  fi
+fi
+# CI builds each commit once: incremental state only costs disk there.
+if [ -n "${CI:-}" ]; then export CARGO_INCREMENTAL=0; fi
 log "ready: torch lib $TORCH_LIB, target dir $CARGO_TARGET_DIR"
