@@ -120,11 +120,14 @@ async fn trajectory_file(
 
 #[derive(Debug, Deserialize, IntoParams)]
 pub struct ArchiveQuery {
-    /// mcap (a tar of the trajectory files plus dataset.json); lerobot is not served yet.
+    /// mcap (default: the trajectory files plus dataset.json), lerobot (a LeRobot v3.0 dataset
+    /// folder) or hdf5 (a robomimic HDF5 file).
     format: Option<String>,
 }
 
-/// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`.
+/// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`;
+/// or, with `format=lerobot|hdf5`, its export (built once on first request, then kept under
+/// `data/exports/`: a stored dataset never changes).
 #[utoipa::path(get, path = "/datasets/{id}/archive", tag = "datasets",
     params(("id" = i64, Path), ArchiveQuery),
     responses((status = 200, content_type = "application/x-tar", body = Vec<u8>), (status = 404, body = ErrorBody),
@@ -134,20 +137,17 @@ async fn dataset_archive(
     ApiPath(id): ApiPath<i64>,
     ApiQuery(q): ApiQuery<ArchiveQuery>,
 ) -> ApiResult<Response<Body>> {
-    match q.format.as_deref().unwrap_or("mcap") {
-        "mcap" => {}
-        "lerobot" => {
-            return Err(ApiError::unprocessable(
+    let format = match q.format.as_deref().unwrap_or("mcap") {
+        "mcap" => None,
+        f => Some(f.parse::<dexfly_export::Format>().map_err(|_| {
+            ApiError::unprocessable(
                 "unsupported_format",
-                "lerobot archives are not served yet; use `dexfly export` on the mcap archive",
-            ));
-        }
-        f => {
-            return Err(ApiError::unprocessable(
-                "unsupported_format",
-                format!("unknown format `{f}`"),
-            ));
-        }
+                format!("unknown format `{f}` (mcap, lerobot or hdf5)"),
+            )
+        })?),
+    };
+    if let Some(format) = format {
+        return export_archive(&st, id, format).await;
     }
     let ds = st
         .store
@@ -197,6 +197,108 @@ async fn dataset_archive(
     );
     h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
     if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{root}.tar\"")) {
+        h.insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(resp)
+}
+
+/// Serialises export builds: two first requests for one export must not both build it.
+static EXPORT_LOCK: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+/// The `format` export of dataset `id` as a streamed tar of its folder.
+async fn export_archive(
+    st: &AppState,
+    id: i64,
+    format: dexfly_export::Format,
+) -> ApiResult<Response<Body>> {
+    st.store
+        .datasets()
+        .summary(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("dataset {id}")))?;
+    let all = TrajectoryFilter {
+        limit: i64::MAX,
+        ..Default::default()
+    };
+    let trajectories = st.store.datasets().trajectories(id, &all).await?;
+    if trajectories.is_empty() {
+        return Err(ApiError::unprocessable(
+            "empty_dataset",
+            format!("dataset {id} has no trajectories to export"),
+        ));
+    }
+    let name = format!("dataset-{id}-{}", format.as_str());
+    let dir = st.data_path(&format!("exports/{name}"))?;
+    {
+        let _guard = EXPORT_LOCK.lock().await;
+        if !dir.is_dir() {
+            let files = trajectories
+                .iter()
+                .map(|t| st.data_path(&t.path))
+                .collect::<ApiResult<Vec<_>>>()?;
+            let root = st.settings.data_dir.clone();
+            let out = dir.clone();
+            let report = tokio::task::spawn_blocking(move || {
+                let options = dexfly_export::ExportOptions {
+                    // Leave a core to the server's other requests.
+                    threads: 1,
+                    ..Default::default()
+                };
+                dexfly_export::export_files(&root, files, format, &out, &options, &|_, _| {})
+            })
+            .await
+            .map_err(|e| ApiError::internal("export task", e))?
+            .map_err(|e| ApiError::internal("exporting the dataset", e))?;
+            tracing::info!(
+                dataset = id,
+                format = format.as_str(),
+                episodes = report.episodes,
+                frames = report.frames,
+                wall_s = report.wall_s,
+                "export built"
+            );
+        }
+    }
+    let mut members = Vec::new();
+    let mut stack = vec![dir.clone()];
+    while let Some(d) = stack.pop() {
+        let mut entries = tokio::fs::read_dir(&d)
+            .await
+            .map_err(|e| ApiError::internal("listing an export", e))?;
+        while let Some(e) = entries
+            .next_entry()
+            .await
+            .map_err(|e| ApiError::internal("listing an export", e))?
+        {
+            let path = e.path();
+            let meta = e
+                .metadata()
+                .await
+                .map_err(|e| ApiError::internal("stat in an export", e))?;
+            if meta.is_dir() {
+                stack.push(path);
+            } else if meta.is_file() {
+                let rel = path
+                    .strip_prefix(&dir)
+                    .map_err(|e| ApiError::internal("export path", e))?;
+                members.push(TarMember::File {
+                    name: format!("{name}/{}", rel.to_string_lossy()),
+                    path,
+                    size: meta.len(),
+                });
+            }
+        }
+    }
+    members.sort_by(|a, b| a.name().cmp(b.name()));
+    let len = files::tar_len(&members);
+    let mut resp = Response::new(files::tar_body(members));
+    let h = resp.headers_mut();
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/x-tar"),
+    );
+    h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}.tar\"")) {
         h.insert(header::CONTENT_DISPOSITION, v);
     }
     Ok(resp)

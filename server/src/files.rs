@@ -119,6 +119,12 @@ pub enum TarMember {
 }
 
 impl TarMember {
+    pub fn name(&self) -> &str {
+        match self {
+            TarMember::File { name, .. } | TarMember::Bytes { name, .. } => name,
+        }
+    }
+
     fn size(&self) -> u64 {
         match self {
             TarMember::File { size, .. } => *size,

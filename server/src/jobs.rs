@@ -1,5 +1,6 @@
 //! Jobs: create (validated into a `JobPayload`), list, get, cancel, the SSE event stream and the
-//! reports a job wrote. Which kinds this deployment runs is one constant, [`NOT_YET_RUNNABLE`].
+//! reports a job wrote. Every public kind is validated here the way the worker will read it
+//! (the `*Overrides` types of dexfly-store), so a queued job never fails on its own payload.
 
 use std::collections::VecDeque;
 use std::convert::Infallible;
@@ -15,7 +16,8 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use dexfly_core::Task;
 use dexfly_store::spec::PRESETS;
 use dexfly_store::{
-    AugmentOverrides, CancelOutcome, Job, JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
+    AugmentOverrides, BaselineOverrides, CancelOutcome, EvaluateOverrides, FlywheelOverrides, Job,
+    JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
 };
 use futures_util::Stream;
 use serde::Deserialize;
@@ -27,10 +29,6 @@ use crate::app::AppState;
 use crate::error::{ApiError, ApiResult, ErrorBody};
 use crate::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::files;
-
-/// Kinds the API accepts in its schema but refuses to queue (422 `unsupported_kind`) until the
-/// worker runs them. Remove a kind here when `worker/src/jobs.rs` dispatches it.
-pub const NOT_YET_RUNNABLE: &[JobKind] = &[JobKind::Flywheel, JobKind::Evaluate, JobKind::Baseline];
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -71,13 +69,10 @@ async fn create_job(
     State(st): State<AppState>,
     ApiJson(req): ApiJson<JobRequest>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
-    if NOT_YET_RUNNABLE.contains(&req.kind) || req.kind == JobKind::ReplaySeed {
+    if req.kind == JobKind::ReplaySeed {
         return Err(ApiError::unprocessable(
             "unsupported_kind",
-            format!(
-                "job kind {} is not runnable by this deployment yet",
-                req.kind
-            ),
+            "replay_seed jobs are queued by seed uploads, not by requests",
         ));
     }
     let task = Task::from_str(&req.task)
@@ -89,11 +84,21 @@ async fn create_job(
             format!("preset `{preset}` is not one of {PRESETS:?}"),
         ));
     }
-    if req.seed_ids.is_empty() {
-        return Err(ApiError::unprocessable(
-            "unknown_seed",
-            "seed_ids must name at least one seed",
-        ));
+    match req.kind {
+        JobKind::Evaluate => {}
+        _ if req.seed_ids.is_empty() => {
+            return Err(ApiError::unprocessable(
+                "unknown_seed",
+                "seed_ids must name at least one seed",
+            ));
+        }
+        JobKind::Flywheel | JobKind::Baseline if req.seed_ids.len() > 1 => {
+            return Err(ApiError::unprocessable(
+                "invalid_overrides",
+                format!("a {} job starts from exactly one seed", req.kind),
+            ));
+        }
+        _ => {}
     }
     for &id in &req.seed_ids {
         let seed = st
@@ -110,9 +115,45 @@ async fn create_job(
         }
     }
     let overrides = req.overrides.unwrap_or(serde_json::Value::Null);
-    if req.kind == JobKind::Augment {
-        AugmentOverrides::parse(&overrides)
-            .map_err(|e| ApiError::unprocessable("invalid_overrides", e))?;
+    let invalid = |e: String| ApiError::unprocessable("invalid_overrides", e);
+    match req.kind {
+        JobKind::Augment => {
+            AugmentOverrides::parse(&overrides).map_err(invalid)?;
+        }
+        JobKind::Flywheel => {
+            FlywheelOverrides::parse(&overrides).map_err(invalid)?;
+        }
+        JobKind::Baseline => {
+            BaselineOverrides::parse(&overrides).map_err(invalid)?;
+        }
+        JobKind::Evaluate => {
+            let o = EvaluateOverrides::parse(&overrides).map_err(invalid)?;
+            let run = st.store.jobs().get(o.run_job).await?.ok_or_else(|| {
+                ApiError::unprocessable("unknown_job", format!("no job {}", o.run_job))
+            })?;
+            if !matches!(run.kind, JobKind::Flywheel | JobKind::Baseline) {
+                return Err(ApiError::unprocessable(
+                    "unknown_job",
+                    format!(
+                        "job {} is a {} job, not a flywheel or baseline run",
+                        run.id, run.kind
+                    ),
+                ));
+            }
+            if run.task.as_deref() != Some(task.as_str()) {
+                return Err(ApiError::unprocessable(
+                    "task_mismatch",
+                    format!("job {} is not a {task} run", run.id),
+                ));
+            }
+            if run.status != JobStatus::Succeeded {
+                return Err(ApiError::Conflict(
+                    "run_not_finished",
+                    format!("job {} is {}, not succeeded", run.id, run.status),
+                ));
+            }
+        }
+        JobKind::ReplaySeed => {}
     }
     let payload = JobPayload {
         task,

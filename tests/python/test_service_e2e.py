@@ -179,10 +179,22 @@ def test_upload_augment_follow_download(service, tmp_path):
     assert seed["sha256"] == hashlib.sha256(grasp).hexdigest() and seed["size_bytes"] == len(grasp)
     assert seed["replay_status"] == "pending" and seed["replay_job_id"]
 
-    # Kinds not runnable yet are refused with a stable code.
-    for kind in ("flywheel", "evaluate", "baseline"):
-        status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": kind, "task": "grasp", "seed_ids": [seed["id"]]}, token=token)
-        assert status == 422 and json.loads(body)["code"] == "unsupported_kind"
+    # Every kind's payload is checked before it is queued, with a stable code.
+    bad_jobs = [
+        ({"kind": "replay_seed", "task": "grasp", "seed_ids": [seed["id"]]}, 422, "unsupported_kind"),
+        ({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"], seed["id"]]}, 422, "invalid_overrides"),
+        ({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]], "overrides": {"iterations": 0}}, 422, "invalid_overrides"),
+        ({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]], "overrides": {"ablation": "nope"}}, 422, "invalid_overrides"),
+        ({"kind": "baseline", "task": "grasp", "seed_ids": [seed["id"]]}, 422, "invalid_overrides"),
+        ({"kind": "baseline", "task": "grasp", "seed_ids": [seed["id"]], "overrides": {"kind": "flywheel"}}, 422, "invalid_overrides"),
+        ({"kind": "evaluate", "task": "grasp", "overrides": {"set": "oep"}}, 422, "invalid_overrides"),
+        ({"kind": "evaluate", "task": "grasp", "overrides": {"run_job": 999}}, 422, "unknown_job"),
+        ({"kind": "evaluate", "task": "grasp", "overrides": {"run_job": seed["replay_job_id"]}}, 422, "unknown_job"),
+        ({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]], "preset": "huge"}, 422, "unknown_preset"),
+    ]
+    for req, want_status, want_code in bad_jobs:
+        status, _, body = svc.request("POST", "/api/v1/jobs", req, token=token)
+        assert (status, json.loads(body)["code"]) == (want_status, want_code), (req, body)
     status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "augment", "task": "pour", "seed_ids": [seed["id"]]}, token=token)
     assert status == 422 and json.loads(body)["code"] == "task_mismatch"
     status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
@@ -259,8 +271,7 @@ def test_upload_augment_follow_download(service, tmp_path):
         member = tf.extractfile(f"dataset-{ds_id}/trajectories/{t['name']}.mcap").read()
         assert member == full
         assert len([n for n in names if n.endswith(".mcap")]) == ds["trajectories"]
-    status, _, body = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=lerobot")
-    assert status == 422 and json.loads(body)["code"] == "unsupported_format"
+    check_export_archives(svc, ds_id, ds["trajectories"], tmp_path)
 
     report = svc.json("GET", f"/api/v1/jobs/{job['id']}/report")
     assert report["attempts"] == result["attempts"] and report["task"] == "grasp"
@@ -297,6 +308,99 @@ def test_upload_augment_follow_download(service, tmp_path):
     svc.revoke(token_id)
     status, _, body = svc.request("POST", "/api/v1/seeds?task=grasp", grasp, token=token)
     assert status == 401
+
+
+def check_export_archives(svc, ds_id, episodes, tmp_path):
+    """The LeRobot and HDF5 archives of a dataset: built on first request, identical after."""
+    import h5py
+
+    status, _, body = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=parquet")
+    assert status == 422 and json.loads(body)["code"] == "unsupported_format"
+    for fmt in ("lerobot", "hdf5"):
+        status, h, tar_bytes = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format={fmt}")
+        assert status == 200 and h["content-type"] == "application/x-tar", tar_bytes[:300]
+        assert int(h["content-length"]) == len(tar_bytes)
+        root = tmp_path / f"export-{fmt}"
+        with tarfile.open(fileobj=io.BytesIO(tar_bytes)) as tf:
+            tf.extractall(root, filter="data")
+        top = root / f"dataset-{ds_id}-{fmt}"
+        if fmt == "lerobot":
+            info = json.loads((top / "meta" / "info.json").read_text())
+            assert info["codebase_version"] == "v3.0" and info["total_episodes"] == episodes
+            assert (top / "meta" / "episodes" / "chunk-000" / "file-000.parquet").is_file()
+        else:
+            files = list(top.glob("*.hdf5"))
+            assert len(files) == 1, list(top.iterdir())
+            with h5py.File(files[0], "r") as f:
+                assert len([k for k in f["data"].keys() if k.startswith("demo_")]) == episodes
+        # Served from the cache the second time: the same files.
+        status, _, again = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format={fmt}")
+        assert status == 200
+        with tarfile.open(fileobj=io.BytesIO(again)) as a, tarfile.open(fileobj=io.BytesIO(tar_bytes)) as b:
+            assert a.getnames() == b.getnames()
+
+
+def wait_job(svc, job_id, deadline_s=JOB_DEADLINE_S):
+    return svc.poll(f"job {job_id} to end",
+                    lambda: (j := svc.json("GET", f"/api/v1/jobs/{job_id}"))["status"] not in ("queued", "running") and j,
+                    deadline_s=deadline_s)
+
+
+def test_flywheel_and_evaluate_jobs(service, tmp_path):
+    """A smoke flywheel job through the service: every stage, its report, its dataset; then an
+    evaluate job on its policies, and a baseline job."""
+    svc = service
+    token, _ = svc.token()
+    grasp = (SEEDS / "grasp.mcap").read_bytes()
+    seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+
+    fly = svc.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
+                                            "preset": "smoke", "overrides": {"iterations": 2}},
+                   token=token, expect=202)
+    stages = set()
+    for event, data in sse_events(svc, fly["id"]):
+        if event == "progress":
+            stages.add(data["data"]["stage"])
+    done = wait_job(svc, fly["id"])
+    assert done["status"] == "succeeded", f"{done}; see {tmp_path / 'worker.log'}"
+    assert {"warmup", "train_base", "eval_oep", "rollout"} <= stages, stages
+    result = done["result"]
+    assert result["kind"] == "flywheel" and result["complete"] is True
+    its = result["iterations"]
+    assert [i["iteration"] for i in its] == [1, 2]
+    for i in its:
+        assert i["sr_oep_mean"] is not None and 0.0 <= i["sr_oep_mean"] <= 1.0
+        assert i["trajectories"] >= 1 and i["configs"] <= i["trajectories"]
+    report = svc.json("GET", f"/api/v1/jobs/{fly['id']}/report")
+    assert len(report["iterations"]) == 2 and report["task"] == "grasp"
+    status, h, html = svc.request("GET", f"/api/v1/jobs/{fly['id']}/report.html")
+    assert status == 200 and b"<svg" in html
+
+    ds = svc.json("GET", f"/api/v1/datasets/{result['dataset_id']}")
+    assert ds["job_id"] == fly["id"] and ds["trajectories"] >= 1
+    trajs = svc.json("GET", f"/api/v1/datasets/{ds['id']}/trajectories")
+    assert len(trajs) == ds["trajectories"]
+    status, _, body = svc.request("GET", f"/api/v1/trajectories/{trajs[0]['id']}/file")
+    assert status == 200 and hashlib.sha256(body).hexdigest() == trajs[0]["sha256"]
+
+    ev = svc.json("POST", "/api/v1/jobs", {"kind": "evaluate", "task": "grasp",
+                                           "overrides": {"run_job": fly["id"], "set": "o:2", "runs": 2}},
+                  token=token, expect=202)
+    status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "evaluate", "task": "lift",
+                                                           "overrides": {"run_job": fly["id"]}}, token=token)
+    assert status == 422 and json.loads(body)["code"] == "task_mismatch"
+    ev_done = wait_job(svc, ev["id"])
+    assert ev_done["status"] == "succeeded", ev_done
+    r = ev_done["result"]
+    assert r["set"] == "T_O(2)" and r["runs"] == 2 and len(r["sr_base_per_run"]) == 2
+    assert 0.0 <= r["sr_base_mean"] <= 1.0
+
+    bl = svc.json("POST", "/api/v1/jobs", {"kind": "baseline", "task": "grasp", "seed_ids": [seed["id"]],
+                                           "preset": "smoke", "overrides": {"kind": "replay_only_default"}},
+                  token=token, expect=202)
+    bl_done = wait_job(svc, bl["id"])
+    assert bl_done["status"] == "succeeded", bl_done
+    assert bl_done["result"]["kind"] == "replay_only_default"
 
 
 def multipart(field, filename, data):

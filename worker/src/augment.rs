@@ -115,15 +115,19 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         total,
         detail: json!({ "attempts": 0, "successes": 0 }),
     });
-    let outcome = aug.run_detailed(&out, &|p| {
-        ctx.report(Progress {
-            stage: "augment".into(),
-            iteration: Some(iteration),
-            done: p.scenarios_done as i64,
-            total: p.scenarios_total as i64,
-            detail: json!({ "attempts": p.attempts, "successes": p.successes }),
-        });
-    })?;
+    let outcome = aug.run_cancellable(
+        &out,
+        &|p| {
+            ctx.report(Progress {
+                stage: "augment".into(),
+                iteration: Some(iteration),
+                done: p.scenarios_done as i64,
+                total: p.scenarios_total as i64,
+                detail: json!({ "attempts": p.attempts, "successes": p.successes }),
+            });
+        },
+        &|| ctx.cancel.load(std::sync::atomic::Ordering::Relaxed),
+    )?;
     let report = &outcome.report;
 
     let mut trajectories = Vec::with_capacity(outcome.files.len());

@@ -1,10 +1,10 @@
-//! Which code runs which job kind: one `match`. A kind that is accepted by the API schema but not
-//! wired here fails with a clear error (and the server refuses to queue it; see its
-//! `NOT_YET_RUNNABLE`).
+//! Which code runs which job kind: one `match`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use dexfly_store::{DatasetArtifacts, Job, JobKind, Progress, Seed, SeedReplay};
 use tokio::sync::watch;
 
@@ -17,6 +17,8 @@ pub struct JobCtx {
     /// Simulation threads (0 = every core).
     pub threads: usize,
     pub progress: watch::Sender<Option<Progress>>,
+    /// Set by the runner when the job is canceled or its lease is lost; the stages poll it.
+    pub cancel: Arc<AtomicBool>,
 }
 
 impl JobCtx {
@@ -44,8 +46,8 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     match ctx.job.kind {
         JobKind::Augment => crate::augment::run(ctx),
         JobKind::ReplaySeed => crate::replay::run(ctx),
-        kind @ (JobKind::Flywheel | JobKind::Evaluate | JobKind::Baseline) => {
-            bail!("kind {kind} is not implemented by this worker yet")
-        }
+        JobKind::Flywheel => crate::flywheel::run_flywheel(ctx),
+        JobKind::Baseline => crate::flywheel::run_baseline(ctx),
+        JobKind::Evaluate => crate::flywheel::run_evaluate(ctx),
     }
 }

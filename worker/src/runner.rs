@@ -3,6 +3,8 @@
 //! in the finishing transaction). The step's outcome is an enum, so the loop stays dumb.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -60,6 +62,7 @@ impl Worker {
             }
         };
         let mut progress = ctx.progress.subscribe();
+        let cancel = ctx.cancel.clone();
         let mut work = tokio::task::spawn_blocking(move || jobs::run(&ctx));
         let mut beat = tokio::time::interval(self.heartbeat);
         beat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -107,13 +110,16 @@ impl Worker {
                 .await?;
             }
             End::Cancel => {
+                // The stages poll the flag between attempts, episodes and stages. The job ends
+                // now (no heartbeats while we wait); then wait for the thread so this worker
+                // does not start a second job on busy cores.
+                cancel.store(true, Ordering::Relaxed);
                 self.finish(id, Finish::Canceled).await?;
-                // The library stages have no cancellation hook yet: let the thread run out so
-                // this worker does not start a second job on busy cores. Its files are orphaned.
                 tracing::info!(job = id, "canceled; waiting for its computation to stop");
                 let _ = work.await;
             }
             End::Lost => {
+                cancel.store(true, Ordering::Relaxed);
                 tracing::warn!(job = id, "lease lost; abandoning the job's results");
                 let _ = work.await;
             }
@@ -141,6 +147,7 @@ impl Worker {
             data_dir: self.data_dir.clone(),
             threads: self.threads,
             progress,
+            cancel: Arc::new(AtomicBool::new(false)),
         })
     }
 

@@ -233,6 +233,17 @@ impl<'a> Augmentor<'a> {
         out: &Path,
         progress: &(dyn Fn(&Progress) + Sync),
     ) -> Result<AugmentOutcome> {
+        self.run_cancellable(out, progress, &|| false)
+    }
+
+    /// [`Augmentor::run_detailed`] with a cancellation check, polled before every attempt: once
+    /// it returns true the run stops with [`Error::Canceled`] and publishes nothing.
+    pub fn run_cancellable(
+        &self,
+        out: &Path,
+        progress: &(dyn Fn(&Progress) + Sync),
+        cancel: &(dyn Fn() -> bool + Sync),
+    ) -> Result<AugmentOutcome> {
         let t0 = Instant::now();
         output::prepare(out)?;
         let mode = FiniteMode {
@@ -248,7 +259,12 @@ impl<'a> Augmentor<'a> {
             self.scenarios.len(),
             mode,
             self.config.resolved_threads(),
-            |s, t| self.attempt(s, t, out).map(|a| (a.record.success, a)),
+            |s, t| {
+                if cancel() {
+                    return Err(crate::Error::Canceled);
+                }
+                self.attempt(s, t, out).map(|a| (a.record.success, a))
+            },
             |o| {
                 let n_ok = o.attempts.iter().filter(|a| a.success).count();
                 progress(&Progress {

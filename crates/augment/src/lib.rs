@@ -58,6 +58,9 @@ pub enum Error {
     EmptyFactor(&'static str),
     #[error("bad configuration: {0}")]
     BadConfig(String),
+    /// The caller's cancellation check returned true; nothing was published.
+    #[error("canceled")]
+    Canceled,
     #[error(
         "segment {name:?} of arm {arm} uses the target frame, but the {which} scenario has no target pose"
     )]

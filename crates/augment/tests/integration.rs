@@ -400,3 +400,33 @@ fn action_noise_is_seeded_and_leaves_hands_alone() {
     let sigma = (sq / n as f32).sqrt();
     assert!((sigma - 0.002).abs() < 0.0005, "{sigma}");
 }
+
+#[test]
+fn a_canceled_run_stops_and_publishes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let aug = Augmentor::new(
+        catalog(),
+        Task::Grasp,
+        vec![source(Task::Grasp).clone()],
+        tiny_config(1),
+    )
+    .unwrap();
+    // Cancel after the first attempt has started: the check runs before every attempt.
+    let calls = std::sync::atomic::AtomicUsize::new(0);
+    let err = aug
+        .run_cancellable(dir.path(), &|_| {}, &|| {
+            calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= 1
+        })
+        .unwrap_err();
+    assert!(matches!(err, dexfly_augment::Error::Canceled), "{err}");
+    assert!(!dir.path().join("manifest.json").exists());
+    let published = dir.path().join("trajectories");
+    let n = std::fs::read_dir(&published).map_or(0, |d| {
+        d.filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+        })
+        .count()
+    });
+    assert_eq!(n, 0, "nothing published under {}", published.display());
+}

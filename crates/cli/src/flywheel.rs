@@ -148,50 +148,13 @@ impl Bars {
     }
 }
 
-fn opt(v: Option<f64>) -> serde_json::Value {
-    v.map_or(serde_json::Value::Null, |x| json!(x))
-}
-
-/// The `--json` figures of a run.
+/// The `--json` figures of a run: the report's own figures plus where it is and the wall time.
 fn figures(rep: &RunReport, out: &Path, wall_s: f64) -> serde_json::Value {
-    let iterations: Vec<_> = rep
-        .iterations
-        .iter()
-        .map(|i| {
-            json!({
-                "iteration": i.iteration,
-                "o": i.o,
-                "e": i.e,
-                "p": i.p,
-                "configs": i.configs,
-                "trajectories": i.trajectories,
-                "sr_to_base": opt(i.sr_to_base),
-                "sr_to_combined": opt(i.sr_to_combined),
-                "sr_oep_mean": opt(i.sr_oep_mean),
-                "sr_oep_std": opt(i.sr_oep_std),
-                "gen_success_rate": opt(i.gen_success_rate),
-                "seconds_per_trajectory": opt(i.seconds_per_trajectory),
-                "joint_diff_rad": opt(i.joint_diff_rad),
-                "rnr": opt(i.rnr),
-            })
-        })
-        .collect();
-    json!({
-        "kind": rep.kind.as_str(),
-        "task": rep.task.as_str(),
-        "preset": rep.preset,
-        "out": out.display().to_string(),
-        "report": out.join("report.json").display().to_string(),
-        "complete": rep.complete,
-        "iterations": iterations,
-        "comparisons": rep.comparisons.iter().map(|c| json!({
-            "kind": c.kind.as_str(),
-            "sr_oep_mean": opt(c.sr_oep_mean),
-            "sr_oep_std": opt(c.sr_oep_std),
-        })).collect::<Vec<_>>(),
-        "stage_wall_s": rep.wall_s,
-        "wall_s": wall_s,
-    })
+    let mut f = rep.figures();
+    f["out"] = json!(out.display().to_string());
+    f["report"] = json!(out.join("report.json").display().to_string());
+    f["wall_s"] = json!(wall_s);
+    f
 }
 
 fn table(rep: &RunReport) -> String {

@@ -115,13 +115,30 @@ pub fn export(
     options: &ExportOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<ExportReport> {
-    let t0 = Instant::now();
     let files = find_trajectories(dataset)?;
     let root = if dataset.is_dir() {
         dataset
     } else {
         dataset.parent().unwrap_or(Path::new("."))
     };
+    export_files(root, files, format, out, options, progress)
+}
+
+/// [`export`] of a given list of trajectory files (exported in this order); `root` is the
+/// directory their recorded relative paths start from. The service exports a stored dataset's
+/// own files this way, whatever else lies in its directory.
+pub fn export_files(
+    root: &Path,
+    files: Vec<PathBuf>,
+    format: Format,
+    out: &Path,
+    options: &ExportOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ExportReport> {
+    let t0 = Instant::now();
+    if files.is_empty() {
+        return Err(ExportError::NoTrajectories(root.to_owned()));
+    }
     let single_file = format == Format::Hdf5
         && out
             .extension()

@@ -25,7 +25,7 @@ pub mod rundir;
 mod seeds;
 
 pub use evalset::{SetId, SetResult};
-pub use pipeline::{Hooks, Manifest, Progress, Stage, reevaluate, run};
+pub use pipeline::{DatasetOut, Hooks, Manifest, Progress, Stage, reevaluate, run, run_datasets};
 pub use plan::{FlywheelConfig, Plan, Preset, RunKind};
 pub use report::{IterationReport, RunReport};
 

@@ -475,15 +475,25 @@ impl<'a> Runner<'a> {
         let aug = Augmentor::new(&self.catalog, self.task(), sources, cfg)?;
         let total = aug.scenarios().len() as u64;
         let hooks = self.hooks;
-        let report = aug.run(&out, &|p| {
-            (hooks.progress)(&Progress {
-                stage,
-                iteration,
-                done: p.scenarios_done as u64,
-                total,
-                skipped: false,
-            })
-        })?;
+        let report = aug
+            .run_cancellable(
+                &out,
+                &|p| {
+                    (hooks.progress)(&Progress {
+                        stage,
+                        iteration,
+                        done: p.scenarios_done as u64,
+                        total,
+                        skipped: false,
+                    })
+                },
+                &|| (hooks.cancel)(),
+            )
+            .map_err(|e| match e {
+                dexfly_augment::Error::Canceled => Error::Canceled,
+                e => e.into(),
+            })?
+            .report;
         let mut files = Vec::new();
         for f in crate::find_trajectories(&out)? {
             files.push(file_entry(&self.dir.root, &f)?);
@@ -871,6 +881,21 @@ fn trajectory_id(traj: &Trajectory, k: usize, t: u32) -> String {
         "try": t,
     });
     hex::encode(&Sha256::digest(key.to_string().as_bytes())[..8])
+}
+
+/// The datasets `D_1, D_2, …` of a run directory whose statistics stage has finished, in order
+/// (what the service registers as the run's datasets).
+pub fn run_datasets(run_dir: &Path) -> Result<Vec<DatasetOut>> {
+    let dir = RunDir::new(run_dir);
+    let mut out = Vec::new();
+    for i in 1.. {
+        let marker = dir.marker(&format!("iter-{i}-{}", Stage::DatasetStats));
+        if !marker.is_file() {
+            break;
+        }
+        out.push(read_json(&marker)?);
+    }
+    Ok(out)
 }
 
 /// Re-evaluates a finished run's policies on a set with `runs` runs (`dexfly eval`). The

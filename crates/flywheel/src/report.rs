@@ -95,6 +95,49 @@ pub struct RunReport {
 }
 
 impl RunReport {
+    /// The run's figures as JSON (`dexfly flywheel --json`, a service job's result): per
+    /// iteration o, e, p, configs, trajectories, the success rates, the generation success rate,
+    /// seconds per trajectory, JointDiff and RNR; the comparison rows; stage wall time.
+    pub fn figures(&self) -> serde_json::Value {
+        use serde_json::json;
+        let opt = |v: Option<f64>| v.map_or(serde_json::Value::Null, |x| json!(x));
+        let iterations: Vec<_> = self
+            .iterations
+            .iter()
+            .map(|i| {
+                json!({
+                    "iteration": i.iteration,
+                    "o": i.o,
+                    "e": i.e,
+                    "p": i.p,
+                    "configs": i.configs,
+                    "trajectories": i.trajectories,
+                    "sr_to_base": opt(i.sr_to_base),
+                    "sr_to_combined": opt(i.sr_to_combined),
+                    "sr_oep_mean": opt(i.sr_oep_mean),
+                    "sr_oep_std": opt(i.sr_oep_std),
+                    "gen_success_rate": opt(i.gen_success_rate),
+                    "seconds_per_trajectory": opt(i.seconds_per_trajectory),
+                    "joint_diff_rad": opt(i.joint_diff_rad),
+                    "rnr": opt(i.rnr),
+                })
+            })
+            .collect();
+        json!({
+            "kind": self.kind.as_str(),
+            "task": self.task.as_str(),
+            "preset": self.preset,
+            "complete": self.complete,
+            "iterations": iterations,
+            "comparisons": self.comparisons.iter().map(|c| json!({
+                "kind": c.kind.as_str(),
+                "sr_oep_mean": opt(c.sr_oep_mean),
+                "sr_oep_std": opt(c.sr_oep_std),
+            })).collect::<Vec<_>>(),
+            "stage_wall_s": self.wall_s,
+        })
+    }
+
     /// The headline row for another run's comparison table.
     pub fn headline(&self) -> ComparisonRow {
         let last = self.iterations.last();

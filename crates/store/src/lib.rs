@@ -25,7 +25,9 @@ pub use jobs::{
     Progress, SeedReplay,
 };
 pub use seeds::{NewSeed, Seed, Seeds};
-pub use spec::{AugmentOverrides, JobKind, JobPayload};
+pub use spec::{
+    AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobKind, JobPayload,
+};
 pub use tokens::{ApiToken, Tokens};
 
 pub use sqlx::SqlitePool;

@@ -1,0 +1,216 @@
+//! `flywheel`, `baseline` and `evaluate`: the pipeline of dexfly-flywheel, driven as `dexfly
+//! flywheel|baseline|eval` drive it. A run lives in `data/jobs/<id>/run/` for every attempt (not
+//! per attempt like augment): the pipeline's stage markers make a retried job resume from the last
+//! finished stage instead of starting over. The run's last dataset `D_i` becomes the job's dataset.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use anyhow::{Context, Result, anyhow, bail};
+use dexfly_flywheel::{FlywheelConfig, Hooks, Preset, RunKind, SetId};
+use dexfly_sim::catalog::Catalog;
+use dexfly_store::{
+    BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobPayload, NewDataset, NewScenario,
+    NewTrajectory, Progress,
+};
+use serde_json::json;
+
+use crate::jobs::{JobCtx, JobOutput};
+
+/// The run directory of a flywheel or baseline job, relative to the data directory.
+pub fn run_rel(job_id: i64) -> String {
+    format!("jobs/{job_id}/run")
+}
+
+fn payload(ctx: &JobCtx) -> Result<JobPayload> {
+    serde_json::from_value(ctx.job.payload.clone()).context("reading the job payload")
+}
+
+fn seed_path(ctx: &JobCtx) -> Result<std::path::PathBuf> {
+    match ctx.seeds.as_slice() {
+        [s] => Ok(ctx.data_dir.join(&s.path)),
+        other => bail!(
+            "a {} job starts from exactly one seed, not {}",
+            ctx.job.kind,
+            other.len()
+        ),
+    }
+}
+
+/// Progress and cancellation of the pipeline, wired to the job's.
+fn with_hooks<T>(ctx: &JobCtx, f: impl FnOnce(&Hooks) -> T) -> T {
+    let progress = |p: &dexfly_flywheel::Progress| {
+        ctx.report(Progress {
+            stage: p.stage.as_str().into(),
+            iteration: (p.iteration > 0).then_some(p.iteration as i64),
+            done: p.done as i64,
+            total: p.total as i64,
+            detail: json!({ "skipped": p.skipped }),
+        })
+    };
+    let cancel = || ctx.cancel.load(Ordering::Relaxed);
+    f(&Hooks {
+        progress: &progress,
+        cancel: &cancel,
+    })
+}
+
+pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
+    let p = payload(ctx)?;
+    let ov = FlywheelOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
+    let kind = match &ov.ablation {
+        Some(a) => a.parse::<RunKind>()?,
+        None => RunKind::Flywheel,
+    };
+    let preset: Preset = p.preset.parse()?;
+    let mut cfg = FlywheelConfig::preset(p.task, kind, preset);
+    if let Some(n) = ov.iterations {
+        cfg.iterations = n;
+    }
+    cfg.seed = ov.seed.unwrap_or(0);
+    run_pipeline(ctx, &cfg)
+}
+
+pub fn run_baseline(ctx: &JobCtx) -> Result<JobOutput> {
+    let p = payload(ctx)?;
+    let ov = BaselineOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
+    let kind: RunKind = ov.kind.parse()?;
+    let preset: Preset = p.preset.parse()?;
+    let mut cfg = FlywheelConfig::preset(p.task, kind, preset);
+    if let Some(n) = ov.iterations {
+        cfg.iterations = n;
+    }
+    cfg.seed = ov.seed.unwrap_or(0);
+    run_pipeline(ctx, &cfg)
+}
+
+fn run_pipeline(ctx: &JobCtx, cfg: &FlywheelConfig) -> Result<JobOutput> {
+    // Physics runs on scoped threads beside torch: one torch thread (as the CLI does).
+    dexfly_policy::set_torch_threads(1);
+    let seed = seed_path(ctx)?;
+    let cat = Arc::new(Catalog::bundled().context("loading the bundled catalogs")?);
+    let rel = run_rel(ctx.job.id);
+    let out = ctx.data_dir.join(&rel);
+    let rep = with_hooks(ctx, |hooks| {
+        dexfly_flywheel::run(cat, cfg, &seed, &out, hooks)
+    })
+    .with_context(|| format!("{} run in {rel}", cfg.kind))?;
+    let mut result = rep.figures();
+    result["dir"] = json!(rel);
+    result["report_json"] = json!(format!("{rel}/report.json"));
+    result["report_html"] = json!(format!("{rel}/report.html"));
+    let datasets = dexfly_flywheel::run_datasets(&out)?;
+    let dataset = match datasets.last() {
+        Some(d) => Some(dataset_rows(cfg, &rep.config_hash, &rel, &out, d)?),
+        None => None,
+    };
+    Ok(JobOutput {
+        result,
+        dataset,
+        seed_replay: None,
+    })
+}
+
+/// The run's last dataset as store rows (metadata read back from every file).
+fn dataset_rows(
+    cfg: &FlywheelConfig,
+    config_hash: &str,
+    rel: &str,
+    out: &Path,
+    d: &dexfly_flywheel::DatasetOut,
+) -> Result<dexfly_store::DatasetArtifacts> {
+    let mut trajectories = Vec::with_capacity(d.files.len());
+    let mut per_scenario: BTreeMap<(String, u32, u32), NewScenario> = BTreeMap::new();
+    for f in &d.files {
+        let meta = dexfly_dataset::read_meta(out.join(&f.path))
+            .with_context(|| format!("reading back {rel}/{}", f.path))?;
+        let name = Path::new(&f.path)
+            .file_stem()
+            .map_or_else(|| f.path.clone(), |s| s.to_string_lossy().into_owned());
+        trajectories.push(NewTrajectory {
+            name,
+            task: meta.task.as_str().into(),
+            source: meta.source.as_str().into(),
+            object_id: f.object_id.clone(),
+            env_id: i64::from(f.env_id),
+            pose_id: i64::from(f.pose_id),
+            iteration: i64::from(meta.iteration),
+            sim_seed: meta.sim_seed,
+            success: meta.success,
+            length: i64::from(meta.length),
+            config_hash: meta.config_hash.clone(),
+            parent: meta.parent.clone(),
+            path: format!("{rel}/{}", f.path),
+            size_bytes: f.size_bytes as i64,
+            sha256: f.sha256.clone(),
+        });
+        let n = per_scenario.len() as i64;
+        let s = per_scenario
+            .entry((f.object_id.clone(), f.env_id, f.pose_id))
+            .or_insert_with(|| NewScenario {
+                scenario_index: n,
+                object_id: f.object_id.clone(),
+                env_id: i64::from(f.env_id),
+                pose_id: i64::from(f.pose_id),
+                attempts: 0,
+                successes: 0,
+            });
+        s.attempts += 1;
+        s.successes += i64::from(f.success);
+    }
+    let dataset = NewDataset {
+        task: cfg.task.as_str().into(),
+        source: if cfg.kind == RunKind::Flywheel {
+            "flywheel".into()
+        } else {
+            cfg.kind.as_str().into()
+        },
+        dir: rel.to_string(),
+        config_hash: config_hash.to_string(),
+        objects: d.diversity.o as i64,
+        envs: d.diversity.e as i64,
+        poses: d.diversity.p as i64,
+        configs: d.diversity.configs as i64,
+        attempts: d.attempts as i64,
+        successes: d.successes as i64,
+    };
+    Ok((dataset, per_scenario.into_values().collect(), trajectories))
+}
+
+pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
+    dexfly_policy::set_torch_threads(1);
+    let p = payload(ctx)?;
+    let ov = EvaluateOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
+    let set: SetId = ov.set.as_deref().unwrap_or("oep").parse()?;
+    let runs = ov.runs.unwrap_or(5);
+    let run_dir = ctx.data_dir.join(run_rel(ov.run_job));
+    if !run_dir.join("run.json").is_file() {
+        bail!("job {} has no run directory (no run.json)", ov.run_job);
+    }
+    let cat = Arc::new(Catalog::bundled().context("loading the bundled catalogs")?);
+    let (i, base, combined) = with_hooks(ctx, |hooks| {
+        dexfly_flywheel::reevaluate(cat, &run_dir, set, runs, ov.iteration, hooks)
+    })?;
+    Ok(JobOutput {
+        result: json!({
+            "kind": "evaluate",
+            "run_job": ov.run_job,
+            "set": set.name(),
+            "iteration": i,
+            "configs": base.configs,
+            "runs": base.runs,
+            "sr_base_mean": base.sr.mean,
+            "sr_base_std": base.sr.std,
+            "sr_base_per_run": base.per_run,
+            "sr_combined_mean": combined.as_ref().map(|c| c.sr.mean),
+            "sr_combined_std": combined.as_ref().map(|c| c.sr.std),
+            "sr_combined_per_run": combined.as_ref().map(|c| c.per_run.clone()),
+            "rnr": combined.as_ref().and_then(|c| c.rnr),
+            "per_object": combined.as_ref().unwrap_or(&base).per_object,
+        }),
+        dataset: None,
+        seed_replay: None,
+    })
+}
