@@ -39,6 +39,22 @@ if ! dpkg -s libhdf5-dev >/dev/null 2>&1; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libhdf5-dev >/dev/null
 fi
 
+# Dashboard browser tests: Debian's Chromium (playwright's own browser download cannot work
+# here) driven by playwright-core from npm, pinned by tests/browser/package-lock.json.
+if [ ! -x /usr/bin/chromium ]; then
+  log "installing chromium (dashboard browser tests)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
+fi
+BROWSER_TESTS="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/tests/browser"
+if ! cmp -s "$BROWSER_TESTS/package-lock.json" "$BROWSER_TESTS/node_modules/.package-lock.json.installed" 2>/dev/null; then
+  log "installing browser test clients (npm ci --prefix tests/browser)"
+  PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --prefix "$BROWSER_TESTS" --no-audit --no-fund --loglevel=error >/dev/null
+  cp "$BROWSER_TESTS/package-lock.json" "$BROWSER_TESTS/node_modules/.package-lock.json.installed"
+fi
+
 # Export tests load what we write with the readers users train with: h5py (robomimic) and lerobot.
 # lerobot 0.4.x reads dataset format v3.0 but pins torch<2.11 in its metadata, so a plain
 # `pip install lerobot` next to torch 2.13 resolves to lerobot 0.3.2, which only reads v2.1. Its

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The test command (README, .ci/run): format, lints, Rust tests, Python interop tests.
+# The test command (README, .ci/run): format, lints, Rust tests, Python interop tests, the
+# dashboard in headless Chromium.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
@@ -18,3 +19,5 @@ export DEXFLY_WORKER_BIN="$CARGO_TARGET_DIR/debug/dexfly-worker"
 export DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly"
 export DEXFLY_DATASET_EXAMPLE="$CARGO_TARGET_DIR/debug/examples/write_fixture"
 python -m pytest -q tests/python
+echo "== dashboard browser tests"
+node --test tests/browser/

@@ -19,7 +19,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::error::{ApiError, ErrorBody};
-use crate::{auth, datasets, jobs, seeds};
+use crate::{auth, datasets, jobs, replay, seeds};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -84,6 +84,7 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(seeds::router())
         .merge(jobs::router())
         .merge(datasets::router())
+        .merge(replay::router())
         .fallback(api_not_found)
         .layer(middleware::from_fn_with_state(
             state.clone(),

@@ -10,6 +10,7 @@ mod error;
 mod extract;
 mod files;
 mod jobs;
+mod replay;
 mod seeds;
 
 use std::io::Write;

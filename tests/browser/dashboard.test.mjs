@@ -1,0 +1,240 @@
+// The dashboard in a real headless Chromium (Debian's /usr/bin/chromium, driven by
+// playwright-core) against the real dexfly-server and dexfly-worker on a temp SQLite database
+// and a free port: token entry, a refused write, seed upload (good and bad), a smoke augment job
+// started from the form and followed to the end, the job's report, dataset filters and a
+// download, and the 3D trajectory viewer drawing non-blank pixels. No console errors allowed
+// beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
+//
+// Binaries come from DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN (scripts/test.sh sets them);
+// screenshots go to $DEXFLY_ARTIFACTS or tests/browser/artifacts.
+
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { spawn, spawnSync } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import readline from "node:readline";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+const ARTIFACTS = process.env.DEXFLY_ARTIFACTS || path.join(ROOT, "tests/browser/artifacts");
+const CHROMIUM = process.env.DEXFLY_CHROMIUM || "/usr/bin/chromium";
+const SEED = path.join(ROOT, "assets/seeds/grasp.mcap");
+// Generous: simulation speed depends on the machine and its load; correctness does not.
+const JOB_DEADLINE_MS = 240_000;
+const MCAP_MAGIC = Buffer.from([0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a]);
+
+const serverBin = process.env.DEXFLY_SERVER_BIN;
+const workerBin = process.env.DEXFLY_WORKER_BIN;
+const skip = !serverBin || !workerBin ? "DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN not set (scripts/test.sh sets them)"
+  : !fs.existsSync(CHROMIUM) ? `${CHROMIUM} missing (scripts/setup.sh installs Debian's chromium)` : false;
+
+let tmp, base, token, browser, page;
+const procs = [];
+const consoleErrors = [];
+
+function startServer(db, data) {
+  const log = fs.openSync(path.join(tmp, "server.log"), "w");
+  const p = spawn(serverBin, ["--db", db, "--data", data, "--bind", "127.0.0.1:0", "--web", path.join(ROOT, "web"),
+    "--sse-poll-ms", "50"], { stdio: ["ignore", "pipe", log] });
+  procs.push(p);
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`server did not start; see ${tmp}/server.log`)), 60_000);
+    p.once("exit", (code) => reject(new Error(`server exited with ${code}; see ${tmp}/server.log`)));
+    // The server prints its URL first, then nothing.
+    readline.createInterface({ input: p.stdout }).once("line", (line) => {
+      clearTimeout(timer);
+      const m = line.match(/listening on (http:\/\/\S+)/);
+      if (m) resolve(m[1].replace(/\/$/, ""));
+      else reject(new Error(`unexpected first line ${JSON.stringify(line)}`));
+    });
+  });
+}
+
+function startWorker(db, data) {
+  const log = fs.openSync(path.join(tmp, "worker.log"), "w");
+  procs.push(spawn(workerBin, ["--db", db, "--data", data, "--id", "browser-worker", "--poll-ms", "50",
+    "--heartbeat-ms", "300", "--threads", "2"], { stdio: ["ignore", "ignore", log] }));
+}
+
+function createToken(db) {
+  const p = spawnSync(serverBin, ["--db", db, "token", "create", "--name", "browser"], { encoding: "utf8", timeout: 60_000 });
+  assert.equal(p.status, 0, p.stderr);
+  return p.stdout.trim().split("\n").pop();
+}
+
+async function shot(name, locator = page) {
+  await locator.screenshot({ path: path.join(ARTIFACTS, `${name}.png`) });
+}
+
+/** Polls `fn` (async, truthy = done) until the deadline. */
+async function until(what, fn, deadlineMs = 30_000) {
+  const end = Date.now() + deadlineMs;
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() > end) throw new Error(`timed out waiting for ${what}; logs in ${tmp}`);
+    await new Promise((r) => setTimeout(r, 100)); // poll interval, not synchronisation
+  }
+}
+
+before(async () => {
+  if (skip) return;
+  tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dexfly-browser-"));
+  fs.mkdirSync(ARTIFACTS, { recursive: true });
+  const db = `sqlite://${path.join(tmp, "service.db")}`;
+  const data = path.join(tmp, "data");
+  base = await startServer(db, data);
+  token = createToken(db);
+  startWorker(db, data);
+  browser = await chromium.launch({
+    executablePath: CHROMIUM,
+    // WebGL without a GPU: SwiftShader through ANGLE.
+    args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"],
+  });
+  const context = await browser.newContext({ viewport: { width: 1440, height: 900 }, acceptDownloads: true });
+  page = await context.newPage();
+  page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(`${m.text()} @ ${m.location().url}`); });
+  page.on("pageerror", (e) => consoleErrors.push(`pageerror: ${e.message}`));
+});
+
+after(async () => {
+  await browser?.close();
+  for (const p of procs.reverse()) if (p.exitCode === null) p.kill("SIGTERM");
+  await Promise.all(procs.map((p) => (p.exitCode !== null ? null : new Promise((r) => p.once("exit", r)))));
+});
+
+test("dashboard: token, seed upload, augment job, report, dataset, download, 3D viewer", { skip, timeout: 300_000 }, async () => {
+  await page.goto(`${base}/#/seeds`);
+  await page.waitForSelector("#seed-form");
+
+  // A write without a token is refused with a message that says what to do.
+  await page.setInputFiles("#seed-file", SEED);
+  await page.click("#seed-submit");
+  await page.waitForSelector("#seed-message .msg.error");
+  assert.match(await page.textContent("#seed-message"), /401.*token/i);
+  assert.match(await page.textContent("#banner"), /token/i);
+  const refused = 1;
+
+  // Enter the token (kept in localStorage).
+  await page.fill("#token-input", token);
+  await page.click("#token-form button[type=submit]");
+  await page.waitForSelector("#token-state.on");
+  assert.equal(await page.evaluate(() => localStorage.getItem("dexfly.token")), token);
+
+  // A bad upload shows the server's validation message.
+  const truncated = path.join(tmp, "truncated.mcap");
+  const bytes = fs.readFileSync(SEED);
+  fs.writeFileSync(truncated, bytes.subarray(0, bytes.length >> 1));
+  await page.setInputFiles("#seed-file", truncated);
+  await page.click("#seed-submit");
+  await until("the validation message", async () => /truncated_file/.test(await page.textContent("#seed-message")));
+  const rejected = 1;
+
+  // The real seed: stored, then replayed by the worker.
+  await page.selectOption("#seed-task", "grasp");
+  await page.setInputFiles("#seed-file", SEED);
+  await page.click("#seed-submit");
+  await page.waitForSelector("#seed-message .msg.ok");
+  await page.waitForSelector("#seeds-table tr[data-seed-id]");
+  const seedId = await page.getAttribute("#seeds-table tr[data-seed-id]", "data-seed-id");
+  await until("the seed replay", async () => (await page.getAttribute(`tr[data-seed-id="${seedId}"]`, "data-replay")) !== "pending", 120_000);
+  assert.equal(await page.getAttribute(`tr[data-seed-id="${seedId}"]`, "data-replay"), "succeeded");
+  await shot("seeds");
+
+  // A smoke augment job from the form, followed on the jobs page.
+  await page.click(`tr[data-seed-id="${seedId}"] a:has-text("Augment")`);
+  await page.waitForSelector("#job-form");
+  await page.selectOption("#job-kind", "augment");
+  await page.selectOption("#job-task", "grasp");
+  await page.selectOption("#job-preset", "smoke");
+  await page.fill("#job-scenarios", "3");
+  await page.fill("#job-overrides", '{"threads": 2}');
+  assert.equal(await page.isChecked(`#job-seeds input[value="${seedId}"]`), true);
+  await page.click("#job-submit");
+  await page.waitForSelector("#job-form .msg.ok");
+  const jobId = (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+  const row = `#jobs-table tr[data-job-id="${jobId}"]`;
+  const seen = new Set();
+  let shotRunning = false;
+  await until("the augment job to finish", async () => {
+    const r = await page.$(row);
+    if (!r) return false;
+    const status = await r.getAttribute("data-status");
+    const bar = await r.$(".progress");
+    const done = Number(await bar.getAttribute("data-done"));
+    const total = Number(await bar.getAttribute("data-total"));
+    seen.add(`${done}/${total}`);
+    if (status === "running" && done > 0 && !shotRunning) { shotRunning = true; await shot("jobs-running"); }
+    if (status === "failed" || status === "canceled") throw new Error(`job ${jobId} ${status}; see ${tmp}/worker.log`);
+    return status === "succeeded";
+  }, JOB_DEADLINE_MS);
+  assert.ok(seen.has("3/3"), [...seen].join(" "));
+  assert.ok(seen.size >= 2, `the progress bar never moved: ${[...seen].join(" ")}`);
+  assert.match(await page.textContent(`${row} .progress-label`), /3 \/ 3/);
+
+  // The job page: timeline from the event log, Table 1 and the chart from the report.
+  await page.click(`${row} a[href="#/jobs/${jobId}"]`);
+  await page.waitForSelector("#job-report table");
+  await page.waitForSelector("#job-timeline li.succeeded");
+  await page.waitForSelector("#job-report .uplot");
+  assert.match(await page.textContent("#job-timeline"), /stage augment/);
+  assert.match(await page.textContent("#job-report"), /Table 1/);
+  await shot("job");
+
+  // The dataset: counts, a filter, a trajectory download.
+  await page.click('#job-report a:has-text("Dataset #")');
+  await page.waitForSelector("#dataset-stats");
+  await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");
+  await page.selectOption("#filter-success", "true");
+  await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");
+  const nTraj = (await page.$$("#trajectory-table tr[data-trajectory-id]")).length;
+  assert.ok(nTraj >= 1);
+  await page.selectOption("#filter-success", "false");
+  await until("the failure filter", async () => (await page.$$("#trajectory-table tr[data-trajectory-id]")).length === 0);
+  await page.selectOption("#filter-success", "");
+  await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");
+  await shot("dataset");
+  const [download] = await Promise.all([page.waitForEvent("download"), page.click("#trajectory-table .dl-traj >> nth=0")]);
+  const saved = path.join(ARTIFACTS, download.suggestedFilename());
+  await download.saveAs(saved);
+  const file = fs.readFileSync(saved);
+  assert.ok(file.subarray(0, 8).equals(MCAP_MAGIC), "the download is not an MCAP file");
+  assert.ok(file.length > 10_000);
+
+  // The 3D viewer: the canvas shows more than the background, playback moves time on.
+  await page.click('#trajectory-table a:has-text("View 3D") >> nth=0');
+  await page.waitForSelector("#viewer-canvas");
+  await until("the first frame", async () => Number(await page.getAttribute("#viewer", "data-rendered")) >= 1);
+  const lit = await page.evaluate(() => {
+    const c = document.getElementById("viewer-canvas");
+    const t = document.createElement("canvas");
+    t.width = c.width;
+    t.height = c.height;
+    const ctx = t.getContext("2d");
+    ctx.drawImage(c, 0, 0);
+    const px = ctx.getImageData(0, 0, t.width, t.height).data;
+    // The clear colour is #dfe5ee.
+    let other = 0;
+    for (let i = 0; i < px.length; i += 4) {
+      if (Math.abs(px[i] - 0xdf) + Math.abs(px[i + 1] - 0xe5) + Math.abs(px[i + 2] - 0xee) > 24) other++;
+    }
+    return other / (px.length / 4);
+  });
+  assert.ok(lit > 0.03, `only ${(100 * lit).toFixed(2)} % of the canvas differs from the background`);
+  const t0 = await page.textContent("#viewer-time");
+  await page.click("#viewer-play");
+  await until("playback", async () => (await page.textContent("#viewer-time")) !== t0, 10_000);
+  await page.click("#viewer-play");
+  await page.$eval("#viewer-scrub", (s) => { s.value = s.max; s.dispatchEvent(new Event("input")); });
+  await page.waitForSelector("#viewer-success .badge.ok");
+  await shot("viewer");
+  await shot("viewer-canvas", page.locator("#viewer"));
+
+  // Only the two refusals the test provoked reached the console (Chromium logs failed fetches).
+  const unexpected = consoleErrors.filter((e) => !/status of (401|422)/.test(e));
+  assert.deepEqual(unexpected, []);
+  assert.equal(consoleErrors.length, refused + rejected, consoleErrors.join("\n"));
+});

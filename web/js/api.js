@@ -1,0 +1,75 @@
+// The API client: JSON over fetch, the bearer token from localStorage, errors as ApiError with
+// the server's `{code, message}`. A 401 on a write also explains how to get a token.
+
+const BASE = "/api/v1";
+const TOKEN_KEY = "dexfly.token";
+
+export class ApiError extends Error {
+  constructor(status, code, message) {
+    super(message);
+    this.status = status;
+    this.code = code;
+  }
+}
+
+export function getToken() {
+  return localStorage.getItem(TOKEN_KEY) || "";
+}
+
+export function setToken(t) {
+  if (t) localStorage.setItem(TOKEN_KEY, t);
+  else localStorage.removeItem(TOKEN_KEY);
+  window.dispatchEvent(new CustomEvent("token-changed"));
+}
+
+async function errorOf(resp) {
+  let code = "http_" + resp.status;
+  let message = resp.statusText || "request failed";
+  try {
+    const body = await resp.json();
+    if (body && body.code) ({ code, message } = body);
+  } catch { /* not JSON: keep the status line */ }
+  if (resp.status === 401) {
+    message = getToken()
+      ? `Write refused (401): the saved token is not valid any more. ${message}`
+      : "Write refused (401): this action needs an API token. Paste one in the token box at the top right " +
+        "(make one with `dexfly-server token create --name you`).";
+  }
+  return new ApiError(resp.status, code, message);
+}
+
+export async function request(method, path, { body, headers = {}, raw = false } = {}) {
+  const h = { ...headers };
+  const token = getToken();
+  // Reads send it too: a server started with --auth-reads needs it.
+  if (token) h.Authorization = `Bearer ${token}`;
+  let payload = body;
+  if (body !== undefined && !(body instanceof Blob) && !(body instanceof ArrayBuffer) && !(body instanceof FormData)) {
+    payload = JSON.stringify(body);
+    h["Content-Type"] = "application/json";
+  }
+  const resp = await fetch(BASE + path, { method, headers: h, body: payload });
+  if (!resp.ok) {
+    const e = await errorOf(resp);
+    if (e.status === 401) window.dispatchEvent(new CustomEvent("unauthorized", { detail: e }));
+    throw e;
+  }
+  if (raw) return resp;
+  if (resp.status === 204) return null;
+  return resp.json();
+}
+
+export const get = (path) => request("GET", path);
+export const post = (path, body, opts = {}) => request("POST", path, { body, ...opts });
+
+/** `GET` that resolves to null on 404 (a report that is not written yet). */
+export async function getOrNull(path) {
+  try {
+    return await get(path);
+  } catch (e) {
+    if (e instanceof ApiError && e.status === 404) return null;
+    throw e;
+  }
+}
+
+export const url = (path) => BASE + path;

@@ -1,0 +1,86 @@
+// Datasets: the list with O/E/P/config counts, and one dataset with its trajectories filtered by
+// object, environment, success (server side) and source, with downloads and the 3D viewer.
+
+import { get, url } from "./api.js";
+import { h, clear, badge, fmtInt, fmtPct, fmtBytes, fmtAgo, table, statCard } from "./ui.js";
+
+function archiveButtons(id) {
+  return h("div.btns",
+    h("a.btn.small#dl-mcap", { href: url(`/datasets/${id}/archive?format=mcap`), download: "" }, "⤓ MCAP (tar)"),
+    h("a.btn.small.ghost#dl-lerobot", { href: url(`/datasets/${id}/archive?format=lerobot`), download: "", title: "LeRobot v3 dataset (tar)" }, "⤓ LeRobot"),
+    h("a.btn.small.ghost#dl-hdf5", { href: url(`/datasets/${id}/archive?format=hdf5`), download: "", title: "robomimic-style HDF5" }, "⤓ HDF5"));
+}
+
+export async function renderList(main) {
+  const ds = await get("/datasets");
+  clear(main,
+    h("div.page-head", h("div", h("h1", "Datasets"), h("span.sub", `${ds.length} datasets`))),
+    h("section.panel.flush", table(
+      ["Dataset", "Task", "Source", "Job", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
+        { label: "Configs", class: "num" }, { label: "Gen. SR", class: "num" }, "Created", "Download"],
+      ds.map((d) => h("tr.clickable", { on: { click: (ev) => { if (!ev.target.closest("a,button")) location.hash = `#/datasets/${d.id}`; } } },
+        h("td", h("a", { href: `#/datasets/${d.id}` }, `#${d.id}`)), h("td", d.task), h("td", d.source),
+        h("td", d.job_id != null ? h("a", { href: `#/jobs/${d.job_id}` }, `#${d.job_id}`) : "—"),
+        h("td.num", fmtInt(d.objects)), h("td.num", fmtInt(d.envs)), h("td.num", fmtInt(d.poses)), h("td.num", fmtInt(d.configs)),
+        h("td.num", d.attempts ? fmtPct(d.successes / d.attempts, 1) : "—"),
+        h("td.muted", fmtAgo(d.created_at)), h("td", archiveButtons(d.id)))),
+      { empty: "No datasets yet: an augment or flywheel job makes one." })));
+}
+
+export async function renderOne(main, { id }) {
+  const ds = await get(`/datasets/${id}`);
+  const scen = ds.scenarios || [];
+  const objects = [...new Set(scen.map((s) => s.object_id))].sort();
+  const envs = [...new Set(scen.map((s) => s.env_id))].sort((a, b) => a - b);
+  const sel = (name, label, opts) => h(`select#filter-${name}`, { name }, h("option", { value: "" }, label), opts.map((o) => h("option", { value: o }, String(o))));
+  const fObject = sel("object", "any object", objects);
+  const fEnv = sel("env", "any environment", envs);
+  const fSuccess = h("select#filter-success", h("option", { value: "" }, "success or not"), h("option", { value: "true" }, "successful"), h("option", { value: "false" }, "failed"));
+  const fSource = sel("source", "any source", ["seed", "augmented", "rollout", "baseline"]);
+  const listBox = h("div#trajectory-table");
+  const shown = h("span.hint");
+
+  const load = async () => {
+    const q = new URLSearchParams();
+    if (fObject.value) q.set("object", fObject.value);
+    if (fEnv.value) q.set("env", fEnv.value);
+    if (fSuccess.value) q.set("success", fSuccess.value);
+    let ts = await get(`/datasets/${id}/trajectories?${q}`);
+    // The API filters object/env/success; source is one value per dataset today, filtered here.
+    if (fSource.value) ts = ts.filter((t) => t.source === fSource.value);
+    shown.textContent = `${ts.length} shown`;
+    clear(listBox, table(
+      ["Trajectory", "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" }, "Source", { label: "Iter.", class: "num" },
+        { label: "Steps", class: "num" }, "Success", { label: "Size", class: "num" }, ""],
+      ts.map((t) => h("tr", { dataset: { trajectoryId: t.id } },
+        h("td.mono", { title: t.name }, `#${t.id} ${t.name.slice(0, 10)}`), h("td", t.object_id), h("td.num", t.env_id), h("td.num", t.pose_id),
+        h("td", t.source), h("td.num", t.iteration), h("td.num", fmtInt(t.length)),
+        h("td", t.success ? badge("success", "ok") : badge("failed", "bad")), h("td.num", fmtBytes(t.size_bytes)),
+        h("td", h("div.btns",
+          h("a.btn.small", { href: `#/trajectories/${t.id}` }, "▶ View 3D"),
+          h("a.btn.small.ghost.dl-traj", { href: url(`/trajectories/${t.id}/file`), download: `${t.name}.mcap` }, "⤓ .mcap"))))),
+      { empty: "No trajectory matches these filters." }));
+  };
+  for (const f of [fObject, fEnv, fSuccess, fSource]) f.addEventListener("change", load);
+
+  clear(main,
+    h("div.page-head",
+      h("div", h("h1", `Dataset #${ds.id} · ${ds.task}`),
+        h("span.sub", `${ds.source} · config ${ds.config_hash.slice(0, 12)} · `, ds.job_id != null ? h("a", { href: `#/jobs/${ds.job_id}` }, `job #${ds.job_id}`) : "no job")),
+      archiveButtons(ds.id)),
+    h("div.stats#dataset-stats",
+      statCard("objects (O)", fmtInt(ds.objects)), statCard("environments (E)", fmtInt(ds.envs)), statCard("poses (P)", fmtInt(ds.poses)),
+      statCard("configurations", fmtInt(ds.configs)), statCard("trajectories", fmtInt(ds.trajectories)),
+      statCard("successful", fmtInt(ds.successful_trajectories)),
+      statCard("generation SR", ds.attempts ? fmtPct(ds.successes / ds.attempts, 1) : "—"), statCard("size", fmtBytes(ds.total_bytes))),
+    h("section.panel", { style: { marginTop: "16px" } },
+      h("div.row", { style: { marginBottom: "12px" } }, h("label", "Object", fObject), h("label", "Environment", fEnv),
+        h("label", "Success", fSuccess), h("label", "Source", fSource), shown)),
+    h("section.panel.flush", { style: { marginTop: "16px" } }, listBox),
+    scen.length ? h("section.panel.flush", { style: { marginTop: "16px" } }, h("h2", "Scenarios"), table(
+      [{ label: "#", class: "num" }, "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" },
+        { label: "Attempts", class: "num" }, { label: "Successes", class: "num" }, { label: "SR", class: "num" }],
+      scen.map((s) => h("tr", h("td.num", s.scenario_index), h("td", s.object_id), h("td.num", s.env_id), h("td.num", s.pose_id),
+        h("td.num", s.attempts), h("td.num", s.successes), h("td.num", s.attempts ? fmtPct(s.successes / s.attempts) : "—"))))) : null);
+  await load();
+}

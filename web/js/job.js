@@ -1,0 +1,216 @@
+// One job: live status over SSE (`/jobs/{id}/events`), the stage timeline built from its event
+// log, and once it has finished its report: the paper's Table 1, SR plots, links and downloads.
+
+import { get, url } from "./api.js";
+import { h, clear, badge, progressBar, fmtTime, fmtDuration, fmtInt, fmtPct, fmtPm, table, statCard } from "./ui.js";
+import { cancelJob, stageText } from "./jobs.js";
+import { lineChart, barChart } from "./charts.js";
+
+const EVENT_KINDS = ["queued", "started", "progress", "cancel_requested", "lease_expired", "succeeded", "failed", "canceled"];
+const TERMINAL = new Set(["succeeded", "failed", "canceled"]);
+
+/** Collapses the event log into timeline entries: runs of progress events become one stage. */
+export function timeline(events) {
+  const out = [];
+  for (const ev of events) {
+    const d = ev.data || {};
+    if (ev.kind === "progress") {
+      const last = out[out.length - 1];
+      if (last && last.kind === "stage" && last.stage === d.stage && last.iteration === d.iteration) {
+        Object.assign(last, { end: ev.at, done: d.done, total: d.total, detail: d.detail });
+        continue;
+      }
+      out.push({ kind: "stage", stage: d.stage, iteration: d.iteration, start: ev.at, end: ev.at, done: d.done, total: d.total, detail: d.detail });
+    } else {
+      out.push({ kind: ev.kind, start: ev.at, data: d });
+    }
+  }
+  return out;
+}
+
+function describe(e, t0) {
+  const rel = e.start && t0 ? ` (+${fmtDuration((e.start - t0) / 1000)})` : "";
+  const when = h("div.when", fmtTime(e.start), rel);
+  switch (e.kind) {
+    case "stage": {
+      const it = e.iteration != null ? ` · iteration ${e.iteration}` : "";
+      const det = e.detail && typeof e.detail === "object"
+        ? Object.entries(e.detail).map(([k, v]) => `${k} ${typeof v === "number" ? fmtInt(v) : v}`).join(", ") : "";
+      return [h("b", `stage ${e.stage}`), it, ` — ${e.done}/${e.total}`,
+        e.end > e.start ? ` in ${fmtDuration((e.end - e.start) / 1000)}` : "", det ? h("div.hint", det) : null, when];
+    }
+    case "started":
+      return [h("b", "started"), e.data.worker ? ` on ${e.data.worker}` : "", e.data.attempt ? ` (attempt ${e.data.attempt})` : "", when];
+    case "failed":
+      return [h("b", "failed"), e.data.error ? h("div.msg.error", e.data.error) : null, when];
+    default:
+      return [h("b", e.kind.replace("_", " ")), when];
+  }
+}
+
+function table1(report, job) {
+  // A flywheel/baseline run report has one row per iteration; an augment report is one row.
+  const its = Array.isArray(report.iterations) ? report.iterations : [{
+    iteration: job.payload?.overrides?.iteration ?? 1,
+    o: report.objects, e: report.envs, p: report.poses, configs: report.configs, trajectories: report.trajectories,
+  }];
+  const boost = (it) => {
+    if (it.sr_to_base == null) return "—";
+    if (it.sr_to_combined == null) return `${fmtPm(it.sr_to_base, it.sr_to_base_std)} (base only)`;
+    const d = 100 * (it.sr_to_combined - it.sr_to_base);
+    return h("span", fmtPm(it.sr_to_base, it.sr_to_base_std), " → ", h("b", fmtPm(it.sr_to_combined, it.sr_to_combined_std)),
+      h("span.hint", ` (${d >= 0 ? "+" : ""}${d.toFixed(1)} pt)`));
+  };
+  return table(
+    ["Iter.", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
+      { label: "Configs", class: "num" }, { label: "Trajectories", class: "num" }, "SR boost on T_O (base → combined)", "SR on T_OEP (± std)"],
+    its.map((it) => h("tr", h("td", `i=${it.iteration}`), h("td.num", fmtInt(it.o)), h("td.num", fmtInt(it.e)), h("td.num", fmtInt(it.p)),
+      h("td.num", fmtInt(it.configs)), h("td.num", fmtInt(it.trajectories)), h("td", boost(it)), h("td", fmtPm(it.sr_oep_mean, it.sr_oep_std)))));
+}
+
+async function reportSection(box, job, charts) {
+  const r = job.result || {};
+  const links = h("div.btns",
+    r.report_html ? h("a.btn.ghost", { href: url(`/jobs/${job.id}/report.html`), target: "_blank", rel: "noopener" }, "report.html ↗") : null,
+    r.report_json ? h("a.btn.ghost", { href: url(`/jobs/${job.id}/report`), target: "_blank", rel: "noopener" }, "report.json ↗") : null,
+    r.dataset_id != null ? [
+      h("a.btn", { href: `#/datasets/${r.dataset_id}` }, `Dataset #${r.dataset_id}`),
+      h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=mcap`), download: "" }, "⤓ MCAP tar"),
+      h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=lerobot`), download: "" }, "⤓ LeRobot"),
+      h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=hdf5`), download: "" }, "⤓ HDF5"),
+    ] : null);
+  if (!r.report_json) {
+    clear(box, h("h2", "Result"), job.result ? h("pre.mono", JSON.stringify(job.result, null, 2)) : h("p.muted", "No report for this job."), links);
+    return;
+  }
+  const report = await get(`/jobs/${job.id}/report`);
+  const figures = h("div.stats",
+    r.attempts != null ? statCard("attempts", fmtInt(r.attempts)) : null,
+    r.successes != null ? statCard("successes", fmtInt(r.successes)) : null,
+    r.generation_success_rate != null ? statCard("generation SR", fmtPct(r.generation_success_rate, 1)) : null,
+    r.trajectories != null ? statCard("trajectories", fmtInt(r.trajectories)) : null,
+    r.seconds_per_success != null ? statCard("s / success", r.seconds_per_success.toFixed(2)) : null,
+    r.wall_s != null ? statCard("wall time", fmtDuration(r.wall_s)) : null);
+  const plotA = h("div.chart#chart-sr");
+  const plotB = h("div.chart#chart-compare");
+  clear(box,
+    h("h2", "Report"), figures,
+    h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush", table1(report, job)),
+    h("div.grid.halves", { style: { marginTop: "16px" } },
+      h("div", h("h3#chart-sr-title", ""), plotA), h("div", h("h3#chart-compare-title", ""), plotB)),
+    Array.isArray(report.warnings) && report.warnings.length ? h("div.msg.error", report.warnings.join("; ")) : null,
+    h("div", { style: { marginTop: "12px" } }, links));
+
+  if (Array.isArray(report.iterations) && report.iterations.length) {
+    box.querySelector("#chart-sr-title").textContent = "Success rate per iteration";
+    const its = report.iterations;
+    charts.push(lineChart(plotA, {
+      xs: its.map((i) => i.iteration),
+      series: [
+        { label: "T_OEP (combined)", values: its.map((i) => i.sr_oep_mean ?? null) },
+        { label: "T_O base", values: its.map((i) => i.sr_to_base ?? null) },
+        { label: "T_O combined", values: its.map((i) => i.sr_to_combined ?? null) },
+      ],
+    }));
+  }
+  if (Array.isArray(report.comparisons) && report.comparisons.length) {
+    box.querySelector("#chart-compare-title").textContent = "Baseline comparison: SR on T_OEP";
+    const c = report.comparisons;
+    charts.push(barChart(plotB, { labels: c.map((x) => x.label), series: [{ label: "SR on T_OEP", values: c.map((x) => x.sr_oep_mean ?? null) }] }));
+  }
+  if (r.dataset_id != null && !Array.isArray(report.iterations)) {
+    // An augment job: success per scenario (object, env, pose) of the generation run.
+    const ds = await get(`/datasets/${r.dataset_id}`);
+    const sc = ds.scenarios || [];
+    if (sc.length) {
+      box.querySelector("#chart-sr-title").textContent = "Generation success per scenario";
+      charts.push(barChart(plotA, {
+        labels: sc.map((s) => `${s.object_id} e${s.env_id} p${s.pose_id}`),
+        series: [{ label: "success rate", values: sc.map((s) => (s.attempts ? s.successes / s.attempts : null)) }],
+      }));
+    }
+  }
+}
+
+export async function render(main, { id }) {
+  let job = await get(`/jobs/${id}`);
+  const events = [];
+  const charts = [];
+  let es = null;
+  let reported = false;
+
+  const head = h("div.page-head");
+  const status = h("section.panel#job-status");
+  const tl = h("ol.timeline#job-timeline");
+  const report = h("section.panel#job-report", h("p.muted", "The report appears here when the job has finished."));
+  clear(main, head, h("div.grid.two", h("div.grid", status, report), h("section.panel", h("h2", "Stage timeline"), tl)));
+
+  const draw = () => {
+    const live = !TERMINAL.has(job.status);
+    clear(head,
+      h("div", h("h1", `Job #${job.id} · ${job.kind}`, " ", badge(job.status)),
+        h("span.sub", `${job.task || ""} · preset ${job.payload?.preset ?? "—"} · seeds ${(job.payload?.seed_ids || []).map((s) => "#" + s).join(", ") || "—"}`)),
+      h("div.btns", h("a.btn.ghost", { href: "#/jobs" }, "← Jobs"),
+        live ? h("button.btn.danger#job-cancel", { type: "button", on: { click: async () => { const r = await cancelJob(job); if (r) { job = r; draw(); } } } }, "Cancel job") : null));
+    clear(status,
+      h("h2", "Progress"), progressBar(job),
+      h("dl.kv", { style: { marginTop: "12px" } },
+        h("dt", "stage"), h("dd", stageText(job)),
+        h("dt", "created"), h("dd", fmtTime(job.created_at)),
+        h("dt", "started"), h("dd", fmtTime(job.started_at)),
+        h("dt", "finished"), h("dd", fmtTime(job.finished_at)),
+        h("dt", "attempts"), h("dd", `${job.attempts} of ${job.max_attempts}`),
+        job.lease_owner ? [h("dt", "worker"), h("dd", job.lease_owner)] : null),
+      job.error ? h("div.msg.error", { style: { marginTop: "12px" } }, job.error) : null);
+    const items = timeline(events);
+    const t0 = events[0]?.at;
+    clear(tl, items.length ? items.map((e) => h(`li.${e.kind}`, describe(e, t0))) : h("li", h("span.muted", "waiting for events…")));
+  };
+
+  const finish = async () => {
+    if (reported) return;
+    reported = true;
+    job = await get(`/jobs/${id}`);
+    draw();
+    if (job.status === "succeeded") {
+      try {
+        await reportSection(report, job, charts);
+      } catch (e) {
+        clear(report, h("div.msg.error", `Could not load the report: ${e.message}`));
+      }
+    } else {
+      clear(report, h("p.muted", `The job ${job.status}; there is no report.`));
+    }
+  };
+
+  draw();
+  es = new EventSource(url(`/jobs/${id}/events`));
+  const onEvent = (msg) => {
+    const ev = JSON.parse(msg.data);
+    events.push(ev);
+    const d = ev.data || {};
+    if (ev.kind === "progress") {
+      Object.assign(job, { status: "running", stage: d.stage, iteration: d.iteration, progress_done: d.done, progress_total: d.total });
+    } else if (ev.kind === "started") {
+      Object.assign(job, { status: "running", started_at: job.started_at ?? ev.at });
+    } else if (TERMINAL.has(ev.kind)) {
+      job.status = ev.kind;
+    }
+    draw();
+    if (TERMINAL.has(ev.kind)) {
+      // The server ends the stream after the final event: close it before EventSource reconnects.
+      es.close();
+      finish();
+    }
+  };
+  for (const k of EVENT_KINDS) es.addEventListener(k, onEvent);
+  es.onerror = () => {
+    // Stream ended without a final event (server restart): fall back to one read.
+    if (es.readyState === EventSource.CLOSED) finish();
+  };
+  if (TERMINAL.has(job.status) && events.length === 0) {
+    // Finished long ago: the stream still replays the log; the report does not wait for it.
+    finish();
+  }
+  return () => { es?.close(); for (const c of charts) c.destroy(); };
+}

@@ -1,0 +1,86 @@
+// Seeds: upload a demonstration (MCAP) for a task — the server validates it and says why when it
+// refuses — and the list with each seed's replay result, 3D view and download.
+
+import { get, post, url } from "./api.js";
+import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, TASKS } from "./ui.js";
+
+const POLL_MS = 1500;
+
+function replayCell(s) {
+  if (s.replay_status === "pending") return badge("replaying…", "running");
+  if (s.replay_status === "succeeded") {
+    return s.replay_success
+      ? [badge("replay ok", "ok"), h("span.hint", ` ${fmtInt(s.replay_steps)} steps`)]
+      : badge("replay failed", "bad");
+  }
+  return badge(s.replay_status, s.replay_status);
+}
+
+export async function render(main) {
+  const task = h("select#seed-task", { name: "task" }, TASKS.map((t) => h("option", { value: t }, t)));
+  const file = h("input#seed-file", { type: "file", name: "file", accept: ".mcap,application/octet-stream", required: true });
+  const submit = h("button.btn#seed-submit", { type: "submit" }, "Upload seed");
+  const msg = h("div#seed-message", { hidden: true });
+  const form = h("form.stack#seed-form",
+    h("div.row", h("label", "Task", task), h("label", "Seed file (MCAP)", file)),
+    h("p.hint", "Teleoperated demos or `dexfly seed --task T --out FILE.mcap`. The server checks the file and replays it in a worker."),
+    msg, h("div.btns", submit));
+  const listBox = h("div#seeds-table");
+  let alive = true;
+  let timer = null;
+
+  const refresh = async () => {
+    const seeds = await get("/seeds");
+    if (!alive) return;
+    clear(listBox, table(
+      ["Seed", "Task", "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" }, { label: "Steps", class: "num" },
+        "Recorded", "Replay", { label: "Size", class: "num" }, "Uploaded", ""],
+      seeds.map((s) => h("tr", { dataset: { seedId: s.id, replay: s.replay_status } },
+        h("td", `#${s.id}`), h("td", s.task), h("td", s.object_id), h("td.num", s.env_id), h("td.num", s.pose_id), h("td.num", fmtInt(s.steps)),
+        h("td", s.recorded_success ? badge("success", "ok") : badge("failed", "bad")),
+        h("td", replayCell(s)), h("td.num", fmtBytes(s.size_bytes)), h("td.muted", fmtAgo(s.created_at)),
+        h("td", h("div.btns",
+          h("a.btn.small", { href: `#/seeds/${s.id}/view` }, "▶ View 3D"),
+          h("a.btn.small.ghost", { href: `#/jobs?task=${s.task}&seed=${s.id}` }, "Augment…"),
+          h("a.btn.small.ghost", { href: url(`/seeds/${s.id}/file`), download: `seed-${s.id}.mcap` }, "⤓"))))),
+      { empty: "No seeds yet: upload one." }));
+    return seeds;
+  };
+  const poll = async () => {
+    try {
+      const seeds = await refresh();
+      if (alive && seeds.some((s) => s.replay_status === "pending")) timer = setTimeout(poll, POLL_MS);
+    } catch (e) {
+      clear(listBox, h("div.msg.error", `Could not list seeds: ${e.message}`));
+    }
+  };
+
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    message(msg, null);
+    const f = file.files[0];
+    if (!f) { message(msg, "Choose an MCAP file first."); return; }
+    submit.disabled = true;
+    submit.textContent = "Uploading…";
+    try {
+      const s = await post(`/seeds?task=${encodeURIComponent(task.value)}`, f, { headers: { "Content-Type": "application/octet-stream" } });
+      message(msg, `Seed #${s.id} stored (${fmtInt(s.steps)} steps, object ${s.object_id}); its replay is queued.`, "ok");
+      toast(`Seed #${s.id} uploaded.`, "ok");
+      form.reset();
+      task.value = s.task;
+      clearTimeout(timer);
+      poll();
+    } catch (e) {
+      message(msg, e);
+    } finally {
+      submit.disabled = false;
+      submit.textContent = "Upload seed";
+    }
+  });
+
+  clear(main,
+    h("div.page-head", h("div", h("h1", "Seeds"), h("span.sub", "Demonstrations the flywheel starts from"))),
+    h("div.grid.two", h("section.panel.flush", listBox), h("section.panel", h("h2", "Upload a seed"), form)));
+  await poll();
+  return () => { alive = false; clearTimeout(timer); };
+}

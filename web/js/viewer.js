@@ -1,0 +1,257 @@
+// The trajectory viewer: a three.js replay of `/trajectories/{id}/replay` (or a seed's): the
+// table, objects and the arm and hand links as the scene primitives the file carries, each
+// attached to its frame and moved by the frame poses, interpolated between samples. Z is up.
+
+import * as THREE from "three";
+import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { ConvexGeometry } from "three/addons/geometries/ConvexGeometry.js";
+import { get, url } from "./api.js";
+import { h, clear, badge, fmtInt } from "./ui.js";
+
+export const BACKGROUND = 0xdfe5ee;
+const SPEEDS = [0.25, 0.5, 1, 2, 4];
+
+function geometryOf(shape) {
+  switch (shape.type) {
+    case "cuboid": {
+      const [x, y, z] = shape.half_extents;
+      return new THREE.BoxGeometry(2 * x, 2 * y, 2 * z);
+    }
+    case "sphere":
+      return new THREE.SphereGeometry(shape.radius, 24, 16);
+    case "cylinder":
+      // three's cylinders run along y; the file's along z.
+      return new THREE.CylinderGeometry(shape.radius, shape.radius, 2 * shape.half_height, 24).rotateX(Math.PI / 2);
+    case "capsule":
+      return new THREE.CapsuleGeometry(shape.radius, 2 * shape.half_height, 6, 16).rotateX(Math.PI / 2);
+    case "convex_hull": {
+      const pts = shape.points.map(([x, y, z]) => new THREE.Vector3(x, y, z));
+      try {
+        return new ConvexGeometry(pts);
+      } catch {
+        const box = new THREE.Box3().setFromPoints(pts);
+        const s = box.getSize(new THREE.Vector3()).max(new THREE.Vector3(1e-3, 1e-3, 1e-3));
+        return new THREE.BoxGeometry(s.x, s.y, s.z).translate(...box.getCenter(new THREE.Vector3()).toArray());
+      }
+    }
+    default:
+      return null;
+  }
+}
+
+function setPose(obj, p) {
+  obj.position.set(p[0], p[1], p[2]);
+  obj.quaternion.set(p[3], p[4], p[5], p[6]);
+}
+
+/** Builds the scene; returns the frame groups in `replay.frames` order. */
+function buildScene(scene, replay) {
+  const root = new THREE.Group();
+  scene.add(root);
+  const groups = replay.frames.map((name) => {
+    const g = new THREE.Group();
+    g.name = name;
+    root.add(g);
+    return g;
+  });
+  const byName = new Map(replay.frames.map((n, i) => [n, groups[i]]));
+  for (const o of replay.shapes) {
+    const geom = geometryOf(o.shape);
+    if (!geom) continue;
+    const [r, g, b, a] = o.color;
+    const mat = new THREE.MeshStandardMaterial({
+      color: new THREE.Color(r, g, b), roughness: 0.65, metalness: 0.05,
+      transparent: a < 1, opacity: a, flatShading: o.shape.type === "convex_hull",
+    });
+    const mesh = new THREE.Mesh(geom, mat);
+    mesh.name = o.name;
+    setPose(mesh, [...o.local.pos, ...o.local.quat]);
+    (byName.get(o.frame) || root).add(mesh);
+  }
+  return { root, groups };
+}
+
+function lerpPoses(groups, a, b, f) {
+  const qa = new THREE.Quaternion();
+  const qb = new THREE.Quaternion();
+  for (let k = 0; k < groups.length; k++) {
+    const pa = a[k];
+    const pb = b[k];
+    groups[k].position.set(pa[0] + (pb[0] - pa[0]) * f, pa[1] + (pb[1] - pa[1]) * f, pa[2] + (pb[2] - pa[2]) * f);
+    qa.set(pa[3], pa[4], pa[5], pa[6]);
+    qb.set(pb[3], pb[4], pb[5], pb[6]);
+    groups[k].quaternion.slerpQuaternions(qa, qb, f);
+  }
+}
+
+export async function render(main, { kind, id }) {
+  const path = kind === "seed" ? `/seeds/${id}` : `/trajectories/${id}`;
+  const [replay, record] = await Promise.all([get(`${path}/replay`), get(path)]);
+  const n = replay.t.length;
+  const duration = n ? replay.t[n - 1] : 0;
+
+  // --- layout
+  const holder = h("div.viewer#viewer");
+  const status = h("span#viewer-success");
+  const play = h("button.btn#viewer-play", { type: "button" }, "▶ Play");
+  const slider = h("input#viewer-scrub", { type: "range", min: 0, max: Math.max(0, n - 1), step: "any", value: 0, "aria-label": "time" });
+  const scrub = h("div.scrub", slider);
+  const clock = h("span.time#viewer-time");
+  const speed = h("select#viewer-speed", SPEEDS.map((s) => h("option", { value: s, selected: s === 1 }, `${s}×`)));
+  const loop = h("input", { type: "checkbox", checked: true });
+  const title = kind === "seed" ? `Seed #${id}` : `Trajectory #${id}`;
+  const back = kind === "seed" ? h("a.btn.ghost", { href: "#/seeds" }, "← Seeds")
+    : h("a.btn.ghost", { href: `#/datasets/${record.dataset_id}` }, `← Dataset #${record.dataset_id}`);
+  const file = h("a.btn.ghost#viewer-download", { href: url(`${path}/file`), download: `${record.name || "seed-" + id}.mcap` }, "⤓ .mcap");
+  clear(main,
+    h("div.page-head",
+      h("div", h("h1", `${title} · ${replay.task}`, " ", replay.success ? badge("success", "ok") : badge("failed", "bad")),
+        h("span.sub", `${replay.source} · object ${replay.object_id} · ${replay.robot}`)),
+      h("div.btns", back, file)),
+    h("div.grid.two",
+      h("section.panel", holder,
+        h("div.controls", play, scrub, clock),
+        h("div.controls", h("label", "Speed", speed), h("div.checks", h("label", loop, "loop")), status,
+          h("span.hint", { style: { marginLeft: "auto" } }, "drag to orbit · scroll to zoom · space to play/pause"))),
+      h("section.panel",
+        h("h2", "Trajectory"),
+        h("dl.kv",
+          h("dt", "task"), h("dd", replay.task), h("dt", "robot"), h("dd", replay.robot),
+          h("dt", "object"), h("dd", replay.object_id), h("dt", "source"), h("dd", replay.source),
+          record.env_id != null ? [h("dt", "env / pose"), h("dd", `${record.env_id} / ${record.pose_id}`)] : null,
+          record.iteration != null ? [h("dt", "iteration"), h("dd", record.iteration)] : null,
+          h("dt", "steps"), h("dd", `${fmtInt(replay.steps)} (${n} samples, every ${replay.stride})`),
+          h("dt", "duration"), h("dd", `${duration.toFixed(2)} s at ${replay.fps.toFixed(1)} samples/s`),
+          h("dt", "frames"), h("dd", `${replay.frames.length} moving, ${replay.shapes.length} shapes`),
+          h("dt", "success"), h("dd", replay.success_sample != null ? `from t = ${replay.t[replay.success_sample].toFixed(2)} s` : "never"),
+          record.sha256 ? [h("dt", "sha256"), h("dd.mono", record.sha256.slice(0, 16) + "…")] : null),
+        replay.poses.length === 0 ? h("div.msg.error", { style: { marginTop: "12px" } }, "This file recorded no frame poses: the scene is static.") : null)));
+
+  if (replay.success_sample != null && n > 1) {
+    scrub.append(h("span.mark", { title: "success", style: { left: `calc(${(100 * replay.success_sample) / (n - 1)}% )` } }));
+  }
+
+  // --- three.js
+  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
+  renderer.setClearColor(BACKGROUND);
+  holder.append(renderer.domElement);
+  renderer.domElement.id = "viewer-canvas";
+  const scene = new THREE.Scene();
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 1.6));
+  const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+  sun.position.set(1.5, -1.0, 3.0);
+  scene.add(sun);
+  const camera = new THREE.PerspectiveCamera(45, 1, 0.01, 50);
+  camera.up.set(0, 0, 1);
+  const { root, groups } = buildScene(scene, replay);
+  const grid = new THREE.GridHelper(4, 40, 0x9aa6b8, 0xc2cad6);
+  grid.rotation.x = Math.PI / 2;
+  grid.position.z = replay.table ? replay.table.center[2] - replay.table.size[2] / 2 - 0.7 : 0;
+  scene.add(grid);
+
+  // A ring around the object appears once the task counts as solved.
+  const objGroup = groups.find((g) => g.name === replay.object_id) || groups.find((g) => /object|obj/.test(g.name));
+  const ring = new THREE.Mesh(new THREE.TorusGeometry(0.09, 0.006, 8, 48), new THREE.MeshBasicMaterial({ color: 0x1f9d55 }));
+  ring.visible = false;
+  scene.add(ring);
+
+  const controls = new OrbitControls(camera, renderer.domElement);
+  const frameAll = () => {
+    if (replay.poses.length) lerpPoses(groups, replay.poses[0], replay.poses[0], 0);
+    const box = new THREE.Box3().setFromObject(root);
+    const c = box.isEmpty() ? new THREE.Vector3(0.5, 0, 0.3) : box.getCenter(new THREE.Vector3());
+    const r = box.isEmpty() ? 1 : Math.max(0.4, box.getSize(new THREE.Vector3()).length() * 0.55);
+    camera.position.set(c.x - 1.6 * r, c.y - 1.3 * r, c.z + 1.0 * r);
+    controls.target.copy(c);
+    controls.update();
+  };
+
+  let playhead = 0; // fractional sample index
+  let playing = false;
+  let last = null;
+  let raf = 0;
+  let dirty = true;
+
+  const resize = () => {
+    const w = holder.clientWidth || 640;
+    const hh = holder.clientHeight || 480;
+    renderer.setSize(w, hh, false);
+    camera.aspect = w / hh;
+    camera.updateProjectionMatrix();
+    dirty = true;
+  };
+  const ro = new ResizeObserver(resize);
+  ro.observe(holder);
+
+  const apply = () => {
+    if (n && replay.poses.length) {
+      const i = Math.min(n - 1, Math.floor(playhead));
+      const j = Math.min(n - 1, i + 1);
+      lerpPoses(groups, replay.poses[i], replay.poses[j], playhead - i);
+    }
+    const i = Math.min(n - 1, Math.round(playhead));
+    const solved = replay.success_sample != null && i >= replay.success_sample;
+    if (objGroup) {
+      ring.visible = solved;
+      ring.position.copy(objGroup.position);
+    }
+    const t = n ? replay.t[i] : 0;
+    clock.textContent = `${t.toFixed(2)} / ${duration.toFixed(2)} s · step ${i * replay.stride}`;
+    clear(status, solved ? badge("✓ success", "ok") : replay.success_sample != null ? badge("not yet solved") : badge("never solved", "bad"));
+    if (Number(slider.value) !== playhead) slider.value = playhead;
+    dirty = true;
+  };
+
+  // Episode seconds per sample, for real-time playback at 1×.
+  const dtSample = n > 1 ? duration / (n - 1) : 1;
+  const tick = (now) => {
+    raf = requestAnimationFrame(tick);
+    if (playing && last != null && n > 1) {
+      playhead += ((now - last) / 1000) * Number(speed.value) / dtSample;
+      if (playhead >= n - 1) {
+        if (loop.checked) playhead = 0;
+        else { playhead = n - 1; setPlaying(false); }
+      }
+      apply();
+    }
+    last = now;
+    if (dirty) {
+      renderer.render(scene, camera);
+      dirty = false;
+      holder.dataset.rendered = String(Number(holder.dataset.rendered || 0) + 1);
+    }
+  };
+  const setPlaying = (p) => {
+    playing = p;
+    play.textContent = p ? "❚❚ Pause" : "▶ Play";
+    holder.dataset.playing = String(p);
+  };
+  play.addEventListener("click", () => {
+    if (!playing && playhead >= n - 1) playhead = 0;
+    setPlaying(!playing);
+  });
+  slider.addEventListener("input", () => { playhead = Number(slider.value); apply(); });
+  controls.addEventListener("change", () => { dirty = true; });
+  const onKey = (ev) => {
+    if (ev.code === "Space" && !ev.target.closest("input,textarea,select,button")) {
+      ev.preventDefault();
+      play.click();
+    }
+  };
+  window.addEventListener("keydown", onKey);
+
+  resize();
+  frameAll();
+  apply();
+  raf = requestAnimationFrame(tick);
+
+  return () => {
+    cancelAnimationFrame(raf);
+    window.removeEventListener("keydown", onKey);
+    ro.disconnect();
+    controls.dispose();
+    scene.traverse((o) => { o.geometry?.dispose(); o.material?.dispose(); });
+    renderer.dispose();
+  };
+}
