@@ -1,7 +1,7 @@
 // The dashboard in a real headless Chromium (Debian's /usr/bin/chromium, driven by
 // playwright-core) against the real dexfly-server and dexfly-worker on a temp SQLite database
 // and a free port: token entry, a refused write, seed upload (good and bad), a smoke augment job
-// started from the form and followed to the end, the job's report, dataset filters and a
+// started from the form and followed to the end, the job's report, a cancel, dataset filters and a
 // download, and the 3D trajectory viewer drawing non-blank pixels. No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -232,6 +232,27 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.waitForSelector("#viewer-success .badge.ok");
   await shot("viewer");
   await shot("viewer-canvas", page.locator("#viewer"));
+
+  // A seed opens in the same viewer.
+  await page.goto(`${base}/#/seeds/${seedId}/view`);
+  await until("the seed's first frame", async () => Number(await page.getAttribute("#viewer", "data-rendered")) >= 1);
+  assert.match(await page.textContent("h1"), new RegExp(`Seed #${seedId}`));
+
+  // Cancel from the job page reaches a running job (its page follows the job over SSE).
+  await page.goto(`${base}/#/jobs?task=grasp&seed=${seedId}`);
+  await page.waitForSelector("#job-form");
+  await page.fill("#job-scenarios", "40");
+  await page.fill("#job-overrides", '{"threads": 1}');
+  await page.click("#job-submit");
+  await page.waitForSelector("#job-form .msg.ok");
+  const longId = (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+  await page.click(`#jobs-table a[href="#/jobs/${longId}"]`);
+  await page.waitForSelector("#job-timeline li.stage", { timeout: 60_000 });
+  page.once("dialog", (d) => d.accept());
+  await page.click("#job-cancel");
+  await page.waitForSelector(".page-head .badge.canceled", { timeout: 60_000 });
+  await page.waitForSelector("#job-timeline li.canceled");
+  assert.equal(await page.$("#job-cancel"), null);
 
   // Only the two refusals the test provoked reached the console (Chromium logs failed fetches).
   const unexpected = consoleErrors.filter((e) => !/status of (401|422)/.test(e));

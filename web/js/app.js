@@ -71,7 +71,7 @@ function tokenUi() {
     toast("Token saved in this browser.", "ok");
   });
   document.getElementById("token-clear").addEventListener("click", () => { setToken(""); toast("Token cleared: read-only."); });
-  window.addEventListener("token-changed", show);
+  window.addEventListener("token-changed", () => { show(); banner(null); });
   window.addEventListener("unauthorized", (ev) => {
     banner(ev.detail.message);
     input.focus();

@@ -91,20 +91,23 @@ async function reportSection(box, job, charts) {
     r.trajectories != null ? statCard("trajectories", fmtInt(r.trajectories)) : null,
     r.seconds_per_success != null ? statCard("s / success", r.seconds_per_success.toFixed(2)) : null,
     r.wall_s != null ? statCard("wall time", fmtDuration(r.wall_s)) : null);
-  const plotA = h("div.chart#chart-sr");
-  const plotB = h("div.chart#chart-compare");
+  const chartBox = (id, title) => {
+    const el = h(`div.chart#${id}`);
+    const grid = box.querySelector("#job-charts");
+    grid.append(h("div", h("h3", title), el));
+    grid.classList.toggle("halves", grid.children.length > 1);
+    return el;
+  };
   clear(box,
     h("h2", "Report"), figures,
     h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush", table1(report, job)),
-    h("div.grid.halves", { style: { marginTop: "16px" } },
-      h("div", h("h3#chart-sr-title", ""), plotA), h("div", h("h3#chart-compare-title", ""), plotB)),
+    h("div.grid#job-charts", { style: { marginTop: "16px" } }),
     Array.isArray(report.warnings) && report.warnings.length ? h("div.msg.error", report.warnings.join("; ")) : null,
     h("div", { style: { marginTop: "12px" } }, links));
 
   if (Array.isArray(report.iterations) && report.iterations.length) {
-    box.querySelector("#chart-sr-title").textContent = "Success rate per iteration";
     const its = report.iterations;
-    charts.push(lineChart(plotA, {
+    charts.push(lineChart(chartBox("chart-sr", "Success rate per iteration"), {
       xs: its.map((i) => i.iteration),
       series: [
         { label: "T_OEP (combined)", values: its.map((i) => i.sr_oep_mean ?? null) },
@@ -114,17 +117,15 @@ async function reportSection(box, job, charts) {
     }));
   }
   if (Array.isArray(report.comparisons) && report.comparisons.length) {
-    box.querySelector("#chart-compare-title").textContent = "Baseline comparison: SR on T_OEP";
     const c = report.comparisons;
-    charts.push(barChart(plotB, { labels: c.map((x) => x.label), series: [{ label: "SR on T_OEP", values: c.map((x) => x.sr_oep_mean ?? null) }] }));
+    charts.push(barChart(chartBox("chart-compare", "Baseline comparison: SR on T_OEP"), { labels: c.map((x) => x.label), series: [{ label: "SR on T_OEP", values: c.map((x) => x.sr_oep_mean ?? null) }] }));
   }
   if (r.dataset_id != null && !Array.isArray(report.iterations)) {
     // An augment job: success per scenario (object, env, pose) of the generation run.
     const ds = await get(`/datasets/${r.dataset_id}`);
     const sc = ds.scenarios || [];
     if (sc.length) {
-      box.querySelector("#chart-sr-title").textContent = "Generation success per scenario";
-      charts.push(barChart(plotA, {
+      charts.push(barChart(chartBox("chart-scenarios", "Generation success per scenario"), {
         labels: sc.map((s) => `${s.object_id} e${s.env_id} p${s.pose_id}`),
         series: [{ label: "success rate", values: sc.map((s) => (s.attempts ? s.successes / s.attempts : null)) }],
       }));

@@ -38,7 +38,7 @@ function jobRow(j, highlight) {
     h("td", j.kind),
     h("td", j.task || "—"),
     h("td", badge(j.status), j.cancel_requested && live ? h("span.hint", " cancel requested") : null),
-    h("td", stageText(j)),
+    h("td.stage", stageText(j)),
     h("td", { style: { width: "26%" } }, progressBar(j)),
     h("td.muted", { title: new Date(j.created_at).toISOString() }, fmtAgo(j.created_at)),
     h("td", live ? h("button.btn.small.danger", { type: "button", on: { click: () => cancelJob(j) } }, "Cancel") : null),

@@ -39,10 +39,10 @@ export function clear(el, ...children) {
 }
 
 export const fmtInt = (n) => (n == null ? "—" : Number(n).toLocaleString("en-US"));
-export const fmtPct = (x, digits = 0) => (x == null ? "—" : `${(100 * x).toFixed(digits)} %`);
+export const fmtPct = (x, digits = 0) => (x == null ? "—" : `${(100 * x).toFixed(digits)}%`);
 export function fmtPm(mean, std) {
   if (mean == null) return "—";
-  return std == null ? fmtPct(mean, 1) : `${(100 * mean).toFixed(1)} ± ${(100 * std).toFixed(1)} %`;
+  return std == null ? fmtPct(mean, 1) : `${(100 * mean).toFixed(1)} ± ${(100 * std).toFixed(1)}%`;
 }
 
 export function fmtBytes(b) {
@@ -95,7 +95,7 @@ export function progressBar(job) {
     "aria-valuenow": done, dataset: { done, total } }, h("span", { style: { width: `${(100 * frac).toFixed(1)}%` } }));
   const left = eta(job);
   let label = total > 0 ? `${done} / ${total}` : job.status === "running" ? "starting…" : "";
-  if (total > 0) label += ` · ${Math.round(100 * frac)} %`;
+  if (total > 0) label += ` · ${Math.round(100 * frac)}%`;
   if (left != null) label += ` · ETA ${fmtDuration(left)}`;
   else if (job.status === "succeeded" && job.started_at && job.finished_at) label += ` · took ${fmtDuration((job.finished_at - job.started_at) / 1000)}`;
   return h("div.progress-wrap", bar, h("div.progress-label", label));

@@ -159,10 +159,13 @@ export async function render(main, { kind, id }) {
   const controls = new OrbitControls(camera, renderer.domElement);
   const frameAll = () => {
     if (replay.poses.length) lerpPoses(groups, replay.poses[0], replay.poses[0], 0);
-    const box = new THREE.Box3().setFromObject(root);
+    // Frame the robot and the objects (the moving frames); the table alone when nothing moves.
+    const box = new THREE.Box3();
+    for (const g of groups) box.expandByObject(g);
+    if (box.isEmpty()) box.setFromObject(root);
     const c = box.isEmpty() ? new THREE.Vector3(0.5, 0, 0.3) : box.getCenter(new THREE.Vector3());
-    const r = box.isEmpty() ? 1 : Math.max(0.4, box.getSize(new THREE.Vector3()).length() * 0.55);
-    camera.position.set(c.x - 1.6 * r, c.y - 1.3 * r, c.z + 1.0 * r);
+    const r = box.isEmpty() ? 1 : Math.max(0.35, box.getSize(new THREE.Vector3()).length() * 0.62);
+    camera.position.set(c.x + 0.9 * r, c.y - 1.6 * r, c.z + 0.9 * r);
     controls.target.copy(c);
     controls.update();
   };
