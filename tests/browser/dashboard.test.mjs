@@ -184,7 +184,11 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   assert.match(await page.textContent("#job-report"), /Table 1/);
   await shot("job");
 
-  // The dataset: counts, a filter, a trajectory download.
+  // The dataset list, then the dataset: counts, a filter, a trajectory download.
+  await page.click('#nav a[data-route="datasets"]');
+  await page.waitForSelector("main table tbody tr.clickable");
+  await page.goBack();
+  await page.waitForSelector('#job-report a:has-text("Dataset #")');
   await page.click('#job-report a:has-text("Dataset #")');
   await page.waitForSelector("#dataset-stats");
   await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");

@@ -180,7 +180,7 @@ export async function render(main, { id }) {
         clear(report, h("div.msg.error", `Could not load the report: ${e.message}`));
       }
     } else {
-      clear(report, h("p.muted", `The job ${job.status}; there is no report.`));
+      clear(report, h("p.muted", `This job ${job.status === "canceled" ? "was canceled" : "failed"}: it wrote no report.`));
     }
   };
 

@@ -66,6 +66,9 @@ function jobForm(seeds, prefill, onQueued) {
       : h("span.hint", "No ", h("b", task.value), " seeds yet — ", h("a", { href: "#/seeds" }, "upload one"), "."));
   };
   task.addEventListener("change", drawSeeds);
+  const kindChanged = () => { scenarios.disabled = kind.value !== "augment"; };
+  kind.addEventListener("change", kindChanged);
+  kindChanged();
   drawSeeds();
   const submit = h("button.btn#job-submit", { type: "submit" }, "Start job");
   const form = h("form.stack#job-form",
