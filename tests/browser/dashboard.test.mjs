@@ -32,6 +32,7 @@ const skip = !serverBin || !workerBin ? "DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN n
   : !fs.existsSync(CHROMIUM) ? `${CHROMIUM} missing (scripts/setup.sh installs Debian's chromium)` : false;
 
 let tmp, base, token, browser, page;
+let passed = false;
 const procs = [];
 const consoleErrors = [];
 
@@ -104,6 +105,9 @@ after(async () => {
   await browser?.close();
   for (const p of procs.reverse()) if (p.exitCode === null) p.kill("SIGTERM");
   await Promise.all(procs.map((p) => (p.exitCode !== null ? null : new Promise((r) => p.once("exit", r)))));
+  // Logs and the database stay behind for a failed run.
+  if (passed) fs.rmSync(tmp, { recursive: true, force: true });
+  else if (tmp) console.error(`server and worker logs kept in ${tmp}`);
 });
 
 test("dashboard: token, seed upload, augment job, report, dataset, download, 3D viewer", { skip, timeout: 300_000 }, async () => {
@@ -262,4 +266,5 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   const unexpected = consoleErrors.filter((e) => !/status of (401|422)/.test(e));
   assert.deepEqual(unexpected, []);
   assert.equal(consoleErrors.length, refused + rejected, consoleErrors.join("\n"));
+  passed = true;
 });

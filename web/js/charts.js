@@ -22,8 +22,8 @@ export function lineChart(el, { xs, series, xLabel = "iteration", height = 240 }
     scales: { x: { time: false }, y: { range: [0, 1] } },
     axes: [{ label: xLabel, values: (u, t) => t.map((v) => (Number.isInteger(v) ? v : "")) }, pctAxis],
     series: [{ label: xLabel }, ...series.map((s, i) => ({
-      label: s.label, stroke: COLORS[i % COLORS.length], width: 2,
-      points: { size: 7, fill: COLORS[i % COLORS.length] },
+      label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2,
+      points: { size: 7, fill: s.color || COLORS[i % COLORS.length] },
       value: (u, v) => (v == null ? "—" : `${(v * 100).toFixed(1)}%`),
     }))],
   }, [xs, ...series.map((s) => s.values)], el));

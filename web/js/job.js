@@ -65,7 +65,7 @@ function table1(report, job) {
     ["Iter.", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
       { label: "Configs", class: "num" }, { label: "Trajectories", class: "num" }, "SR boost on T_O (base → combined)", "SR on T_OEP (± std)"],
     its.map((it) => h("tr", h("td", `i=${it.iteration}`), h("td.num", fmtInt(it.o)), h("td.num", fmtInt(it.e)), h("td.num", fmtInt(it.p)),
-      h("td.num", fmtInt(it.configs)), h("td.num", fmtInt(it.trajectories)), h("td", boost(it)), h("td", fmtPm(it.sr_oep_mean, it.sr_oep_std)))));
+      h("td.num", fmtInt(it.configs)), h("td.num", fmtInt(it.trajectories)), h("td.nowrap", boost(it)), h("td.nowrap", fmtPm(it.sr_oep_mean, it.sr_oep_std)))));
 }
 
 async function reportSection(box, job, charts) {
@@ -91,46 +91,49 @@ async function reportSection(box, job, charts) {
     r.trajectories != null ? statCard("trajectories", fmtInt(r.trajectories)) : null,
     r.seconds_per_success != null ? statCard("s / success", r.seconds_per_success.toFixed(2)) : null,
     r.wall_s != null ? statCard("wall time", fmtDuration(r.wall_s)) : null);
-  const chartBox = (id, title) => {
-    const el = h(`div.chart#${id}`);
-    const grid = box.querySelector("#job-charts");
-    grid.append(h("div", h("h3", title), el));
-    grid.classList.toggle("halves", grid.children.length > 1);
-    return el;
-  };
-  clear(box,
-    h("h2", "Report"), figures,
-    h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush", table1(report, job)),
-    h("div.grid#job-charts", { style: { marginTop: "16px" } }),
-    Array.isArray(report.warnings) && report.warnings.length ? h("div.msg.error", report.warnings.join("; ")) : null,
-    h("div", { style: { marginTop: "12px" } }, links));
-
+  // Decide every chart first, then lay them out (one per row, or two side by side), then draw:
+  // a uPlot drawn before its column narrows would keep the wider size.
+  const specs = [];
   if (Array.isArray(report.iterations) && report.iterations.length) {
     const its = report.iterations;
-    charts.push(lineChart(chartBox("chart-sr", "Success rate per iteration"), {
+    specs.push(["chart-sr", "Success rate per iteration", (el) => lineChart(el, {
       xs: its.map((i) => i.iteration),
       series: [
-        { label: "T_OEP (combined)", values: its.map((i) => i.sr_oep_mean ?? null) },
-        { label: "T_O base", values: its.map((i) => i.sr_to_base ?? null) },
-        { label: "T_O combined", values: its.map((i) => i.sr_to_combined ?? null) },
+        { label: "T_OEP (combined)", values: its.map((i) => i.sr_oep_mean ?? null), color: "#2f6fed" },
+        { label: "T_O base", values: its.map((i) => i.sr_to_base ?? null), color: "#8a94a6" },
+        { label: "T_O combined", values: its.map((i) => i.sr_to_combined ?? null), color: "#1f9d55" },
       ],
-    }));
+    })]);
   }
   if (Array.isArray(report.comparisons) && report.comparisons.length) {
     const c = report.comparisons;
-    charts.push(barChart(chartBox("chart-compare", "Baseline comparison: SR on T_OEP"), { labels: c.map((x) => x.label), series: [{ label: "SR on T_OEP", values: c.map((x) => x.sr_oep_mean ?? null) }] }));
+    specs.push(["chart-compare", "Baseline comparison: SR on T_OEP", (el) => barChart(el, {
+      labels: c.map((x) => x.label), series: [{ label: "SR on T_OEP", values: c.map((x) => x.sr_oep_mean ?? null) }] })]);
   }
   if (r.dataset_id != null && !Array.isArray(report.iterations)) {
     // An augment job: success per scenario (object, env, pose) of the generation run.
     const ds = await get(`/datasets/${r.dataset_id}`);
     const sc = ds.scenarios || [];
     if (sc.length) {
-      charts.push(barChart(chartBox("chart-scenarios", "Generation success per scenario"), {
+      specs.push(["chart-scenarios", "Generation success per scenario", (el) => barChart(el, {
         labels: sc.map((s) => `${s.object_id} e${s.env_id} p${s.pose_id}`),
         series: [{ label: "success rate", values: sc.map((s) => (s.attempts ? s.successes / s.attempts : null)) }],
-      }));
+      })]);
     }
   }
+  const grid = h("div.grid#job-charts", { class: specs.length > 1 ? "grid halves" : "grid", style: { marginTop: "16px" } });
+  clear(box,
+    h("h2", "Report"), figures,
+    h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush", table1(report, job)),
+    grid,
+    Array.isArray(report.warnings) && report.warnings.length ? h("div.msg.error", report.warnings.join("; ")) : null,
+    h("div", { style: { marginTop: "12px" } }, links));
+  const els = specs.map(([id, title]) => {
+    const el = h(`div.chart#${id}`);
+    grid.append(h("div", h("h3", title), el));
+    return el;
+  });
+  specs.forEach(([, , make], i) => charts.push(make(els[i])));
 }
 
 export async function render(main, { id }) {
@@ -165,7 +168,8 @@ export async function render(main, { id }) {
       job.error ? h("div.msg.error", { style: { marginTop: "12px" } }, job.error) : null);
     const items = timeline(events);
     const t0 = events[0]?.at;
-    clear(tl, items.length ? items.map((e) => h(`li.${e.kind}`, describe(e, t0))) : h("li", h("span.muted", "waiting for events…")));
+    clear(tl, items.length ? items.map((e) => h(`li.${e.kind}`, describe(e, t0)))
+      : h("li", h("span.muted", TERMINAL.has(job.status) ? "no events recorded" : "waiting for events…")));
   };
 
   const finish = async () => {
