@@ -19,9 +19,9 @@ use crate::extract::ApiPath;
 
 /// Most samples a replay carries; longer trajectories are strided (the last step always kept).
 pub const MAX_SAMPLES: usize = 300;
-/// Positions and quaternion components are rounded to this (0.1 mm): a third of the JSON size,
-/// invisible on screen.
-const QUANTUM: f64 = 1e-4;
+/// Positions and quaternion components are rounded to 1 / this (0.1 mm): a third of the JSON
+/// size, invisible on screen.
+const STEPS_PER_UNIT: f64 = 1e4;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
@@ -68,8 +68,10 @@ pub struct Table {
     pub center: [f32; 3],
 }
 
+/// Divides last, so the result is the double nearest to a 4-decimal number and prints as one
+/// (`1234.0 * 1e-4` would print as 0.12340000000000001).
 fn q(v: f32) -> f64 {
-    (f64::from(v) / QUANTUM).round() * QUANTUM
+    (f64::from(v) * STEPS_PER_UNIT).round() / STEPS_PER_UNIT
 }
 
 /// Sample indices: every `stride`-th step and the last one.
@@ -221,6 +223,18 @@ mod tests {
             assert!(n <= MAX_SAMPLES || stride > 1);
         }
         assert!(sample_indices(0).1.is_empty());
+    }
+
+    #[test]
+    fn rounded_values_print_short() {
+        for (v, text) in [
+            (0.12345f32, "0.1235"),
+            (-1.5, "-1.5"),
+            (0.1234, "0.1234"),
+            (3.0e-5, "0.0"),
+        ] {
+            assert_eq!(serde_json::to_string(&q(v)).unwrap(), text);
+        }
     }
 
     #[test]
