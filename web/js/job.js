@@ -209,13 +209,24 @@ export async function render(main, { id }) {
     }
   };
   for (const k of EVENT_KINDS) es.addEventListener(k, onEvent);
+  let poll = null;
   es.onerror = () => {
-    // Stream ended without a final event (server restart): fall back to one read.
-    if (es.readyState === EventSource.CLOSED) finish();
+    // EventSource gave up (a server started with --auth-reads refuses it: it cannot send the
+    // token): follow the job by polling instead.
+    if (es.readyState !== EventSource.CLOSED || poll) return;
+    poll = setInterval(async () => {
+      try {
+        job = await get(`/jobs/${id}`);
+      } catch {
+        return;
+      }
+      draw();
+      if (TERMINAL.has(job.status)) { clearInterval(poll); finish(); }
+    }, 1000);
   };
   if (TERMINAL.has(job.status) && events.length === 0) {
     // Finished long ago: the stream still replays the log; the report does not wait for it.
     finish();
   }
-  return () => { es?.close(); for (const c of charts) c.destroy(); };
+  return () => { es?.close(); clearInterval(poll); for (const c of charts) c.destroy(); };
 }
