@@ -62,14 +62,4 @@ export async function request(method, path, { body, headers = {}, raw = false } 
 export const get = (path) => request("GET", path);
 export const post = (path, body, opts = {}) => request("POST", path, { body, ...opts });
 
-/** `GET` that resolves to null on 404 (a report that is not written yet). */
-export async function getOrNull(path) {
-  try {
-    return await get(path);
-  } catch (e) {
-    if (e instanceof ApiError && e.status === 404) return null;
-    throw e;
-  }
-}
-
 export const url = (path) => BASE + path;

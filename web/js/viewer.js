@@ -8,7 +8,8 @@ import { ConvexGeometry } from "three/addons/geometries/ConvexGeometry.js";
 import { get, url } from "./api.js";
 import { h, clear, badge, fmtInt } from "./ui.js";
 
-export const BACKGROUND = 0xdfe5ee;
+// The browser test counts pixels that differ from this clear colour.
+const BACKGROUND = 0xdfe5ee;
 const SPEEDS = [0.25, 0.5, 1, 2, 4];
 
 function geometryOf(shape) {
