@@ -403,6 +403,59 @@ def test_flywheel_and_evaluate_jobs(service, tmp_path):
     assert bl_done["result"]["kind"] == "replay_only_default"
 
 
+def start_worker(svc, name, lease_ms):
+    log = open(svc.tmp / f"{name}.log", "w")
+    p = subprocess.Popen(
+        [binary("DEXFLY_WORKER_BIN"), "--db", svc.db, "--data", str(svc.data), "--id", name,
+         "--poll-ms", "50", "--heartbeat-ms", "200", "--lease-ms", str(lease_ms), "--threads", "2"],
+        stdout=subprocess.DEVNULL, stderr=log)
+    svc.procs.append(p)
+    return p
+
+
+def test_a_killed_worker_job_resumes_from_its_last_stage(tmp_path):
+    """kill -9 the worker in the middle of a flywheel job: once its lease expires another worker
+    claims the job, skips the stages that finished (their markers), and the job's dataset lists
+    every trajectory exactly once, each matching its checksum."""
+    svc = Service(tmp_path, worker=False)
+    try:
+        token, _ = svc.token()
+        grasp = (SEEDS / "grasp.mcap").read_bytes()
+        seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+        fly = svc.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
+                                                "preset": "smoke", "overrides": {"iterations": 2}},
+                       token=token, expect=202)
+        w1 = start_worker(svc, "w1", lease_ms=1500)
+        later = ("train_base", "train_residual", "eval_objects", "eval_oep", "rollout", "augment")
+        svc.poll("the flywheel job to get past its warm-up",
+                 lambda: (j := svc.json("GET", f"/api/v1/jobs/{fly['id']}"))["status"] == "running"
+                 and j["stage"] in later)
+        w1.send_signal(signal.SIGKILL)
+        w1.wait(timeout=30)
+
+        start_worker(svc, "w2", lease_ms=5000)
+        done = wait_job(svc, fly["id"])
+        assert done["status"] == "succeeded", f"{done}; see {tmp_path}"
+        assert done["attempts"] == 2
+
+        events = list(sse_events(svc, fly["id"]))
+        kinds = [e for e, _ in events]
+        assert "lease_expired" in kinds, kinds
+        restarted = kinds.index("started", kinds.index("lease_expired"))
+        resumed = [d["data"] for e, d in events[restarted:] if e == "progress"]
+        assert any(p["stage"] == "warmup" and p["detail"]["skipped"] for p in resumed), resumed[:5]
+
+        ds = svc.json("GET", f"/api/v1/datasets/{done['result']['dataset_id']}")
+        trajs = svc.json("GET", f"/api/v1/datasets/{ds['id']}/trajectories")
+        assert len(trajs) == ds["trajectories"] >= 1
+        assert len({t["name"] for t in trajs}) == len(trajs), "a trajectory is listed twice"
+        for t in trajs:
+            status, _, body = svc.request("GET", f"/api/v1/trajectories/{t['id']}/file")
+            assert status == 200 and hashlib.sha256(body).hexdigest() == t["sha256"], t["name"]
+    finally:
+        svc.close()
+
+
 def multipart(field, filename, data):
     boundary = "dexflyboundary1234"
     body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"{field}\"; filename=\"{filename}\"\r\n"
