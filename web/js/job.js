@@ -1,8 +1,8 @@
 // One job: live status over SSE (`/jobs/{id}/events`), the stage timeline built from its event
 // log, and once it has finished its report: the paper's Table 1, SR plots, links and downloads.
 
-import { get, url } from "./api.js";
-import { h, clear, badge, progressBar, fmtTime, fmtDuration, fmtInt, fmtPct, fmtPm, table, statCard } from "./ui.js";
+import { get, post, url } from "./api.js";
+import { h, clear, badge, progressBar, fmtTime, fmtDuration, fmtInt, fmtPct, fmtPm, table, statCard, toast, message } from "./ui.js";
 import { cancelJob, stageText } from "./jobs.js";
 import { lineChart, barChart } from "./charts.js";
 
@@ -53,49 +53,155 @@ function table1(report, job) {
   const its = Array.isArray(report.iterations) ? report.iterations : [{
     iteration: job.payload?.overrides?.iteration ?? 1,
     o: report.objects, e: report.envs, p: report.poses, configs: report.configs, trajectories: report.trajectories,
+    gen_success_rate: report.generation_success_rate ?? job.result?.generation_success_rate,
   }];
   const boost = (it) => {
     if (it.sr_to_base == null) return "—";
-    if (it.sr_to_combined == null) return `${fmtPm(it.sr_to_base, it.sr_to_base_std)} (base only)`;
+    if (it.sr_to_combined == null) return h("span", h("span.nowrap", fmtPm(it.sr_to_base, it.sr_to_base_std)), h("span.hint", " (base only)"));
     const d = 100 * (it.sr_to_combined - it.sr_to_base);
-    return h("span", fmtPm(it.sr_to_base, it.sr_to_base_std), " → ", h("b", fmtPm(it.sr_to_combined, it.sr_to_combined_std)),
+    return h("span", h("span.nowrap", fmtPm(it.sr_to_base, it.sr_to_base_std)), " → ", h("b.nowrap", fmtPm(it.sr_to_combined, it.sr_to_combined_std)),
       h("span.hint", ` (${d >= 0 ? "+" : ""}${d.toFixed(1)} pt)`));
   };
   return table(
     ["Iter.", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
-      { label: "Configs", class: "num" }, { label: "Trajectories", class: "num" }, "SR boost on T_O (base → combined)", "SR on T_OEP (± std)"],
-    its.map((it) => h("tr", h("td", `i=${it.iteration}`), h("td.num", fmtInt(it.o)), h("td.num", fmtInt(it.e)), h("td.num", fmtInt(it.p)),
-      h("td.num", fmtInt(it.configs)), h("td.num", fmtInt(it.trajectories)), h("td.nowrap", boost(it)), h("td.nowrap", fmtPm(it.sr_oep_mean, it.sr_oep_std)))));
+      { label: "Configs", class: "num" }, { label: "Trajectories", class: "num" }, "SR on T_O: base → combined", "SR on T_OEP (± std)", { label: "Gen. SR", class: "num" }],
+    its.map((it) => h("tr", { dataset: { iteration: it.iteration } }, h("td", `i=${it.iteration}`), h("td.num", fmtInt(it.o)), h("td.num", fmtInt(it.e)), h("td.num", fmtInt(it.p)),
+      h("td.num", fmtInt(it.configs)), h("td.num", fmtInt(it.trajectories)), h("td.boost", boost(it)), h("td.nowrap.sr-oep", fmtPm(it.sr_oep_mean, it.sr_oep_std)),
+      h("td.num", fmtPct(it.gen_success_rate, 0)))));
 }
 
-async function reportSection(box, job, charts) {
+function links(job) {
   const r = job.result || {};
-  const links = h("div.btns",
-    r.report_html ? h("a.btn.ghost", { href: url(`/jobs/${job.id}/report.html`), target: "_blank", rel: "noopener" }, "report.html ↗") : null,
-    r.report_json ? h("a.btn.ghost", { href: url(`/jobs/${job.id}/report`), target: "_blank", rel: "noopener" }, "report.json ↗") : null,
+  return h("div.btns#job-links",
+    r.report_html ? h("a.btn.ghost#job-report-html", { href: url(`/jobs/${job.id}/report.html`), target: "_blank", rel: "noopener" }, "report.html ↗") : null,
+    r.report_json ? h("a.btn.ghost#job-report-json", { href: url(`/jobs/${job.id}/report`), target: "_blank", rel: "noopener" }, "report.json ↗") : null,
     r.dataset_id != null ? [
       h("a.btn", { href: `#/datasets/${r.dataset_id}` }, `Dataset #${r.dataset_id}`),
       h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=mcap`), download: "" }, "⤓ MCAP tar"),
       h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=lerobot`), download: "" }, "⤓ LeRobot"),
       h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=hdf5`), download: "" }, "⤓ HDF5"),
     ] : null);
-  if (!r.report_json) {
-    clear(box, h("h2", "Result"), job.result ? h("pre.mono", JSON.stringify(job.result, null, 2)) : h("p.muted", "No report for this job."), links);
+}
+
+/** Lays the chart specs out (one per row, or two side by side), then draws them: a uPlot drawn
+ * before its column narrows would keep the wider size. */
+function drawCharts(grid, specs, charts) {
+  if (specs.length > 1) grid.classList.add("halves");
+  const els = specs.map(([id, title]) => {
+    const el = h(`div.chart#${id}`);
+    grid.append(h("div", h("h3", title), el));
+    return el;
+  });
+  specs.forEach(([, , make], i) => charts.push(make(els[i])));
+}
+
+const RUN_KINDS = new Set(["flywheel", "baseline"]);
+
+/** "Evaluate this run": queues an evaluate job on a finished flywheel/baseline run's policies. */
+function evaluateForm(job, its) {
+  const sets = [["oep", "T_OEP (held-out O × E × P)"],
+    ...its.filter((i) => i.sr_to_base != null).map((i) => [`o:${i.iteration}`, `T_O(${i.iteration}) (objects of iteration ${i.iteration})`])];
+  const set = h("select#evaluate-set", sets.map(([v, l]) => h("option", { value: v }, l)));
+  const runs = h("input#evaluate-runs", { type: "number", min: 1, max: 20, value: 5 });
+  const msg = h("div#evaluate-message", { hidden: true });
+  const submit = h("button.btn#evaluate-run", { type: "submit" }, "Evaluate this run");
+  const form = h("form.stack#evaluate-form",
+    h("div.row", h("label", "Set", set), h("label", "Runs", runs)), msg, h("div.btns", submit));
+  form.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    message(msg, null);
+    submit.disabled = true;
+    try {
+      const j = await post("/jobs", { kind: "evaluate", task: job.task, preset: job.payload?.preset,
+        overrides: { run_job: job.id, set: set.value, runs: Number(runs.value) || 5 } });
+      message(msg, `Evaluate job #${j.id} queued.`, "ok");
+      msg.querySelector(".msg").append(" ", h("a", { href: `#/jobs/${j.id}` }, "Follow it →"));
+      toast(`Job #${j.id} (evaluate) queued.`, "ok");
+    } catch (e) {
+      message(msg, e);
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return h("div", { style: { marginTop: "16px" } }, h("h3", "Evaluate this run again"),
+    h("p.hint", "Runs the run's policies on a set again (an evaluate job)."), form);
+}
+
+/** An evaluate job: SR of the base (and base + residual) over independent runs, per object. */
+function evaluateSection(box, job, charts) {
+  const r = job.result;
+  const combined = r.sr_combined_mean != null;
+  const figures = h("div.stats#evaluate-stats",
+    statCard("set", r.set ?? "—"),
+    statCard("policies of", r.iteration != null ? `i=${r.iteration}` : "—"),
+    statCard("configs", fmtInt(r.configs)),
+    statCard("runs", fmtInt(r.runs)),
+    statCard(`SR base${r.sr_base_std != null ? ` ± ${(100 * r.sr_base_std).toFixed(1)}` : ""}`, fmtPct(r.sr_base_mean, 1)),
+    statCard(`SR base + residual${r.sr_combined_std != null ? ` ± ${(100 * r.sr_combined_std).toFixed(1)}` : ""}`, combined ? fmtPct(r.sr_combined_mean, 1) : "—"),
+    r.rnr != null ? statCard("RNR", r.rnr.toFixed(4)) : null);
+  const perObject = Object.entries(r.per_object || {});
+  const specs = [];
+  const base = r.sr_base_per_run || [];
+  if (base.length) {
+    const series = [{ label: "base", values: base }];
+    if (Array.isArray(r.sr_combined_per_run)) series.push({ label: "base + residual", values: r.sr_combined_per_run });
+    specs.push(["chart-runs", "SR per run", (el) => barChart(el, { labels: base.map((_, i) => `run ${i + 1}`), series })]);
+  }
+  if (perObject.length) {
+    specs.push(["chart-objects", `SR per object (${combined ? "base + residual" : "base"})`, (el) => barChart(el, {
+      labels: perObject.map(([o]) => o), series: [{ label: "SR", values: perObject.map(([, v]) => v) }] })]);
+  }
+  const grid = h("div.grid#job-charts", { style: { marginTop: "16px" } });
+  clear(box,
+    h("h2", "Evaluation"),
+    h("p.sub#evaluate-summary", "Policies of ", h("a", { href: `#/jobs/${r.run_job}` }, `run job #${r.run_job}`), ` on ${r.set}, ${r.runs} independent runs.`),
+    figures,
+    perObject.length ? [h("h3", "Per object"), h("div.panel.flush", table(["Object", { label: "SR", class: "num" }],
+      perObject.map(([o, v]) => h("tr", { dataset: { object: o } }, h("td", o), h("td.num", fmtPct(v, 1))))))] : null,
+    grid);
+  drawCharts(grid, specs, charts);
+}
+
+async function reportSection(box, job, charts) {
+  const r = job.result || {};
+  if (job.kind === "evaluate" && r.sr_base_mean !== undefined) {
+    evaluateSection(box, job, charts);
     return;
   }
-  const report = await get(`/jobs/${job.id}/report`);
-  const figures = h("div.stats",
-    r.attempts != null ? statCard("attempts", fmtInt(r.attempts)) : null,
-    r.successes != null ? statCard("successes", fmtInt(r.successes)) : null,
-    r.generation_success_rate != null ? statCard("generation SR", fmtPct(r.generation_success_rate, 1)) : null,
-    r.trajectories != null ? statCard("trajectories", fmtInt(r.trajectories)) : null,
-    r.seconds_per_success != null ? statCard("s / success", r.seconds_per_success.toFixed(2)) : null,
-    r.wall_s != null ? statCard("wall time", fmtDuration(r.wall_s)) : null);
-  // Decide every chart first, then lay them out (one per row, or two side by side), then draw:
-  // a uPlot drawn before its column narrows would keep the wider size.
+  if (!r.report_json) {
+    clear(box, h("h2", "Result"), job.result ? h("pre.mono", JSON.stringify(job.result, null, 2)) : h("p.muted", "No report for this job."), links(job));
+    return;
+  }
+  // The run's report.json; a flywheel/baseline job's result carries the same figures, so a
+  // report that cannot be read still gives Table 1.
+  let report;
+  let warning = null;
+  try {
+    report = await get(`/jobs/${job.id}/report`);
+  } catch (e) {
+    if (!Array.isArray(r.iterations)) throw e;
+    report = r;
+    warning = `report.json could not be read (${e.message}); showing the job's figures.`;
+  }
+  const its = Array.isArray(report.iterations) ? report.iterations : Array.isArray(r.iterations) ? r.iterations : null;
+  const last = its?.[its.length - 1];
+  const wall = r.wall_s ?? report.wall_s ?? r.stage_wall_s;
+  const pm = (std) => (std != null ? ` ± ${(100 * std).toFixed(1)}` : "");
+  const figures = its ? h("div.stats#run-stats",
+    statCard("iterations", fmtInt(its.length)),
+    statCard(`SR on T_OEP (last${pm(last?.sr_oep_std)})`, fmtPct(last?.sr_oep_mean, 1)),
+    statCard("generation SR (last)", fmtPct(last?.gen_success_rate, 1)),
+    statCard("trajectories (last)", fmtInt(last?.trajectories)),
+    wall != null ? statCard("wall time", fmtDuration(wall)) : null)
+    : h("div.stats",
+      r.attempts != null ? statCard("attempts", fmtInt(r.attempts)) : null,
+      r.successes != null ? statCard("successes", fmtInt(r.successes)) : null,
+      r.generation_success_rate != null ? statCard("generation SR", fmtPct(r.generation_success_rate, 1)) : null,
+      r.trajectories != null ? statCard("trajectories", fmtInt(r.trajectories)) : null,
+      r.seconds_per_success != null ? statCard("s / success", r.seconds_per_success.toFixed(2)) : null,
+      wall != null ? statCard("wall time", fmtDuration(wall)) : null);
   const specs = [];
-  if (Array.isArray(report.iterations) && report.iterations.length) {
-    const its = report.iterations;
+  if (its && its.length > 1) {
     specs.push(["chart-sr", "Success rate per iteration", (el) => lineChart(el, {
       xs: its.map((i) => i.iteration),
       series: [
@@ -105,12 +211,15 @@ async function reportSection(box, job, charts) {
       ],
     })]);
   }
-  if (Array.isArray(report.comparisons) && report.comparisons.length) {
-    const c = report.comparisons;
-    specs.push(["chart-compare", "Baseline comparison: SR on T_OEP", (el) => barChart(el, {
-      labels: c.map((x) => x.label), series: [{ label: "SR on T_OEP", values: c.map((x) => x.sr_oep_mean ?? null) }] })]);
+  // This run's headline beside the comparison rows (other runs placed under its baselines/).
+  const comparisons = Array.isArray(report.comparisons) ? report.comparisons : Array.isArray(r.comparisons) ? r.comparisons : [];
+  if (its && (comparisons.length || its.length === 1)) {
+    const rows = [{ label: `this run (${report.kind ?? r.kind ?? job.kind})`, sr_oep_mean: last?.sr_oep_mean },
+      ...comparisons.map((c) => ({ label: c.label ?? c.kind, sr_oep_mean: c.sr_oep_mean }))];
+    specs.push(["chart-compare", comparisons.length ? "Baseline comparison: SR on T_OEP" : "SR on T_OEP", (el) => barChart(el, {
+      labels: rows.map((x) => x.label), series: [{ label: "SR on T_OEP", values: rows.map((x) => x.sr_oep_mean ?? null) }] })]);
   }
-  if (r.dataset_id != null && !Array.isArray(report.iterations)) {
+  if (r.dataset_id != null && !its) {
     // An augment job: success per scenario (object, env, pose) of the generation run.
     const ds = await get(`/datasets/${r.dataset_id}`);
     const sc = ds.scenarios || [];
@@ -121,19 +230,30 @@ async function reportSection(box, job, charts) {
       })]);
     }
   }
-  const grid = h("div.grid#job-charts", { class: specs.length > 1 ? "grid halves" : "grid", style: { marginTop: "16px" } });
+  const grid = h("div.grid#job-charts", { style: { marginTop: "16px" } });
+  const warnings = [...(Array.isArray(report.warnings) ? report.warnings : []), ...(warning ? [warning] : [])];
   clear(box,
-    h("h2", "Report"), figures,
-    h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush", table1(report, job)),
+    h("h2", "Report"),
+    its ? h("p.sub#run-kind", `${report.kind ?? r.kind ?? job.kind} run · ${report.preset ?? r.preset ?? ""} preset`,
+      (report.complete ?? r.complete) === false ? " · incomplete" : "") : null,
+    figures,
+    h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush.scroll#table1", table1(report, job)),
+    comparisons.length ? [h("h3", "Comparison runs"), h("div.panel.flush#comparisons", table(
+      ["Run", { label: "SR on T_OEP (± std)", class: "num" }, { label: "Gen. SR", class: "num" }, { label: "Trajectories", class: "num" }],
+      comparisons.map((c) => h("tr", h("td", c.label ?? c.kind), h("td.num", fmtPm(c.sr_oep_mean, c.sr_oep_std)),
+        h("td.num", fmtPct(c.gen_success_rate, 1)), h("td.num", fmtInt(c.trajectories))))))] : null,
     grid,
-    Array.isArray(report.warnings) && report.warnings.length ? h("div.msg.error", report.warnings.join("; ")) : null,
-    h("div", { style: { marginTop: "12px" } }, links));
-  const els = specs.map(([id, title]) => {
-    const el = h(`div.chart#${id}`);
-    grid.append(h("div", h("h3", title), el));
-    return el;
-  });
-  specs.forEach(([, , make], i) => charts.push(make(els[i])));
+    warnings.length ? h("div.msg.error", warnings.join("; ")) : null,
+    h("div", { style: { marginTop: "12px" } }, links(job)),
+    its && RUN_KINDS.has(job.kind) ? evaluateForm(job, its) : null);
+  drawCharts(grid, specs, charts);
+}
+
+function overridesText(job) {
+  const o = job.payload?.overrides;
+  if (!o || typeof o !== "object" || job.kind === "evaluate") return null;
+  const parts = Object.entries(o).map(([k, v]) => `${k} ${typeof v === "object" ? JSON.stringify(v) : v}`);
+  return parts.length ? ` · ${parts.join(", ")}` : null;
 }
 
 export async function render(main, { id }) {
@@ -153,7 +273,11 @@ export async function render(main, { id }) {
     const live = !TERMINAL.has(job.status);
     clear(head,
       h("div", h("h1", `Job #${job.id} · ${job.kind}`, " ", badge(job.status)),
-        h("span.sub", `${job.task || ""} · preset ${job.payload?.preset ?? "—"} · seeds ${(job.payload?.seed_ids || []).map((s) => "#" + s).join(", ") || "—"}`)),
+        h("span.sub", `${job.task || ""} · preset ${job.payload?.preset ?? "—"} · `, job.kind === "evaluate" && job.payload?.overrides?.run_job != null
+          ? ["run ", h("a", { href: `#/jobs/${job.payload.overrides.run_job}` }, `job #${job.payload.overrides.run_job}`),
+            ` · set ${job.payload.overrides.set ?? "oep"}`]
+          : `seeds ${(job.payload?.seed_ids || []).map((s) => "#" + s).join(", ") || "—"}`,
+        overridesText(job))),
       h("div.btns", h("a.btn.ghost", { href: "#/jobs" }, "← Jobs"),
         live ? h("button.btn.danger#job-cancel", { type: "button", on: { click: async () => { const r = await cancelJob(job); if (r) { job = r; draw(); } } } }, "Cancel job") : null));
     clear(status,

@@ -5,6 +5,10 @@ import { get, post } from "./api.js";
 import { h, clear, badge, progressBar, fmtAgo, toast, message, table, TASKS } from "./ui.js";
 
 const POLL_MS = 1000;
+// The knobs of crates/store/src/spec.rs.
+const ABLATIONS = ["no_residual", "no_aep", "no_both"];
+const BASELINE_KINDS = ["human_demo_default", "human_demo_enhanced", "replay_only_default", "replay_only_enhanced",
+  "no_residual", "no_aep", "no_both"];
 const KINDS = [
   ["augment", "augment — A_EP from seeds"],
   ["flywheel", "flywheel — full pipeline"],
@@ -53,6 +57,32 @@ function jobForm(seeds, prefill, onQueued) {
   const scenarios = h("input#job-scenarios", { type: "number", min: 1, placeholder: "preset default", name: "scenarios" });
   const overrides = h("textarea#job-overrides", { name: "overrides", placeholder: '{"threads": 2}' });
   const seedBox = h("div.checks#job-seeds");
+  // Kind-specific knobs (merged into the overrides; they win over the JSON box).
+  const iterations = h("input#job-iterations", { type: "number", min: 1, max: 10, placeholder: "preset default", name: "iterations" });
+  const ablation = h("select#job-ablation", { name: "ablation" }, h("option", { value: "" }, "full loop"),
+    ABLATIONS.map((a) => h("option", { value: a }, a)));
+  const baselineKind = h("select#job-baseline-kind", { name: "baseline_kind" }, BASELINE_KINDS.map((k) => h("option", { value: k }, k)));
+  const runJob = h("select#job-run", { name: "run_job" });
+  const evalSet = h("input#job-eval-set", { type: "text", value: "oep", placeholder: "oep or o:N", name: "set" });
+  const evalRuns = h("input#job-eval-runs", { type: "number", min: 1, max: 20, value: 5, name: "runs" });
+  const runsBox = h("div.row#job-flywheel-fields", h("label", "Iterations", iterations), h("label", "Ablation", ablation));
+  const baselineBox = h("div.row#job-baseline-fields", h("label", "Baseline kind", baselineKind));
+  const evalBox = h("div.row#job-evaluate-fields", h("label", "Run job (finished flywheel / baseline)", runJob),
+    h("label", "Set", evalSet), h("label", "Runs", evalRuns));
+  const seedLabel = h("label", "Seeds", seedBox);
+  let runs = [];
+  const drawRuns = () => {
+    const mine = runs.filter((j) => j.task === task.value);
+    const want = prefill.run ?? runJob.value;
+    clear(runJob, mine.length ? mine.map((j) => h("option", { value: j.id, selected: String(j.id) === String(want) }, `#${j.id} ${j.kind}${j.payload?.overrides?.kind ? " " + j.payload.overrides.kind : ""}`))
+      : h("option", { value: "" }, `no finished ${task.value} run`));
+  };
+  const loadRuns = async () => {
+    try {
+      runs = (await get("/jobs?status=succeeded")).filter((j) => j.kind === "flywheel" || j.kind === "baseline");
+    } catch { runs = []; }
+    drawRuns();
+  };
   if (prefill.task && TASKS.includes(prefill.task)) task.value = prefill.task;
   else {
     const first = seeds[0];
@@ -65,16 +95,27 @@ function jobForm(seeds, prefill, onQueued) {
       `#${s.id} ${s.object_id}`, s.replay_success === false ? badge("replay failed", "bad") : null))
       : h("span.hint", "No ", h("b", task.value), " seeds yet — ", h("a", { href: "#/seeds" }, "upload one"), "."));
   };
-  task.addEventListener("change", drawSeeds);
-  const kindChanged = () => { scenarios.disabled = kind.value !== "augment"; };
+  task.addEventListener("change", () => { drawSeeds(); drawRuns(); });
+  if (prefill.kind && KINDS.some(([v]) => v === prefill.kind)) kind.value = prefill.kind;
+  const kindChanged = () => {
+    const k = kind.value;
+    scenarios.disabled = k !== "augment";
+    runsBox.hidden = k !== "flywheel" && k !== "baseline";
+    ablation.parentElement.hidden = k !== "flywheel";
+    baselineBox.hidden = k !== "baseline";
+    evalBox.hidden = k !== "evaluate";
+    seedLabel.hidden = k === "evaluate";
+    if (k === "evaluate") loadRuns();
+  };
   kind.addEventListener("change", kindChanged);
   kindChanged();
   drawSeeds();
   const submit = h("button.btn#job-submit", { type: "submit" }, "Start job");
   const form = h("form.stack#job-form",
     h("div.row", h("label", "Kind", kind), h("label", "Task", task)),
-    h("label", "Seeds", seedBox),
+    seedLabel,
     h("div.row", h("label", "Preset", preset), h("label", "Scenarios (augment)", scenarios)),
+    runsBox, baselineBox, evalBox,
     h("label", "Overrides (JSON, optional)", overrides),
     msg,
     h("div.btns", submit));
@@ -89,11 +130,24 @@ function jobForm(seeds, prefill, onQueued) {
       message(msg, `Overrides must be a JSON object (${e.message}).`);
       return;
     }
-    if (scenarios.value && kind.value === "augment") extra.scenarios = Number(scenarios.value);
+    const k = kind.value;
+    if (scenarios.value && k === "augment") extra.scenarios = Number(scenarios.value);
+    if (iterations.value && (k === "flywheel" || k === "baseline")) extra.iterations = Number(iterations.value);
+    if (ablation.value && k === "flywheel") extra.ablation = ablation.value;
+    if (k === "baseline" && !extra.kind) extra.kind = baselineKind.value;
+    if (k === "evaluate") {
+      if (runJob.value) extra.run_job = Number(runJob.value);
+      if (extra.run_job == null) {
+        message(msg, `An evaluate job needs a finished ${task.value} flywheel or baseline run.`);
+        return;
+      }
+      if (evalSet.value.trim()) extra.set = evalSet.value.trim();
+      if (evalRuns.value) extra.runs = Number(evalRuns.value);
+    }
     const body = {
-      kind: kind.value,
+      kind: k,
       task: task.value,
-      seed_ids: [...seedBox.querySelectorAll("input:checked")].map((c) => Number(c.value)),
+      seed_ids: k === "evaluate" ? [] : [...seedBox.querySelectorAll("input:checked")].map((c) => Number(c.value)),
       preset: preset.value,
       overrides: Object.keys(extra).length ? extra : undefined,
     };
@@ -114,7 +168,7 @@ function jobForm(seeds, prefill, onQueued) {
 
 export async function render(main) {
   const params = new URLSearchParams(location.hash.split("?")[1] || "");
-  const prefill = { task: params.get("task"), seed: params.get("seed") };
+  const prefill = { task: params.get("task"), seed: params.get("seed"), kind: params.get("kind"), run: params.get("run") };
   const status = h("select#job-status-filter", h("option", { value: "" }, "all statuses"),
     ["queued", "running", "succeeded", "failed", "canceled"].map((s) => h("option", { value: s }, s)));
   const internal = h("input", { type: "checkbox", checked: true });

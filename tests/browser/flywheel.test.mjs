@@ -1,0 +1,265 @@
+// The flywheel side of the dashboard in headless Chromium against the real dexfly-server and
+// dexfly-worker: a smoke flywheel job (2 iterations) started from the new-job form and followed to
+// the end on its page, Table 1 with one filled row per iteration, the SR-per-iteration chart drawn,
+// report.html served; the run's dataset archives as LeRobot and HDF5 tars; and an evaluate job of
+// the finished run queued with the job page's "Evaluate this run" button, with its result shown.
+// No console errors. No sleeps as synchronisation: waits poll with deadlines.
+//
+// Binaries come from DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN (scripts/test.sh sets them);
+// screenshots go to $DEXFLY_ARTIFACTS or tests/browser/artifacts, and the flywheel job page also
+// to docs/screenshots/dashboard-flywheel.png.
+
+import { test, before, after } from "node:test";
+import assert from "node:assert/strict";
+import { spawn, spawnSync } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import readline from "node:readline";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+const ARTIFACTS = process.env.DEXFLY_ARTIFACTS || path.join(ROOT, "tests/browser/artifacts");
+const DOC_SHOT = path.join(ROOT, "docs/screenshots/dashboard-flywheel.png");
+const CHROMIUM = process.env.DEXFLY_CHROMIUM || "/usr/bin/chromium";
+const SEED = path.join(ROOT, "assets/seeds/grasp.mcap");
+// Generous: a smoke flywheel run takes ~15-25 s on an idle machine; correctness does not depend on it.
+const JOB_DEADLINE_MS = 240_000;
+
+const serverBin = process.env.DEXFLY_SERVER_BIN;
+const workerBin = process.env.DEXFLY_WORKER_BIN;
+const skip = !serverBin || !workerBin ? "DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN not set (scripts/test.sh sets them)"
+  : !fs.existsSync(CHROMIUM) ? `${CHROMIUM} missing (scripts/setup.sh installs Debian's chromium)` : false;
+
+let tmp, base, token, browser, page;
+let passed = false;
+const procs = [];
+const consoleErrors = [];
+
+function startServer(db, data) {
+  const log = fs.openSync(path.join(tmp, "server.log"), "w");
+  const p = spawn(serverBin, ["--db", db, "--data", data, "--bind", "127.0.0.1:0", "--web", path.join(ROOT, "web"),
+    "--sse-poll-ms", "50"], { stdio: ["ignore", "pipe", log] });
+  procs.push(p);
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`server did not start; see ${tmp}/server.log`)), 60_000);
+    p.once("exit", (code) => reject(new Error(`server exited with ${code}; see ${tmp}/server.log`)));
+    readline.createInterface({ input: p.stdout }).once("line", (line) => {
+      clearTimeout(timer);
+      const m = line.match(/listening on (http:\/\/\S+)/);
+      if (m) resolve(m[1].replace(/\/$/, ""));
+      else reject(new Error(`unexpected first line ${JSON.stringify(line)}`));
+    });
+  });
+}
+
+function startWorker(db, data) {
+  const log = fs.openSync(path.join(tmp, "worker.log"), "w");
+  procs.push(spawn(workerBin, ["--db", db, "--data", data, "--id", "browser-flywheel-worker", "--poll-ms", "50",
+    "--heartbeat-ms", "300", "--threads", "2"], { stdio: ["ignore", "ignore", log] }));
+}
+
+function createToken(db) {
+  const p = spawnSync(serverBin, ["--db", db, "token", "create", "--name", "browser"], { encoding: "utf8", timeout: 60_000 });
+  assert.equal(p.status, 0, p.stderr);
+  return p.stdout.trim().split("\n").pop();
+}
+
+/** Polls `fn` (async, truthy = done) until the deadline. */
+async function until(what, fn, deadlineMs = 30_000) {
+  const end = Date.now() + deadlineMs;
+  for (;;) {
+    const v = await fn();
+    if (v) return v;
+    if (Date.now() > end) throw new Error(`timed out waiting for ${what}; logs in ${tmp}`);
+    await new Promise((r) => setTimeout(r, 100)); // poll interval, not synchronisation
+  }
+}
+
+/** Waits for the job page's status badge to reach a terminal state; fails unless succeeded. */
+async function untilSucceeded(jobId) {
+  const status = await until(`job ${jobId} to finish`, async () => {
+    const b = await page.$(".page-head .badge");
+    const cls = b ? await b.getAttribute("class") : "";
+    return ["succeeded", "failed", "canceled"].find((s) => cls.includes(s));
+  }, JOB_DEADLINE_MS);
+  if (status !== "succeeded") {
+    const err = await page.textContent("#job-status").catch(() => "");
+    throw new Error(`job ${jobId} ${status}: ${err}; see ${tmp}/worker.log`);
+  }
+}
+
+/** Share of a canvas's pixels that are drawn on (neither transparent nor near-white). */
+async function inked(selector) {
+  return page.$eval(selector, (c) => {
+    const t = document.createElement("canvas");
+    t.width = c.width;
+    t.height = c.height;
+    const ctx = t.getContext("2d");
+    ctx.drawImage(c, 0, 0);
+    const px = ctx.getImageData(0, 0, t.width, t.height).data;
+    let n = 0;
+    for (let i = 0; i < px.length; i += 4) if (px[i + 3] > 0 && px[i] + px[i + 1] + px[i + 2] < 3 * 230) n++;
+    return n / (px.length / 4);
+  });
+}
+
+/** "12.5%", "12.5 ± 3.0%" → 12.5; "—" → null. */
+function pct(text) {
+  const m = text.trim().match(/^(-?\d+(?:\.\d+)?)(?: ± \d+(?:\.\d+)?)?%$/);
+  return m ? Number(m[1]) : null;
+}
+
+before(async () => {
+  if (skip) return;
+  tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dexfly-browser-flywheel-"));
+  fs.mkdirSync(ARTIFACTS, { recursive: true });
+  const db = `sqlite://${path.join(tmp, "service.db")}`;
+  const data = path.join(tmp, "data");
+  base = await startServer(db, data);
+  token = createToken(db);
+  startWorker(db, data);
+  browser = await chromium.launch({ executablePath: CHROMIUM, args: ["--no-sandbox"] });
+  const context = await browser.newContext({ viewport: { width: 1440, height: 900 }, acceptDownloads: true });
+  page = await context.newPage();
+  page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(`${m.text()} @ ${m.location().url}`); });
+  page.on("pageerror", (e) => consoleErrors.push(`pageerror: ${e.message}`));
+});
+
+after(async () => {
+  await browser?.close();
+  for (const p of procs.reverse()) if (p.exitCode === null) p.kill("SIGTERM");
+  await Promise.all(procs.map((p) => (p.exitCode !== null ? null : new Promise((r) => p.once("exit", r)))));
+  if (passed) fs.rmSync(tmp, { recursive: true, force: true });
+  else if (tmp) console.error(`server and worker logs kept in ${tmp}`);
+});
+
+test("dashboard: flywheel job from the form, Table 1, SR chart, report.html, archives, evaluate", { skip, timeout: 300_000 }, async () => {
+  // The seed through the API (the first browser test covers the upload form).
+  const up = await fetch(`${base}/api/v1/seeds?task=grasp`, {
+    method: "POST", headers: { Authorization: `Bearer ${token}` }, body: fs.readFileSync(SEED) });
+  const upBody = await up.text();
+  assert.equal(up.status, 201, upBody);
+  const seedId = JSON.parse(upBody).id;
+
+  // The token through the header form, then a smoke flywheel job (2 iterations) from the new-job form.
+  await page.goto(`${base}/#/jobs?task=grasp&seed=${seedId}`);
+  await page.fill("#token-input", token);
+  await page.click("#token-form button[type=submit]");
+  await page.waitForSelector("#token-state.on");
+  await page.waitForSelector(`#job-seeds input[value="${seedId}"]`);
+  await page.selectOption("#job-kind", "flywheel");
+  assert.equal(await page.isVisible("#job-iterations"), true);
+  assert.equal(await page.isVisible("#job-evaluate-fields"), false);
+  await page.selectOption("#job-task", "grasp");
+  await page.selectOption("#job-preset", "smoke");
+  await page.fill("#job-iterations", "2");
+  assert.equal(await page.isChecked(`#job-seeds input[value="${seedId}"]`), true);
+  await page.click("#job-submit");
+  await page.waitForSelector("#job-form .msg.ok");
+  const jobId = (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+  const job = await (await fetch(`${base}/api/v1/jobs/${jobId}`)).json();
+  assert.equal(job.kind, "flywheel");
+  assert.deepEqual(job.payload.overrides, { iterations: 2 });
+  assert.deepEqual(job.payload.seed_ids, [Number(seedId)]);
+
+  // Its page follows it over SSE to the end, then shows the report.
+  await page.click(`#jobs-table a[href="#/jobs/${jobId}"]`);
+  await page.waitForSelector("#job-timeline");
+  await untilSucceeded(jobId);
+  await page.waitForSelector("#table1 table");
+  await page.waitForSelector("#chart-sr canvas");
+  assert.match(await page.textContent("#job-timeline"), /stage train_residual/);
+  assert.match(await page.textContent("#job-report"), /Table 1/);
+
+  // Table 1: one row per iteration, every count a number, every SR a percentage in 0–100.
+  const rows = await page.$$eval("#table1 tbody tr", (trs) => trs.map((tr) => ({
+    iteration: tr.dataset.iteration, cells: [...tr.querySelectorAll("td")].map((td) => td.textContent.trim()) })));
+  assert.deepEqual(rows.map((r) => r.iteration), ["1", "2"]);
+  for (const { cells } of rows) {
+    // Iter. | O | E | P | Configs | Trajectories | SR on T_O: base → combined | SR on T_OEP | Gen. SR
+    for (const c of cells.slice(1, 6)) assert.match(c, /^\d[\d,]*$/, `a count cell reads ${JSON.stringify(c)}`);
+    assert.ok(Number(cells[5]) >= 1, "an iteration with no trajectories");
+    const srs = [...cells[6].matchAll(/(-?\d+(?:\.\d+)?) ± \d+(?:\.\d+)?%/g)].map((m) => Number(m[1]));
+    assert.ok(srs.length >= 1, `no SR on T_O in ${JSON.stringify(cells[6])}`);
+    for (const v of [...srs, pct(cells[7]), pct(cells[8])]) {
+      assert.ok(v != null && v >= 0 && v <= 100, `an SR out of range in ${JSON.stringify(cells)}`);
+    }
+  }
+  // Iteration 2 trains a residual: base → combined.
+  assert.match(rows[1].cells[6], /→/);
+
+  // The SR-per-iteration chart is drawn (axes, grid and series on its canvas).
+  const ink = await inked("#chart-sr canvas");
+  assert.ok(ink > 0.01, `the SR chart canvas is blank (${(100 * ink).toFixed(2)} % drawn)`);
+  assert.match(await page.textContent("#chart-sr"), /T_OEP/);
+
+  // report.html: the link is served, a self-contained page with inline SVG plots.
+  const reportHref = await page.getAttribute("#job-report-html", "href");
+  const html = await page.evaluate(async (href) => {
+    const r = await fetch(href);
+    return { status: r.status, type: r.headers.get("content-type"), body: await r.text() };
+  }, reportHref);
+  assert.equal(html.status, 200);
+  assert.match(html.type, /text\/html/);
+  assert.match(html.body, /<svg/);
+
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await page.screenshot({ path: path.join(ARTIFACTS, "flywheel-job.png"), fullPage: true });
+  fs.mkdirSync(path.dirname(DOC_SHOT), { recursive: true });
+  await page.screenshot({ path: DOC_SHOT, fullPage: true });
+
+  // "Evaluate this run" queues an evaluate job of this run's policies (followed below, after the
+  // archives, so the worker runs it meanwhile).
+  await page.fill("#evaluate-runs", "2");
+  await page.selectOption("#evaluate-set", "oep");
+  await page.click("#evaluate-run");
+  await page.waitForSelector("#evaluate-message .msg.ok");
+  const evalId = (await page.textContent("#evaluate-message .msg.ok")).match(/#(\d+)/)[1];
+
+  // The run's dataset: LeRobot and HDF5 archives download as tar files.
+  await page.click('#job-links a:has-text("Dataset #")');
+  await page.waitForSelector("#dataset-stats");
+  for (const fmt of ["lerobot", "hdf5"]) {
+    const [download] = await Promise.all([page.waitForEvent("download"), page.click(`#dl-${fmt}`)]);
+    const saved = path.join(ARTIFACTS, download.suggestedFilename() || `dataset-${fmt}.tar`);
+    await download.saveAs(saved);
+    const file = fs.readFileSync(saved);
+    assert.ok(file.length > 10_240, `the ${fmt} archive is ${file.length} bytes`);
+    assert.equal(file.subarray(257, 262).toString("latin1"), "ustar", `the ${fmt} download is not a tar`);
+    const head = await page.evaluate(async (href) => {
+      const r = await fetch(href);
+      return { status: r.status, type: r.headers.get("content-type"), size: (await r.arrayBuffer()).byteLength };
+    }, await page.getAttribute(`#dl-${fmt}`, "href"));
+    assert.equal(head.status, 200);
+    assert.equal(head.type, "application/x-tar");
+    assert.equal(head.size, file.length);
+  }
+
+  // The evaluate job's page: SR of the base (and base + residual) ± std, per-object table, charts.
+  await page.goto(`${base}/#/jobs/${evalId}`);
+  await page.waitForSelector("#job-timeline");
+  await untilSucceeded(evalId);
+  await page.waitForSelector("#evaluate-stats");
+  assert.match(await page.textContent("#evaluate-summary"), new RegExp(`run job #${jobId}.*T_OEP.*2 independent runs`));
+  const stats = await page.$$eval("#evaluate-stats .stat", (ss) => Object.fromEntries(ss.map((s) =>
+    [s.querySelector(".k").textContent, s.querySelector(".v").textContent])));
+  const baseKey = Object.keys(stats).find((k) => /^SR base( ±|$)/.test(k));
+  const combinedKey = Object.keys(stats).find((k) => /^SR base \+ residual/.test(k));
+  assert.ok(baseKey && combinedKey, JSON.stringify(stats));
+  for (const k of [baseKey, combinedKey]) {
+    const v = pct(stats[k]);
+    assert.ok(v != null && v >= 0 && v <= 100, `${k}: ${stats[k]}`);
+  }
+  assert.equal(stats.runs, "2");
+  const objects = await page.$$eval("#job-report tr[data-object] td:last-child", (tds) => tds.map((td) => td.textContent));
+  assert.ok(objects.length >= 1, "no per-object rows");
+  for (const o of objects) assert.ok(pct(o) >= 0 && pct(o) <= 100, o);
+  await page.waitForSelector("#chart-runs canvas");
+  assert.ok((await inked("#chart-runs canvas")) > 0.01, "the per-run chart is blank");
+  await page.screenshot({ path: path.join(ARTIFACTS, "evaluate-job.png"), fullPage: true });
+
+  assert.deepEqual(consoleErrors, []);
+  passed = true;
+});
