@@ -102,7 +102,13 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
 /// The whole service.
 pub fn router(state: AppState) -> Router {
     let (api, openapi) = api(&state);
-    let web = ServeDir::new(&state.settings.web_dir).append_index_html_on_directories(true);
+    let web_root = Arc::new(
+        std::fs::canonicalize(&state.settings.web_dir)
+            .unwrap_or_else(|_| state.settings.web_dir.clone()),
+    );
+    let web = tower::ServiceBuilder::new()
+        .layer(middleware::from_fn_with_state(web_root, confine_to_web_dir))
+        .service(ServeDir::new(&state.settings.web_dir).append_index_html_on_directories(true));
     Router::new()
         .route("/healthz", axum::routing::get(healthz))
         .merge(api)
@@ -110,6 +116,25 @@ pub fn router(state: AppState) -> Router {
         .fallback_service(web)
         .layer(TraceLayer::new_for_http())
         .with_state(state)
+}
+
+/// ServeDir refuses `..` but follows symlinks: a link inside web/ must not serve what it points
+/// at outside. The decoded request path is resolved the way the file system will; anything that
+/// lands outside the (canonical) web directory is a 404.
+async fn confine_to_web_dir(
+    State(root): State<Arc<PathBuf>>,
+    req: axum::extract::Request,
+    next: middleware::Next,
+) -> axum::response::Response {
+    let decoded = percent_encoding::percent_decode_str(req.uri().path()).decode_utf8_lossy();
+    let rel = decoded.trim_start_matches('/');
+    if !rel.is_empty()
+        && let Ok(real) = tokio::fs::canonicalize(root.join(rel)).await
+        && !real.starts_with(root.as_path())
+    {
+        return axum::http::StatusCode::NOT_FOUND.into_response();
+    }
+    next.run(req).await
 }
 
 async fn api_not_found(uri: axum::http::Uri) -> ApiError {

@@ -9,6 +9,8 @@ mod datasets;
 mod error;
 mod extract;
 mod files;
+#[cfg(test)]
+mod hostile_tests;
 mod jobs;
 mod replay;
 mod seeds;

@@ -443,7 +443,7 @@ def test_a_killed_worker_job_resumes_from_its_last_stage(tmp_path):
         assert "lease_expired" in kinds, kinds
         restarted = kinds.index("started", kinds.index("lease_expired"))
         resumed = [d["data"] for e, d in events[restarted:] if e == "progress"]
-        assert any(p["stage"] == "warmup" and p["detail"]["skipped"] for p in resumed), resumed[:5]
+        assert any(p["stage"] == "warmup" and p["detail"].get("skipped") for p in resumed), resumed[:5]
 
         ds = svc.json("GET", f"/api/v1/datasets/{done['result']['dataset_id']}")
         trajs = svc.json("GET", f"/api/v1/datasets/{ds['id']}/trajectories")

@@ -47,7 +47,12 @@ fn with_hooks<T>(ctx: &JobCtx, f: impl FnOnce(&Hooks) -> T) -> T {
             iteration: (p.iteration > 0).then_some(p.iteration as i64),
             done: p.done as i64,
             total: p.total as i64,
-            detail: json!({ "skipped": p.skipped }),
+            // Only a stage read back from its marker says so (a resumed job).
+            detail: if p.skipped {
+                json!({ "skipped": true })
+            } else {
+                json!({})
+            },
         })
     };
     let cancel = || ctx.cancel.load(Ordering::Relaxed);

@@ -606,14 +606,20 @@ impl<'a> Runner<'a> {
             let (policy, _) =
                 dexfly_policy::train_residual(&mut envs, base, &cfg, Some(&ckpt), &mut |p| {
                     transitions = p.counters.env_steps;
-                    r.progress(Stage::TrainResidual, i, p.counters.env_steps, total);
+                    // The parallel envs step together, so the last round may pass the budget.
+                    r.progress(
+                        Stage::TrainResidual,
+                        i,
+                        p.counters.env_steps.min(total),
+                        total,
+                    );
                 })?;
             let model = format!("{rel}/model");
             policy.save(&r.abs(&model))?;
             Ok(ResidualOut {
                 model,
                 objects: objects.iter().map(|o| o.to_string()).collect(),
-                transitions: transitions.max(total),
+                transitions,
                 wall_s: t0.elapsed().as_secs_f64(),
             })
         })?;

@@ -1,0 +1,240 @@
+//! Hostile input against the whole router (issue 10): malformed JSON, unknown fields, wrong
+//! types, huge and negative numbers, unknown ids, path traversal in every encoding we know, and
+//! symlinks out of the served directories. Every answer must be a 4xx with a JSON
+//! `{code, message}` (or a plain 404 from the static files), never a 5xx, never a file outside.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use dexfly_store::{Store, StoreOptions};
+use tower::ServiceExt;
+
+use crate::app::{self, AppState, Settings};
+
+async fn state(dir: &Path) -> AppState {
+    let store = Store::open(&StoreOptions::new(format!(
+        "sqlite://{}",
+        dir.join("t.db").display()
+    )))
+    .await
+    .unwrap();
+    let (_tx, shutdown) = tokio::sync::watch::channel(false);
+    let web = dir.join("web");
+    std::fs::create_dir_all(&web).unwrap();
+    std::fs::write(web.join("index.html"), "<!doctype html><title>t</title>").unwrap();
+    AppState {
+        store,
+        settings: Arc::new(Settings {
+            data_dir: dir.join("data"),
+            web_dir: web,
+            max_upload_bytes: 1 << 20,
+            auth_reads: false,
+            sse_poll: Duration::from_millis(50),
+        }),
+        shutdown,
+    }
+}
+
+struct Reply {
+    status: StatusCode,
+    json: Option<serde_json::Value>,
+    body: Vec<u8>,
+}
+
+async fn send(st: &AppState, req: Request<Body>) -> Reply {
+    let resp = app::router(st.clone()).oneshot(req).await.unwrap();
+    let status = resp.status();
+    let body = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap()
+        .to_vec();
+    Reply {
+        status,
+        json: serde_json::from_slice(&body).ok(),
+        body,
+    }
+}
+
+fn post_json(uri: &str, token: &str, body: &str) -> Request<Body> {
+    Request::post(uri)
+        .header(header::AUTHORIZATION, format!("Bearer {token}"))
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap()
+}
+
+fn get(uri: &str) -> Request<Body> {
+    Request::get(uri).body(Body::empty()).unwrap()
+}
+
+/// A 4xx with a JSON `{code, message}`.
+fn assert_api_error(r: &Reply, what: &str) -> String {
+    assert!(
+        r.status.is_client_error(),
+        "{what}: {} {}",
+        r.status,
+        String::from_utf8_lossy(&r.body)
+    );
+    let j = r
+        .json
+        .as_ref()
+        .unwrap_or_else(|| panic!("{what}: not JSON: {}", String::from_utf8_lossy(&r.body)));
+    let code = j["code"].as_str().unwrap_or_else(|| panic!("{what}: {j}"));
+    assert!(
+        j["message"].as_str().is_some_and(|m| !m.is_empty()),
+        "{what}: {j}"
+    );
+    code.to_string()
+}
+
+#[tokio::test]
+async fn malformed_job_requests_get_4xx_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = state(dir.path()).await;
+    let (_, token) = st.store.tokens().create("t").await.unwrap();
+    let cases: &[(&str, &str)] = &[
+        ("{not json", "bad_request"),
+        ("", "bad_request"),
+        ("[]", "bad_request"),
+        ("null", "bad_request"),
+        (
+            r#"{"kind":"augment","task":"grasp","bogus":1}"#,
+            "bad_request",
+        ),
+        (r#"{"kind":5,"task":"grasp"}"#, "bad_request"),
+        (r#"{"kind":"augment","task":["grasp"]}"#, "bad_request"),
+        (r#"{"kind":"teleport","task":"grasp"}"#, "bad_request"),
+        (
+            r#"{"kind":"augment","task":"grasp","seed_ids":[1e30]}"#,
+            "bad_request",
+        ),
+        (
+            r#"{"kind":"augment","task":"grasp","seed_ids":[-1]}"#,
+            "unknown_seed",
+        ),
+        (
+            r#"{"kind":"augment","task":"grasp","seed_ids":[99999999999999999999]}"#,
+            "bad_request",
+        ),
+        (
+            r#"{"kind":"augment","task":"grasp","seed_ids":[1],"max_attempts":1e400}"#,
+            "bad_request",
+        ),
+        (
+            r#"{"kind":"augment","task":"juggle","seed_ids":[1]}"#,
+            "unknown_task",
+        ),
+        (
+            r#"{"kind":"augment","task":"grasp","seed_ids":[]}"#,
+            "unknown_seed",
+        ),
+        (
+            r#"{"kind":"augment","task":"grasp","seed_ids":[7]}"#,
+            "unknown_seed",
+        ),
+        (
+            r#"{"kind":"evaluate","task":"grasp","overrides":{"run_job":-3}}"#,
+            "unknown_job",
+        ),
+        (
+            r#"{"kind":"evaluate","task":"grasp","overrides":{"run_job":1,"runs":-1}}"#,
+            "invalid_overrides",
+        ),
+        (
+            r#"{"kind":"evaluate","task":"grasp","overrides":"oep"}"#,
+            "invalid_overrides",
+        ),
+        (
+            r#"{"kind":"flywheel","task":"grasp","seed_ids":[1],"preset":"../../etc"}"#,
+            "unknown_preset",
+        ),
+    ];
+    for (body, want) in cases {
+        let r = send(&st, post_json("/api/v1/jobs", &token, body)).await;
+        let code = assert_api_error(&r, body);
+        assert_eq!(&code, want, "{body}");
+    }
+    // A huge body is refused before it is parsed.
+    let huge = format!(
+        r#"{{"kind":"augment","task":"grasp","pad":"{}"}}"#,
+        "x".repeat(3 << 20)
+    );
+    let r = send(&st, post_json("/api/v1/jobs", &token, &huge)).await;
+    assert_api_error(&r, "3 MiB job request");
+    // Nothing was queued by any of it.
+    assert!(st.store.jobs().list(None, 10, 0).await.unwrap().is_empty());
+}
+
+#[tokio::test]
+async fn bad_ids_and_queries_get_4xx_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = state(dir.path()).await;
+    for uri in [
+        "/api/v1/jobs/999999",
+        "/api/v1/jobs/-1",
+        "/api/v1/jobs/abc",
+        "/api/v1/jobs/99999999999999999999999",
+        "/api/v1/jobs/1.5/report",
+        "/api/v1/seeds/0/file",
+        "/api/v1/datasets/3/archive?format=../../etc/passwd",
+        "/api/v1/datasets/1/trajectories?success=maybe",
+        "/api/v1/datasets/1/trajectories?env=-1",
+        "/api/v1/jobs?status=sideways",
+        "/api/v1/jobs?limit=1e9",
+        "/api/v1/trajectories/..%2F..%2Fetc%2Fpasswd/file",
+        "/api/v1/trajectories/%2e%2e/file",
+        "/api/v1/no/such/route",
+    ] {
+        let r = send(&st, get(uri)).await;
+        assert_api_error(&r, uri);
+    }
+    // Negative and huge paging is clamped, not an error.
+    let r = send(&st, get("/api/v1/jobs?limit=-5&offset=-7")).await;
+    assert_eq!(r.status, StatusCode::OK);
+    let r = send(&st, get("/api/v1/jobs?limit=9223372036854775807")).await;
+    assert_eq!(r.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn static_files_never_leave_the_web_dir() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = state(dir.path()).await;
+    let secret = dir.path().join("secret.txt");
+    std::fs::write(&secret, "TOP-SECRET").unwrap();
+    let web: PathBuf = st.settings.web_dir.clone();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(&secret, web.join("leak.txt")).unwrap();
+        std::os::unix::fs::symlink(dir.path(), web.join("up")).unwrap();
+    }
+    for uri in [
+        "/../secret.txt",
+        "/..%2fsecret.txt",
+        "/%2e%2e/secret.txt",
+        "/%2e%2e%2fsecret.txt",
+        "/..%5csecret.txt",
+        "/web/../../secret.txt",
+        "//etc/passwd",
+        "/%2fetc%2fpasswd",
+        "/....//secret.txt",
+        "/%252e%252e/secret.txt",
+        "/leak.txt",
+        "/up/secret.txt",
+        "/up/t.db",
+    ] {
+        let r = send(&st, get(uri)).await;
+        assert!(
+            !String::from_utf8_lossy(&r.body).contains("TOP-SECRET")
+                && !String::from_utf8_lossy(&r.body).contains("root:")
+                && !r.body.starts_with(b"SQLite"),
+            "{uri} served a file outside web/: {}",
+            r.status
+        );
+        assert!(r.status.is_client_error(), "{uri}: {}", r.status);
+    }
+    let r = send(&st, get("/")).await;
+    assert_eq!(r.status, StatusCode::OK);
+}
