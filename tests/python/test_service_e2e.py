@@ -456,6 +456,33 @@ def test_a_killed_worker_job_resumes_from_its_last_stage(tmp_path):
         svc.close()
 
 
+def test_three_workers_share_twenty_jobs_each_run_once(tmp_path):
+    """3 worker processes over 20 queued jobs on one SQLite file: every job succeeds, each is
+    claimed exactly once (one `started` event, attempts 1), and no worker error reaches a user."""
+    svc = Service(tmp_path, worker=False)
+    try:
+        token, _ = svc.token()
+        grasp = (SEEDS / "grasp.mcap").read_bytes()
+        seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+        jobs = [svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                                  "preset": "smoke",
+                                                  "overrides": {"scenarios": 1, "max_tries": 1, "threads": 1, "seed": k}},
+                         token=token, expect=202) for k in range(20)]
+        for n in range(3):
+            start_worker(svc, f"w{n}", lease_ms=30_000)
+        for j in jobs:
+            done = wait_job(svc, j["id"])
+            assert done["status"] == "succeeded" and done["attempts"] == 1, done
+            started = [d for e, d in sse_events(svc, j["id"]) if e == "started"]
+            assert len(started) == 1, started
+        assert len(svc.json("GET", "/api/v1/datasets?limit=100")) == 20
+        for n in range(3):
+            log = (tmp_path / f"w{n}.log").read_text()
+            assert "database is locked" not in log and "SQLITE_BUSY" not in log, log[-2000:]
+    finally:
+        svc.close()
+
+
 def multipart(field, filename, data):
     boundary = "dexflyboundary1234"
     body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"{field}\"; filename=\"{filename}\"\r\n"
