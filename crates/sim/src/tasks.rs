@@ -65,8 +65,12 @@ pub fn home_palm_poses(task: Task, table_z: f32) -> Vec<rapier3d::math::Pose> {
     }
 }
 
-/// Pour's bowl position (table plane).
-pub const BOWL_XY: [f32; 2] = [0.62, -0.10];
+/// Pour's bowl position (table plane): ahead of the cup and to its left, 26 cm from the cup's
+/// base position. The open fingers of the side grasp reach 13 cm ahead of the cup (+x); with the
+/// bowl straight ahead at 17 cm (the first layout) the lower fingers closed on the bowl's wall
+/// instead of the cup, and poses 6 cm toward the bowl put the cup inside its wall. Here the first
+/// 10 poses (≤ 6 cm) keep ≥ 7 cm between cup and bowl and the hand never reaches the bowl.
+pub const BOWL_XY: [f32; 2] = [0.66, 0.06];
 
 pub fn default_target_pose(z: f32) -> Pose {
     Pose::from_pos([BOWL_XY[0], BOWL_XY[1], z])
