@@ -1,5 +1,6 @@
 //! Record a task's scripted seed and write it as MCAP: the same library calls as
 //! `dexfly seed --task <task> --out <file>` (sim seed 0), without building the CLI (no libtorch).
+//! Then read the file back and replay it, as `dexfly replay <file>` does.
 //! `cargo run -p dexfly-augment --example seed_file -- pour assets/seeds/pour.mcap`
 use dexfly_core::Task;
 use dexfly_sim::catalog::Catalog;
@@ -24,6 +25,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         traj.steps.len(),
         w.size_bytes,
         w.sha256
+    );
+    let back = dexfly_dataset::read_trajectory(out)?;
+    let r = dexfly_sim::episode::replay(&cat, &back, SimConfig::default())?;
+    println!(
+        "replayed {out}: success {}, {} of {} recorded steps",
+        r.success,
+        r.steps,
+        back.steps.len()
     );
     Ok(())
 }
