@@ -85,6 +85,13 @@ pub enum TrainCmd {
         max_steps: Option<u32>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Environment id of the evaluation scenario (a training config's, to test the base on
+        /// its own data).
+        #[arg(long, default_value_t = 0)]
+        env: u32,
+        /// Pose id of the evaluation scenario.
+        #[arg(long, default_value_t = 0)]
+        pose: u32,
         #[arg(long)]
         json: bool,
     },
@@ -184,6 +191,8 @@ pub fn run(cmd: TrainCmd) -> Result<()> {
             episodes,
             max_steps,
             seed,
+            env,
+            pose,
             json,
         } => {
             dexfly_policy::set_torch_threads(1);
@@ -196,6 +205,7 @@ pub fn run(cmd: TrainCmd) -> Result<()> {
                 episodes,
                 max_steps,
                 seed,
+                (EnvId(env), PoseId(pose)),
                 json,
             )
         }
@@ -309,13 +319,18 @@ fn load_base(dir: &Path, task: Task) -> Result<BasePolicy> {
     Ok(base)
 }
 
-fn sim_env(task: Task, objects: &[String], max_steps: u32) -> Result<SimEnv> {
+fn sim_env(
+    task: Task,
+    objects: &[String],
+    max_steps: u32,
+    (env, pose): (EnvId, PoseId),
+) -> Result<SimEnv> {
     let cat = Arc::new(crate::catalog()?);
     let ids = objects
         .iter()
         .map(|o| ObjectId::parse(o.trim()))
         .collect::<Result<Vec<_>, _>>()?;
-    let env = SimEnv::for_objects(cat, task, &ids, EnvId(0), PoseId(0))?;
+    let env = SimEnv::for_objects(cat, task, &ids, env, pose)?;
     Ok(env.with_max_steps(max_steps))
 }
 
@@ -345,7 +360,12 @@ fn train_residual_cmd(
     }
     let mut envs: Vec<Box<dyn Environment + Send>> = Vec::with_capacity(opts.envs);
     for _ in 0..opts.envs {
-        envs.push(Box::new(sim_env(opts.task, opts.objects, opts.max_steps)?));
+        envs.push(Box::new(sim_env(
+            opts.task,
+            opts.objects,
+            opts.max_steps,
+            (EnvId(0), PoseId(0)),
+        )?));
     }
     let ckpt = out.join("ckpt");
     check_checkpoint(&ckpt, opts.resume)?;
@@ -404,6 +424,7 @@ fn eval(
     episodes: usize,
     max_steps: u32,
     seed: u64,
+    scenario: (EnvId, PoseId),
     json: bool,
 ) -> Result<()> {
     let t0 = Instant::now();
@@ -430,7 +451,7 @@ fn eval(
         }
         None => None,
     };
-    let mut env = sim_env(task, objects, max_steps)?;
+    let mut env = sim_env(task, objects, max_steps, scenario)?;
     let rc = RolloutConfig {
         episodes,
         seed,
@@ -445,6 +466,8 @@ fn eval(
     let figures = json!({
         "task": task.as_str(),
         "objects": objects,
+        "env": scenario.0.0,
+        "pose": scenario.1.0,
         "episodes": episodes,
         "success_rate_base": base_report.success_rate,
         "mean_steps_base": base_report.mean_steps,
