@@ -6,8 +6,9 @@
 // No console errors. No sleeps as synchronisation: waits poll with deadlines.
 //
 // Binaries come from DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN (scripts/test.sh sets them);
-// screenshots go to $DEXFLY_ARTIFACTS or tests/browser/artifacts, and the flywheel job page also
-// to docs/screenshots/dashboard-flywheel.png.
+// screenshots go to $DEXFLY_ARTIFACTS or tests/browser/artifacts; with DEXFLY_UPDATE_SCREENSHOTS=1
+// the flywheel job page also replaces docs/screenshots/dashboard-flywheel.png (a test run never
+// changes the repository otherwise).
 
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
@@ -207,8 +208,10 @@ test("dashboard: flywheel job from the form, Table 1, SR chart, report.html, arc
 
   await page.evaluate(() => window.scrollTo(0, 0));
   await page.screenshot({ path: path.join(ARTIFACTS, "flywheel-job.png"), fullPage: true });
-  fs.mkdirSync(path.dirname(DOC_SHOT), { recursive: true });
-  await page.screenshot({ path: DOC_SHOT, fullPage: true });
+  if (process.env.DEXFLY_UPDATE_SCREENSHOTS === "1") {
+    fs.mkdirSync(path.dirname(DOC_SHOT), { recursive: true });
+    await page.screenshot({ path: DOC_SHOT, fullPage: true });
+  }
 
   // "Evaluate this run" queues an evaluate job of this run's policies (followed below, after the
   // archives, so the worker runs it meanwhile).
