@@ -31,6 +31,8 @@ pub struct Settings {
     pub auth_reads: bool,
     /// How often an SSE stream polls the event log.
     pub sse_poll: Duration,
+    /// Requests one token may have in flight at once (429 past it).
+    pub max_inflight_per_token: usize,
 }
 
 /// State shared by every handler (cheap to clone).
@@ -40,6 +42,8 @@ pub struct AppState {
     pub settings: Arc<Settings>,
     /// Flips to true on shutdown so long-lived SSE streams end and the server can drain.
     pub shutdown: watch::Receiver<bool>,
+    /// Requests in flight per token id (see `auth::require_token`).
+    pub inflight: Arc<std::sync::Mutex<std::collections::HashMap<i64, usize>>>,
 }
 
 impl AppState {

@@ -1,5 +1,6 @@
 //! Bearer-token authentication: every write (any method but GET/HEAD/OPTIONS) needs
-//! `Authorization: Bearer <token>` naming a live token; reads too with `--auth-reads`.
+//! `Authorization: Bearer <token>` naming a live token; reads too with `--auth-reads`. A token
+//! has at most `max_inflight_per_token` authenticated requests in flight (429 past that).
 
 use axum::extract::{Request, State};
 use axum::http::{Method, header};
@@ -26,8 +27,40 @@ pub async fn require_token(
         .map(str::trim)
         .filter(|t| !t.is_empty())
         .ok_or(ApiError::Unauthorized)?;
-    match st.store.tokens().verify(token).await? {
-        Some(_) => Ok(next.run(req).await),
-        None => Err(ApiError::Unauthorized),
+    let Some(tok) = st.store.tokens().verify(token).await? else {
+        return Err(ApiError::Unauthorized);
+    };
+    let _slot = Slot::take(&st, tok.id)?;
+    Ok(next.run(req).await)
+}
+
+/// One in-flight request of a token, given back on drop (also when the handler fails).
+struct Slot<'a> {
+    st: &'a AppState,
+    token: i64,
+}
+
+impl<'a> Slot<'a> {
+    fn take(st: &'a AppState, token: i64) -> Result<Self, ApiError> {
+        let limit = st.settings.max_inflight_per_token.max(1);
+        let mut map = st.inflight.lock().unwrap_or_else(|e| e.into_inner());
+        let n = map.entry(token).or_insert(0);
+        if *n >= limit {
+            return Err(ApiError::TooManyRequests { limit });
+        }
+        *n += 1;
+        Ok(Slot { st, token })
+    }
+}
+
+impl Drop for Slot<'_> {
+    fn drop(&mut self) {
+        let mut map = self.st.inflight.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(n) = map.get_mut(&self.token) {
+            *n = n.saturating_sub(1);
+            if *n == 0 {
+                map.remove(&self.token);
+            }
+        }
     }
 }

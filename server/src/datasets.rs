@@ -4,7 +4,7 @@
 use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
-use axum::http::{HeaderMap, HeaderValue, Response, header};
+use axum::http::{HeaderMap, Response};
 use dexfly_store::{Dataset, DatasetSummary, TrajectoryFilter, TrajectoryRecord};
 use serde::Deserialize;
 use utoipa::IntoParams;
@@ -188,18 +188,7 @@ async fn dataset_archive(
             size,
         });
     }
-    let len = files::tar_len(&members);
-    let mut resp = Response::new(files::tar_body(members));
-    let h = resp.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/x-tar"),
-    );
-    h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
-    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{root}.tar\"")) {
-        h.insert(header::CONTENT_DISPOSITION, v);
-    }
-    Ok(resp)
+    Ok(files::tar_response(members, &root))
 }
 
 /// Serialises export builds: two first requests for one export must not both build it.
@@ -290,16 +279,5 @@ async fn export_archive(
         }
     }
     members.sort_by(|a, b| a.name().cmp(b.name()));
-    let len = files::tar_len(&members);
-    let mut resp = Response::new(files::tar_body(members));
-    let h = resp.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/x-tar"),
-    );
-    h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
-    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}.tar\"")) {
-        h.insert(header::CONTENT_DISPOSITION, v);
-    }
-    Ok(resp)
+    Ok(files::tar_response(members, &name))
 }

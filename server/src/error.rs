@@ -29,6 +29,8 @@ pub enum ApiError {
     Conflict(&'static str, String),
     #[error("the upload is larger than the cap of {max} bytes")]
     PayloadTooLarge { max: u64 },
+    #[error("this token already has {limit} requests in flight; retry when one has finished")]
+    TooManyRequests { limit: usize },
     /// Well-formed request, unacceptable content (422).
     #[error("{message}")]
     Unprocessable { code: &'static str, message: String },
@@ -57,6 +59,9 @@ impl ApiError {
             ApiError::Unauthorized => (StatusCode::UNAUTHORIZED, "unauthorized"),
             ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "not_found"),
             ApiError::Conflict(code, _) => (StatusCode::CONFLICT, code),
+            ApiError::TooManyRequests { .. } => {
+                (StatusCode::TOO_MANY_REQUESTS, "too_many_requests")
+            }
             ApiError::PayloadTooLarge { .. } => {
                 (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large")
             }

@@ -173,6 +173,22 @@ fn tar_header(name: &str, size: u64, mtime: u64) -> io::Result<[u8; 512]> {
     Ok(h)
 }
 
+/// The tar of `members` as a download named `<name>.tar`, with its exact length.
+pub fn tar_response(members: Vec<TarMember>, name: &str) -> Response<Body> {
+    let len = tar_len(&members);
+    let mut resp = Response::new(tar_body(members));
+    let h = resp.headers_mut();
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/x-tar"),
+    );
+    h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}.tar\"")) {
+        h.insert(header::CONTENT_DISPOSITION, v);
+    }
+    resp
+}
+
 /// Streams the tar of `members` as a response body. A producer task reads the files in 256 KiB
 /// pieces into a channel of depth 4, so memory stays bounded whatever the dataset's size.
 pub fn tar_body(members: Vec<TarMember>) -> Body {

@@ -3,40 +3,15 @@
 //! symlinks out of the served directories. Every answer must be a 4xx with a JSON
 //! `{code, message}` (or a plain 404 from the static files), never a 5xx, never a file outside.
 
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode, header};
-use dexfly_store::{Store, StoreOptions};
 use tower::ServiceExt;
 
-use crate::app::{self, AppState, Settings};
-
-async fn state(dir: &Path) -> AppState {
-    let store = Store::open(&StoreOptions::new(format!(
-        "sqlite://{}",
-        dir.join("t.db").display()
-    )))
-    .await
-    .unwrap();
-    let (_tx, shutdown) = tokio::sync::watch::channel(false);
-    let web = dir.join("web");
-    std::fs::create_dir_all(&web).unwrap();
-    std::fs::write(web.join("index.html"), "<!doctype html><title>t</title>").unwrap();
-    AppState {
-        store,
-        settings: Arc::new(Settings {
-            data_dir: dir.join("data"),
-            web_dir: web,
-            max_upload_bytes: 1 << 20,
-            auth_reads: false,
-            sse_poll: Duration::from_millis(50),
-        }),
-        shutdown,
-    }
-}
+use crate::app::{self, AppState};
+use crate::test_support::state;
 
 struct Reply {
     status: StatusCode,
@@ -237,4 +212,48 @@ async fn static_files_never_leave_the_web_dir() {
     }
     let r = send(&st, get("/")).await;
     assert_eq!(r.status, StatusCode::OK);
+}
+
+#[tokio::test]
+async fn a_token_has_a_bounded_number_of_requests_in_flight() {
+    let dir = tempfile::tempdir().unwrap();
+    let st = state(dir.path()).await; // one request in flight per token
+    let (_, token) = st.store.tokens().create("t").await.unwrap();
+    let (_, other) = st.store.tokens().create("u").await.unwrap();
+    // An upload whose body never ends until we say so holds the token's one slot.
+    let (tx, rx) = tokio::sync::mpsc::channel::<Result<Vec<u8>, std::io::Error>>(1);
+    let body = Body::from_stream(futures_util::stream::unfold(rx, |mut rx| async move {
+        rx.recv().await.map(|item| (item, rx))
+    }));
+    let upload = Request::post("/api/v1/seeds?task=grasp")
+        .header(header::AUTHORIZATION, format!("Bearer {token}"))
+        .header(header::CONTENT_TYPE, "application/octet-stream")
+        .body(body)
+        .unwrap();
+    let router = app::router(st.clone());
+    let held = tokio::spawn(router.oneshot(upload));
+    tx.send(Ok(b"\x89MCAP0\r\n".to_vec())).await.unwrap();
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
+    loop {
+        let r = send(&st, post_json("/api/v1/jobs", &token, "{")).await;
+        if r.status == StatusCode::TOO_MANY_REQUESTS {
+            assert_eq!(r.json.as_ref().unwrap()["code"], "too_many_requests");
+            break;
+        }
+        assert_eq!(r.status, StatusCode::BAD_REQUEST);
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the upload never held its slot"
+        );
+        tokio::task::yield_now().await;
+    }
+    // Another token is not affected.
+    let r = send(&st, post_json("/api/v1/jobs", &other, "{")).await;
+    assert_eq!(r.status, StatusCode::BAD_REQUEST);
+    // The upload ends (a truncated file: 422), and its slot is free again.
+    drop(tx);
+    let resp = held.await.unwrap().unwrap();
+    assert!(resp.status().is_client_error(), "{}", resp.status());
+    let r = send(&st, post_json("/api/v1/jobs", &token, "{")).await;
+    assert_eq!(r.status, StatusCode::BAD_REQUEST);
 }

@@ -14,6 +14,8 @@ mod hostile_tests;
 mod jobs;
 mod replay;
 mod seeds;
+#[cfg(test)]
+mod test_support;
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -65,6 +67,9 @@ struct ServeArgs {
     /// Require a token for reads too (writes always need one).
     #[arg(long, env = "DEXFLY_AUTH_READS")]
     auth_reads: bool,
+    /// Authenticated requests one token may have in flight at once (429 past it).
+    #[arg(long, env = "DEXFLY_MAX_INFLIGHT_PER_TOKEN", default_value_t = 8)]
+    max_inflight_per_token: usize,
     /// How often SSE streams poll the job event log, ms.
     #[arg(long, env = "DEXFLY_SSE_POLL_MS", default_value_t = 200)]
     sse_poll_ms: u64,
@@ -170,8 +175,10 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
             max_upload_bytes: args.max_upload_bytes,
             auth_reads: args.auth_reads,
             sse_poll: Duration::from_millis(args.sse_poll_ms.max(10)),
+            max_inflight_per_token: args.max_inflight_per_token.max(1),
         }),
         shutdown: shutdown_rx.clone(),
+        inflight: Default::default(),
     };
     let reaper = tokio::spawn(reap_loop(
         store.clone(),

@@ -199,18 +199,15 @@ async fn seed_replay(
 
 #[cfg(test)]
 mod tests {
-    use std::path::PathBuf;
-    use std::sync::Arc;
-    use std::time::Duration;
-
     use axum::body::Body;
     use axum::http::{Request, StatusCode};
     use dexfly_core::Task;
-    use dexfly_store::{NewSeed, Store, StoreOptions};
+    use dexfly_store::NewSeed;
     use tower::ServiceExt;
 
     use super::*;
-    use crate::app::{self, Settings};
+    use crate::app;
+    use crate::test_support::state;
 
     #[test]
     fn samples_are_capped_and_keep_both_ends() {
@@ -251,27 +248,6 @@ mod tests {
         assert_eq!(r.success, traj.meta.success);
         let last = &traj.steps[699].frames[0];
         assert!((r.poses.last().unwrap()[0][0] - f64::from(last.pos[0])).abs() < 1e-4);
-    }
-
-    async fn state(dir: &std::path::Path) -> AppState {
-        let store = Store::open(&StoreOptions::new(format!(
-            "sqlite://{}",
-            dir.join("t.db").display()
-        )))
-        .await
-        .unwrap();
-        let (_tx, shutdown) = tokio::sync::watch::channel(false);
-        AppState {
-            store,
-            settings: Arc::new(Settings {
-                data_dir: dir.join("data"),
-                web_dir: PathBuf::from("web"),
-                max_upload_bytes: 1 << 20,
-                auth_reads: false,
-                sse_poll: Duration::from_millis(50),
-            }),
-            shutdown,
-        }
     }
 
     async fn get(st: &AppState, uri: &str) -> (StatusCode, serde_json::Value) {

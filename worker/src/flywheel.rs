@@ -69,26 +69,30 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
         Some(a) => a.parse::<RunKind>()?,
         None => RunKind::Flywheel,
     };
-    let preset: Preset = p.preset.parse()?;
-    let mut cfg = FlywheelConfig::preset(p.task, kind, preset);
-    if let Some(n) = ov.iterations {
-        cfg.iterations = n;
-    }
-    cfg.seed = ov.seed.unwrap_or(0);
-    run_pipeline(ctx, &cfg)
+    run_pipeline(ctx, &config(&p, kind, ov.iterations, ov.seed)?)
 }
 
 pub fn run_baseline(ctx: &JobCtx) -> Result<JobOutput> {
     let p = payload(ctx)?;
     let ov = BaselineOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
     let kind: RunKind = ov.kind.parse()?;
+    run_pipeline(ctx, &config(&p, kind, ov.iterations, ov.seed)?)
+}
+
+/// The preset of `kind`, then the job's iterations and run seed (as `dexfly flywheel` does).
+fn config(
+    p: &JobPayload,
+    kind: RunKind,
+    iterations: Option<usize>,
+    seed: Option<u64>,
+) -> Result<FlywheelConfig> {
     let preset: Preset = p.preset.parse()?;
     let mut cfg = FlywheelConfig::preset(p.task, kind, preset);
-    if let Some(n) = ov.iterations {
+    if let Some(n) = iterations {
         cfg.iterations = n;
     }
-    cfg.seed = ov.seed.unwrap_or(0);
-    run_pipeline(ctx, &cfg)
+    cfg.seed = seed.unwrap_or(0);
+    Ok(cfg)
 }
 
 fn run_pipeline(ctx: &JobCtx, cfg: &FlywheelConfig) -> Result<JobOutput> {
@@ -198,23 +202,11 @@ pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
     let (i, base, combined) = with_hooks(ctx, |hooks| {
         dexfly_flywheel::reevaluate(cat, &run_dir, set, runs, ov.iteration, hooks)
     })?;
+    let mut result = dexfly_flywheel::eval_figures(set, i, &base, combined.as_ref());
+    result["kind"] = json!("evaluate");
+    result["run_job"] = json!(ov.run_job);
     Ok(JobOutput {
-        result: json!({
-            "kind": "evaluate",
-            "run_job": ov.run_job,
-            "set": set.name(),
-            "iteration": i,
-            "configs": base.configs,
-            "runs": base.runs,
-            "sr_base_mean": base.sr.mean,
-            "sr_base_std": base.sr.std,
-            "sr_base_per_run": base.per_run,
-            "sr_combined_mean": combined.as_ref().map(|c| c.sr.mean),
-            "sr_combined_std": combined.as_ref().map(|c| c.sr.std),
-            "sr_combined_per_run": combined.as_ref().map(|c| c.per_run.clone()),
-            "rnr": combined.as_ref().and_then(|c| c.rnr),
-            "per_object": combined.as_ref().unwrap_or(&base).per_object,
-        }),
+        result,
         dataset: None,
         seed_replay: None,
     })

@@ -299,22 +299,9 @@ pub fn eval(a: EvalArgs) -> Result<()> {
     let (i, base, combined) =
         dexfly_flywheel::reevaluate(cat, &a.run, set, a.runs, a.iteration, &hooks)?;
     bars.finish();
-    let figures = json!({
-        "run": a.run.display().to_string(),
-        "set": set.name(),
-        "iteration": i,
-        "configs": base.configs,
-        "runs": base.runs,
-        "sr_base_mean": base.sr.mean,
-        "sr_base_std": base.sr.std,
-        "sr_base_per_run": base.per_run,
-        "sr_combined_mean": combined.as_ref().map(|c| c.sr.mean),
-        "sr_combined_std": combined.as_ref().map(|c| c.sr.std),
-        "sr_combined_per_run": combined.as_ref().map(|c| c.per_run.clone()),
-        "rnr": combined.as_ref().and_then(|c| c.rnr),
-        "per_object": combined.as_ref().unwrap_or(&base).per_object,
-        "wall_s": t0.elapsed().as_secs_f64(),
-    });
+    let mut figures = dexfly_flywheel::eval_figures(set, i, &base, combined.as_ref());
+    figures["run"] = json!(a.run.display().to_string());
+    figures["wall_s"] = json!(t0.elapsed().as_secs_f64());
     crate::emit(a.json, &figures, || {
         let c = combined.as_ref().map_or(String::new(), |c| {
             format!(

@@ -178,3 +178,28 @@ pub fn evaluate_set(
         sim_errors: played.iter().filter(|p| p.error.is_some()).count(),
     })
 }
+
+/// The figures of a (re-)evaluation as JSON (`dexfly eval --json`, an evaluate job's result):
+/// set, iteration, configs, runs, base and combined success rate (mean, std, per run), RNR and
+/// per-object success rates (of the combined policy when there is one).
+pub fn eval_figures(
+    set: SetId,
+    iteration: usize,
+    base: &SetResult,
+    combined: Option<&SetResult>,
+) -> serde_json::Value {
+    serde_json::json!({
+        "set": set.name(),
+        "iteration": iteration,
+        "configs": base.configs,
+        "runs": base.runs,
+        "sr_base_mean": base.sr.mean,
+        "sr_base_std": base.sr.std,
+        "sr_base_per_run": base.per_run,
+        "sr_combined_mean": combined.map(|c| c.sr.mean),
+        "sr_combined_std": combined.map(|c| c.sr.std),
+        "sr_combined_per_run": combined.map(|c| c.per_run.clone()),
+        "rnr": combined.and_then(|c| c.rnr),
+        "per_object": combined.unwrap_or(base).per_object,
+    })
+}

@@ -24,7 +24,7 @@ pub mod rollout;
 pub mod rundir;
 mod seeds;
 
-pub use evalset::{SetId, SetResult};
+pub use evalset::{SetId, SetResult, eval_figures};
 pub use pipeline::{DatasetOut, Hooks, Manifest, Progress, Stage, reevaluate, run, run_datasets};
 pub use plan::{FlywheelConfig, Plan, Preset, RunKind};
 pub use report::{IterationReport, RunReport};
