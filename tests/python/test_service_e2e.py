@@ -483,6 +483,41 @@ def test_three_workers_share_twenty_jobs_each_run_once(tmp_path):
         svc.close()
 
 
+def test_a_server_killed_during_an_upload_leaves_no_seed(tmp_path):
+    """kill -9 the server while a seed upload is half sent: after a restart on the same database
+    and data directory no seed is listed, no file is stored, the temp file is gone, and the same
+    upload then succeeds."""
+    grasp = (SEEDS / "grasp.mcap").read_bytes()
+    svc = Service(tmp_path, worker=False)
+    try:
+        token, _ = svc.token()
+        c = svc.conn()
+        c.putrequest("POST", "/api/v1/seeds?task=grasp")
+        c.putheader("Authorization", f"Bearer {token}")
+        c.putheader("Content-Type", "application/octet-stream")
+        c.putheader("Content-Length", str(len(grasp)))
+        c.endheaders()
+        c.send(grasp[: len(grasp) // 2])
+        svc.poll("the upload to reach disk", lambda: any((svc.data / "tmp").iterdir()), deadline_s=60)
+        svc.server.send_signal(signal.SIGKILL)
+        svc.server.wait(timeout=30)
+        c.close()
+    finally:
+        svc.close()
+    assert not any((svc.data / "seeds").iterdir())
+
+    again = Service(tmp_path, worker=False)
+    try:
+        assert again.json("GET", "/api/v1/seeds") == []
+        assert not any((again.data / "tmp").iterdir()), "the interrupted upload's temp file is swept at start"
+        token, _ = again.token("second")
+        seed = again.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201,
+                          headers={"Content-Type": "application/octet-stream"})
+        assert seed["sha256"] == hashlib.sha256(grasp).hexdigest()
+    finally:
+        again.close()
+
+
 def multipart(field, filename, data):
     boundary = "dexflyboundary1234"
     body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"{field}\"; filename=\"{filename}\"\r\n"
