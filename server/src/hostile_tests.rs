@@ -257,3 +257,92 @@ async fn a_token_has_a_bounded_number_of_requests_in_flight() {
     let r = send(&st, post_json("/api/v1/jobs", &token, "{")).await;
     assert_eq!(r.status, StatusCode::BAD_REQUEST);
 }
+
+/// Seeded mutations of a real seed (truncations, flipped bytes, spliced ranges, inserted
+/// garbage), sent raw and inside multipart forms with odd boundaries: every answer is a 201 for
+/// a file that still reads as a valid trajectory, or a 4xx with `{code, message}` that stores
+/// nothing. A cheap, deterministic stand-in for a fuzzer on the upload path (the trajectory
+/// reader itself has a cargo-fuzz target in crates/dataset/fuzz).
+#[tokio::test]
+async fn mutated_uploads_are_refused_cleanly() {
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let st = state(dir.path()).await;
+    let (_, token) = st.store.tokens().create("t").await.unwrap();
+    let root =
+        std::env::var("CARGO_MANIFEST_DIR").map_or_else(|_| PathBuf::from("."), PathBuf::from);
+    let seed = std::fs::read(root.join("../assets/seeds/grasp.mcap")).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut stored = 0;
+    for case in 0..400 {
+        let mut body = seed.clone();
+        match case % 4 {
+            0 => body.truncate(rng.random_range(0..body.len())),
+            1 => {
+                for _ in 0..rng.random_range(1..8) {
+                    let i = rng.random_range(0..body.len());
+                    body[i] ^= 1 << rng.random_range(0..8);
+                }
+            }
+            2 => {
+                let a = rng.random_range(0..body.len());
+                let b = rng.random_range(a..body.len());
+                let at = rng.random_range(0..body.len());
+                let piece = body[a..b].to_vec();
+                body.splice(at..at, piece);
+            }
+            _ => {
+                let at = rng.random_range(0..body.len());
+                let junk: Vec<u8> = (0..rng.random_range(1..4096))
+                    .map(|_| rng.random())
+                    .collect();
+                body.splice(at..at, junk);
+            }
+        }
+        let multipart = case % 3 == 0;
+        let (content_type, bytes) = if multipart {
+            let boundary: String = (0..rng.random_range(1..60))
+                .map(|_| char::from(rng.random_range(b'!'..=b'~')))
+                .filter(|c| *c != '"')
+                .collect();
+            let mut b = format!(
+                "--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"x.mcap\"\r\n\r\n"
+            )
+            .into_bytes();
+            b.extend_from_slice(&body);
+            if rng.random_bool(0.7) {
+                b.extend_from_slice(format!("\r\n--{boundary}--\r\n").as_bytes());
+            }
+            (format!("multipart/form-data; boundary=\"{boundary}\""), b)
+        } else {
+            ("application/octet-stream".to_string(), body)
+        };
+        let req = Request::post("/api/v1/seeds?task=grasp")
+            .header(header::AUTHORIZATION, format!("Bearer {token}"))
+            .header(header::CONTENT_TYPE, content_type)
+            .body(Body::from(bytes))
+            .unwrap();
+        let r = send(&st, req).await;
+        if r.status == StatusCode::CREATED {
+            let id = r.json.as_ref().unwrap()["id"].as_i64().unwrap();
+            let rec = st.store.seeds().get(id).await.unwrap().unwrap();
+            let path = st.settings.data_dir.join(&rec.path);
+            dexfly_dataset::read_trajectory(&path)
+                .unwrap_or_else(|e| panic!("case {case}: stored a file that does not read: {e}"));
+            stored += 1;
+        } else {
+            assert_api_error(&r, &format!("case {case}"));
+        }
+    }
+    let files = std::fs::read_dir(st.settings.data_dir.join("seeds"))
+        .unwrap()
+        .count();
+    assert!(
+        files <= stored,
+        "{files} files stored for {stored} accepted uploads"
+    );
+    let tmp = std::fs::read_dir(st.settings.data_dir.join("tmp"))
+        .unwrap()
+        .count();
+    assert_eq!(tmp, 0, "temp files left behind");
+}
