@@ -145,6 +145,17 @@ impl BaseDataset {
     }
 }
 
+/// What the denoiser is trained to output from a noisy chunk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Prediction {
+    /// The added noise ε (diffusion policy's default, diffusers' "epsilon").
+    #[default]
+    Epsilon,
+    /// The clean chunk x₀ (diffusers' "sample").
+    Sample,
+}
+
 /// Hyper-parameters of the base policy: architecture, diffusion and optimisation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BaseConfig {
@@ -155,6 +166,9 @@ pub struct BaseConfig {
     pub train_timesteps: usize,
     pub inference_steps: usize,
     pub denoiser: DenoiserKind,
+    /// The denoiser's target; models saved before this field existed are `epsilon`.
+    #[serde(default)]
+    pub prediction: Prediction,
     /// Gradient steps per `train` call.
     pub steps: usize,
     pub batch_size: usize,
@@ -185,6 +199,7 @@ impl BaseConfig {
                 blocks: 2,
                 time_embed: 32,
             },
+            prediction: Prediction::Sample,
             steps: 20_000,
             batch_size: 256,
             lr: 3e-4,
@@ -480,6 +495,7 @@ impl BasePolicy {
         if cfg.denoiser != self.cfg.denoiser
             || cfg.horizon != self.cfg.horizon
             || cfg.train_timesteps != self.cfg.train_timesteps
+            || cfg.prediction != self.cfg.prediction
         {
             return Err(Error::Config(
                 "train config describes a different network than this policy".into(),
@@ -629,7 +645,7 @@ impl BasePolicy {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let x = normal_tensor(&mut rng, &[b, h, a], device);
         let out = tch::no_grad(|| {
-            self.sched.sample(x, |x, t| {
+            self.sched.sample(x, self.cfg.prediction, |x, t| {
                 let tt = Tensor::full([b], t as i64, (Kind::Int64, device));
                 self.ema_net.forward(x, &tt, &cond, false)
             })
@@ -805,7 +821,11 @@ impl Trainer {
         let t = Tensor::from_slice(&ts).to_device(self.device);
         let xt = p.sched.add_noise(&x0, &noise, &t);
         let pred = p.net.forward(&xt, &t, &cond, true);
-        let loss = pred.mse_loss(&noise, tch::Reduction::Mean);
+        let target = match self.cfg.prediction {
+            Prediction::Epsilon => &noise,
+            Prediction::Sample => &x0,
+        };
+        let loss = pred.mse_loss(target, tch::Reduction::Mean);
         let lr = cosine_with_warmup(self.cfg.lr, step, self.cfg.warmup_steps, self.cfg.steps);
         self.opt.lr = lr;
         self.opt.zero_grad();

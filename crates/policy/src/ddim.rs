@@ -5,6 +5,7 @@
 
 use tch::{Kind, Tensor};
 
+use crate::base::Prediction;
 use crate::{Error, Result};
 
 #[derive(Debug, Clone)]
@@ -65,11 +66,18 @@ impl DdimScheduler {
     /// One DDIM (eta = 0) update from timestep `t` given the predicted noise.
     pub fn step(&self, eps: &Tensor, t: usize, x: &Tensor) -> Tensor {
         let a_t = self.alphas_cumprod[t.min(self.train_timesteps - 1)];
+        let x0 = (x - eps * (1.0 - a_t).sqrt()) * (1.0 / a_t.sqrt());
+        self.step_from_sample(&x0, t, x)
+    }
+
+    /// One DDIM (eta = 0) update from timestep `t` given the predicted clean sample.
+    pub fn step_from_sample(&self, x0: &Tensor, t: usize, x: &Tensor) -> Tensor {
+        let a_t = self.alphas_cumprod[t.min(self.train_timesteps - 1)];
         let a_prev = match t.checked_sub(self.step_ratio) {
             Some(p) => self.alphas_cumprod[p],
             None => 1.0, // set_alpha_to_one: the last step lands on the clean sample
         };
-        let x0 = ((x - eps * (1.0 - a_t).sqrt()) * (1.0 / a_t.sqrt())).clamp(-1.0, 1.0);
+        let x0 = x0.clamp(-1.0, 1.0);
         // Recompute epsilon from the clipped x0 (diffusers' `use_clipped_model_output = true`):
         // reusing the raw one let a poor prediction push later steps off the data manifold, and
         // ~1-2 % of chunks of a briefly trained model ended pinned to the corners of the box.
@@ -77,15 +85,20 @@ impl DdimScheduler {
         x0 * a_prev.sqrt() + eps * (1.0 - a_prev).sqrt()
     }
 
-    /// Runs the reverse process from `x` (pure noise) with `eps_model(x_t, t)`.
+    /// Runs the reverse process from `x` (pure noise) with `model(x_t, t)`, whose output is
+    /// the noise or the clean sample as `prediction` says.
     pub fn sample(
         &self,
         mut x: Tensor,
-        mut eps_model: impl FnMut(&Tensor, usize) -> Tensor,
+        prediction: Prediction,
+        mut model: impl FnMut(&Tensor, usize) -> Tensor,
     ) -> Tensor {
         for &t in &self.timesteps {
-            let eps = eps_model(&x, t);
-            x = self.step(&eps, t, &x);
+            let out = model(&x, t);
+            x = match prediction {
+                Prediction::Epsilon => self.step(&out, t, &x),
+                Prediction::Sample => self.step_from_sample(&out, t, &x),
+            };
         }
         x
     }
@@ -113,12 +126,23 @@ mod tests {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
         let start = crate::net::normal_tensor(&mut rng, &[2, 3, 1], tch::Device::Cpu);
         let ac = s.alphas_cumprod.clone();
-        let out = s.sample(start, |x, t| {
+        let out = s.sample(start, Prediction::Epsilon, |x, t| {
             // The exact noise that separates x_t from the known clean sample.
             (x - &x0 * ac[t].sqrt()) * (1.0 / (1.0 - ac[t]).sqrt())
         });
         let err = (&out - &x0).abs().max().double_value(&[]);
         assert!(err < 1e-4, "max error {err}");
+    }
+
+    #[test]
+    fn oracle_sample_prediction_recovers_clean_sample() {
+        let s = DdimScheduler::new(50, 16).unwrap();
+        let x0 = Tensor::from_slice(&[0.3f32, -0.7, 0.95, 0.0, -1.0, 0.5]).reshape([2, 3, 1]);
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+        let start = crate::net::normal_tensor(&mut rng, &[2, 3, 1], tch::Device::Cpu);
+        let out = s.sample(start, Prediction::Sample, |_, _| x0.shallow_clone());
+        let err = (&out - &x0).abs().max().double_value(&[]);
+        assert!(err < 1e-5, "max error {err}");
     }
 
     #[test]

@@ -14,7 +14,7 @@ pub mod residual;
 
 pub use base::{
     BaseActor, BaseConfig, BaseDataset, BasePolicy, ChunkExecutor, DenoiserKind, Episode,
-    TrainProgress, TrainReport, bench_figures,
+    Prediction, TrainProgress, TrainReport, bench_figures,
 };
 pub use ddim::DdimScheduler;
 pub use env::{Environment, PointReach, StepResult};
