@@ -146,9 +146,6 @@ async fn dataset_archive(
             )
         })?),
     };
-    if let Some(format) = format {
-        return export_archive(&st, id, format).await;
-    }
     let ds = st
         .store
         .datasets()
@@ -160,6 +157,9 @@ async fn dataset_archive(
         ..Default::default()
     };
     let trajectories = st.store.datasets().trajectories(id, &all).await?;
+    if let Some(format) = format {
+        return export_archive(&st, id, format, &trajectories).await;
+    }
     let root = format!("dataset-{id}");
     let manifest = serde_json::to_vec_pretty(&serde_json::json!({
         "dataset": ds,
@@ -194,22 +194,14 @@ async fn dataset_archive(
 /// Serialises export builds: two first requests for one export must not both build it.
 static EXPORT_LOCK: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
-/// The `format` export of dataset `id` as a streamed tar of its folder.
+/// The `format` export of dataset `id` (whose `trajectories` the caller listed) as a streamed
+/// tar of its folder.
 async fn export_archive(
     st: &AppState,
     id: i64,
     format: dexfly_export::Format,
+    trajectories: &[TrajectoryRecord],
 ) -> ApiResult<Response<Body>> {
-    st.store
-        .datasets()
-        .summary(id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("dataset {id}")))?;
-    let all = TrajectoryFilter {
-        limit: i64::MAX,
-        ..Default::default()
-    };
-    let trajectories = st.store.datasets().trajectories(id, &all).await?;
     if trajectories.is_empty() {
         return Err(ApiError::unprocessable(
             "empty_dataset",
