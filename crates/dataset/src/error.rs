@@ -24,6 +24,8 @@ pub enum DatasetError {
     Truncated,
     #[error("corrupt MCAP container: {0}")]
     Corrupt(#[source] mcap::McapError),
+    #[error("corrupt MCAP container: a record overruns its chunk")]
+    ChunkOverrun,
     #[error("malformed MCAP record (opcode {opcode:#04x}): {reason}")]
     BadRecord { opcode: u8, reason: &'static str },
     #[error("MCAP encoding failed: {0}")]

@@ -129,7 +129,20 @@ fn drive<R: Read>(
     mut on_record: impl FnMut(u8, &[u8]) -> Result<bool>,
 ) -> Result<()> {
     let mut reader = LinearReader::new_with_options(options);
-    while let Some(event) = reader.next_event() {
+    loop {
+        // mcap 0.26's linear reader subtracts an inner record's length from its chunk's
+        // remaining bytes unchecked, so an uncompressed chunk whose records overrun it panics
+        // (debug) or wraps (release). The reader is a third-party parser of untrusted bytes:
+        // a panic in it is a corrupt file, never a crashed request. The reader is dropped.
+        let r = &mut reader;
+        let event = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+            let r = r; // moved into the body: the closure is FnOnce and the event may borrow it
+            r.next_event()
+        })) {
+            Ok(Some(event)) => event,
+            Ok(None) => break,
+            Err(_) => return Err(DatasetError::ChunkOverrun),
+        };
         match event.map_err(DatasetError::from_mcap)? {
             LinearReadEvent::ReadRequest(need) => {
                 let n = read_some(src, reader.insert(need), path)?;

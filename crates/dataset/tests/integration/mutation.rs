@@ -80,3 +80,52 @@ fn write_fuzz_seeds() {
         std::fs::write(dir.join(format!("{task}-raw.mcap")), raw).unwrap();
     }
 }
+
+/// Found by CI (proptest case in proptest-regressions/mutation.txt): one byte of an inner
+/// record length in an uncompressed chunk made mcap's reader overrun the chunk and panic on a
+/// u64 subtraction. Every byte of each chunk's records length and of its first inner record
+/// header in the uncompressed file is set to a few values here: none may panic, and the overruns must get
+/// their own typed error.
+#[test]
+fn inner_record_length_edits_are_an_error_not_a_panic() {
+    use dexfly_dataset::DatasetError;
+    let raw = &inputs()[1];
+    let u64_at = |at: usize| u64::from_le_bytes(raw[at..at + 8].try_into().unwrap()) as usize;
+    // Top-level records after the 8-byte magic: opcode u8, length u64, body.
+    let mut inner_starts = Vec::new();
+    let mut at = 8;
+    while at + 9 <= raw.len() {
+        let (opcode, len) = (raw[at], u64_at(at + 1));
+        let body = at + 9;
+        if opcode == 0x06 {
+            // Chunk: start, end, uncompressed size (u64 each), crc u32, compression string,
+            // records length u64, then the records.
+            let clen = u32::from_le_bytes(raw[body + 28..body + 32].try_into().unwrap()) as usize;
+            inner_starts.push(body + 32 + clen + 8);
+        }
+        if opcode == 0x02 || len > raw.len() {
+            break; // the footer (or garbage): the data section is done
+        }
+        at = body + len;
+    }
+    assert!(
+        !inner_starts.is_empty(),
+        "the uncompressed file has no chunk"
+    );
+    let mut overruns = 0;
+    for start in inner_starts {
+        for i in start - 8..start + 9 {
+            for b in [0x05u8, 0x40, 0xff] {
+                let mut bytes = raw.clone();
+                bytes[i] = b;
+                if matches!(read_bytes(&bytes), Err(DatasetError::ChunkOverrun)) {
+                    overruns += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        overruns > 0,
+        "no edit overran a chunk: the regression is not exercised"
+    );
+}
