@@ -33,6 +33,9 @@ pub struct Settings {
     pub sse_poll: Duration,
     /// Requests one token may have in flight at once (429 past it).
     pub max_inflight_per_token: usize,
+    /// An API request not answered (response headers sent) by then is dropped with a 408:
+    /// a stalled upload's temp file goes with it. Streamed bodies (downloads, SSE) are not cut.
+    pub request_timeout: Duration,
 }
 
 /// State shared by every handler (cheap to clone).
@@ -97,6 +100,10 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
         // Our own cap (streamed, counted) governs uploads; this only bounds buffered bodies.
         .layer(DefaultBodyLimit::max(
             usize::try_from(state.settings.max_upload_bytes).unwrap_or(usize::MAX),
+        ))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            request_timeout,
         ));
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .nest("/api/v1", api)
@@ -120,6 +127,27 @@ pub fn router(state: AppState) -> Router {
         .fallback_service(web)
         .layer(TraceLayer::new_for_http())
         .with_state(state)
+}
+
+/// Bounds the time to a response: the handler (and the upload it is reading) is dropped past
+/// `Settings::request_timeout`, and the client gets a JSON 408.
+async fn request_timeout(
+    State(st): State<AppState>,
+    req: axum::extract::Request,
+    next: middleware::Next,
+) -> axum::response::Response {
+    let limit = st.settings.request_timeout;
+    let (method, uri) = (req.method().clone(), req.uri().path().to_owned());
+    match tokio::time::timeout(limit, next.run(req)).await {
+        Ok(resp) => resp,
+        Err(_) => {
+            tracing::warn!(%method, path = %uri, limit_s = limit.as_secs_f64(), "request timed out");
+            ApiError::RequestTimeout {
+                secs: limit.as_secs_f64(),
+            }
+            .into_response()
+        }
+    }
 }
 
 /// ServeDir refuses `..` but follows symlinks: a link inside web/ must not serve what it points

@@ -34,6 +34,14 @@ pub enum ApiError {
     /// Well-formed request, unacceptable content (422).
     #[error("{message}")]
     Unprocessable { code: &'static str, message: String },
+    /// The disk (or the process's file size limit) is full: the write was undone (507).
+    #[error("{0}: the server is out of disk space; nothing was stored, retry once space is freed")]
+    InsufficientStorage(String),
+    /// The request was not answered within the server's request timeout (408).
+    #[error(
+        "the request took longer than the server's timeout of {secs} s and was abandoned; nothing was stored"
+    )]
+    RequestTimeout { secs: f64 },
     #[error(transparent)]
     Store(#[from] dexfly_store::StoreError),
     #[error("{0}")]
@@ -52,6 +60,19 @@ impl ApiError {
         ApiError::Internal(format!("{context}: {e}"))
     }
 
+    /// A failed file operation: out of space (ENOSPC, EDQUOT, or EFBIG past the process's file
+    /// size limit) is the client's 507 to retry later, anything else a 500.
+    pub fn io(context: &str, e: std::io::Error) -> Self {
+        use std::io::ErrorKind::{FileTooLarge, QuotaExceeded, StorageFull};
+        match e.kind() {
+            StorageFull | QuotaExceeded | FileTooLarge => {
+                tracing::warn!(error = %e, "{context}: out of space");
+                ApiError::InsufficientStorage(context.to_string())
+            }
+            _ => ApiError::internal(context, e),
+        }
+    }
+
     /// The code table.
     fn code(&self) -> (StatusCode, &'static str) {
         match self {
@@ -66,6 +87,10 @@ impl ApiError {
                 (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large")
             }
             ApiError::Unprocessable { code, .. } => (StatusCode::UNPROCESSABLE_ENTITY, code),
+            ApiError::InsufficientStorage(_) => {
+                (StatusCode::INSUFFICIENT_STORAGE, "insufficient_storage")
+            }
+            ApiError::RequestTimeout { .. } => (StatusCode::REQUEST_TIMEOUT, "request_timeout"),
             ApiError::Store(_) | ApiError::Internal(_) => {
                 (StatusCode::INTERNAL_SERVER_ERROR, "internal")
             }
@@ -76,7 +101,7 @@ impl ApiError {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let (status, code) = self.code();
-        let message = if status.is_server_error() {
+        let message = if status.is_server_error() && status != StatusCode::INSUFFICIENT_STORAGE {
             tracing::error!(error = %self, "request failed");
             "internal server error (details are in the server log)".to_string()
         } else {

@@ -25,7 +25,7 @@ pub async fn persist(tmp: tempfile::NamedTempFile, dest: &Path) -> ApiResult<()>
     })
     .await
     .map_err(|e| ApiError::internal("persisting a file", e))?
-    .map_err(|e| ApiError::internal("persisting a file", e))
+    .map_err(|e| ApiError::io("persisting a file", e))
 }
 
 /// Serves `path` with its SHA-256 as the strong ETag: `If-None-Match` → 304, `Range` → 206

@@ -346,3 +346,58 @@ async fn mutated_uploads_are_refused_cleanly() {
         .count();
     assert_eq!(tmp, 0, "temp files left behind");
 }
+
+#[tokio::test]
+async fn a_stalled_upload_times_out_with_408_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut st = state(dir.path()).await;
+    let mut settings = (*st.settings).clone();
+    settings.request_timeout = Duration::from_millis(300);
+    st.settings = std::sync::Arc::new(settings);
+    let (_, token) = st.store.tokens().create("t").await.unwrap();
+    // A client that sends the magic bytes and then nothing, never ending its body.
+    let (tx, rx) = tokio::sync::mpsc::channel::<Result<Vec<u8>, std::io::Error>>(1);
+    let body = Body::from_stream(futures_util::stream::unfold(rx, |mut rx| async move {
+        rx.recv().await.map(|item| (item, rx))
+    }));
+    tx.send(Ok(b"\x89MCAP0\r\n".to_vec())).await.unwrap();
+    let upload = Request::post("/api/v1/seeds?task=grasp")
+        .header(header::AUTHORIZATION, format!("Bearer {token}"))
+        .header(header::CONTENT_TYPE, "application/octet-stream")
+        .body(body)
+        .unwrap();
+    let r = send(&st, upload).await;
+    assert_eq!(r.status, StatusCode::REQUEST_TIMEOUT);
+    assert_eq!(r.json.as_ref().unwrap()["code"], "request_timeout");
+    drop(tx);
+    assert!(st.store.seeds().list(10, 0).await.unwrap().is_empty());
+    for d in ["tmp", "seeds"] {
+        let left = std::fs::read_dir(st.settings.data_dir.join(d))
+            .unwrap()
+            .count();
+        assert_eq!(left, 0, "{d}/ holds {left} files after a timed-out upload");
+    }
+    // The token's slot was given back: the next request is served.
+    let r = send(&st, get("/api/v1/seeds")).await;
+    assert_eq!(r.status, StatusCode::OK);
+}
+
+#[test]
+fn out_of_space_is_a_507_and_other_io_errors_a_500() {
+    use crate::error::ApiError;
+    use axum::response::IntoResponse;
+    for kind in [
+        std::io::ErrorKind::StorageFull,
+        std::io::ErrorKind::FileTooLarge,
+        std::io::ErrorKind::QuotaExceeded,
+    ] {
+        let r = ApiError::io("writing the upload", kind.into()).into_response();
+        assert_eq!(r.status(), StatusCode::INSUFFICIENT_STORAGE, "{kind:?}");
+    }
+    let r = ApiError::io(
+        "writing the upload",
+        std::io::ErrorKind::PermissionDenied.into(),
+    )
+    .into_response();
+    assert_eq!(r.status(), StatusCode::INTERNAL_SERVER_ERROR);
+}

@@ -70,6 +70,10 @@ struct ServeArgs {
     /// Authenticated requests one token may have in flight at once (429 past it).
     #[arg(long, env = "DEXFLY_MAX_INFLIGHT_PER_TOKEN", default_value_t = 8)]
     max_inflight_per_token: usize,
+    /// An API request must be answered within this many ms (uploads included: a stalled client
+    /// gets a 408 and its partial upload is dropped). Downloads and SSE streams are not cut.
+    #[arg(long, env = "DEXFLY_REQUEST_TIMEOUT_MS", default_value_t = 300_000)]
+    request_timeout_ms: u64,
     /// How often SSE streams poll the job event log, ms.
     #[arg(long, env = "DEXFLY_SSE_POLL_MS", default_value_t = 200)]
     sse_poll_ms: u64,
@@ -176,6 +180,7 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
             auth_reads: args.auth_reads,
             sse_poll: Duration::from_millis(args.sse_poll_ms.max(10)),
             max_inflight_per_token: args.max_inflight_per_token.max(1),
+            request_timeout: Duration::from_millis(args.request_timeout_ms.max(1)),
         }),
         shutdown: shutdown_rx.clone(),
         inflight: Default::default(),

@@ -94,7 +94,7 @@ async fn upload_seed(
         .prefix("upload-")
         .suffix(".mcap")
         .tempfile_in(&tmp_dir)
-        .map_err(|e| ApiError::internal("creating the upload temp file", e))?;
+        .map_err(|e| ApiError::io("creating the upload temp file", e))?;
     let file = tmp
         .as_file()
         .try_clone()
@@ -121,7 +121,7 @@ async fn upload_seed(
     };
     file.sync_all()
         .await
-        .map_err(|e| ApiError::internal("syncing the upload", e))?;
+        .map_err(|e| ApiError::io("syncing the upload", e))?;
     drop(file);
 
     // Parse at the edge: the file becomes a validated Trajectory or a typed error.
@@ -195,7 +195,7 @@ where
         hasher.update(&chunk);
         file.write_all(&chunk)
             .await
-            .map_err(|e| ApiError::internal("writing the upload", e))?;
+            .map_err(|e| ApiError::io("writing the upload", e))?;
     }
     if size == 0 {
         return Err(ApiError::unprocessable("not_mcap", "the upload is empty"));

@@ -33,6 +33,7 @@ pub async fn state(dir: &Path) -> AppState {
             auth_reads: false,
             sse_poll: Duration::from_millis(50),
             max_inflight_per_token: 1,
+            request_timeout: Duration::from_secs(60),
         }),
         shutdown,
         inflight: Default::default(),

@@ -10,6 +10,7 @@ import io
 import json
 import os
 import pathlib
+import resource
 import signal
 import subprocess
 import tarfile
@@ -36,7 +37,7 @@ def binary(var):
 class Service:
     """A server (and optionally a worker) on a temp directory."""
 
-    def __init__(self, tmp, server_args=(), worker=True):
+    def __init__(self, tmp, server_args=(), worker=True, server_preexec=None):
         self.tmp = tmp
         self.db = f"sqlite://{tmp / 'service.db'}"
         self.data = tmp / "data"
@@ -46,7 +47,7 @@ class Service:
         self.server = subprocess.Popen(
             [self.server_bin, "--db", self.db, "--data", str(self.data), "--bind", "127.0.0.1:0",
              "--web", str(ROOT / "web"), "--sse-poll-ms", "50", *server_args],
-            stdout=subprocess.PIPE, stderr=self.server_log, text=True)
+            stdout=subprocess.PIPE, stderr=self.server_log, text=True, preexec_fn=server_preexec)
         self.procs.append(self.server)
         line = self.server.stdout.readline()  # the server prints its URL first, then nothing
         assert "listening on http://" in line, f"server did not start: {line!r}; see {tmp / 'server.log'}"
@@ -403,20 +404,24 @@ def test_flywheel_and_evaluate_jobs(service, tmp_path):
     assert bl_done["result"]["kind"] == "replay_only_default"
 
 
-def start_worker(svc, name, lease_ms):
+def start_worker(svc, name, lease_ms, env=None):
     log = open(svc.tmp / f"{name}.log", "w")
     p = subprocess.Popen(
         [binary("DEXFLY_WORKER_BIN"), "--db", svc.db, "--data", str(svc.data), "--id", name,
          "--poll-ms", "50", "--heartbeat-ms", "200", "--lease-ms", str(lease_ms), "--threads", "2"],
-        stdout=subprocess.DEVNULL, stderr=log)
+        stdout=subprocess.DEVNULL, stderr=log, env={**os.environ, **(env or {})})
     svc.procs.append(p)
     return p
 
 
-def test_a_killed_worker_job_resumes_from_its_last_stage(tmp_path):
-    """kill -9 the worker in the middle of a flywheel job: once its lease expires another worker
-    claims the job, skips the stages that finished (their markers), and the job's dataset lists
-    every trajectory exactly once, each matching its checksum."""
+# The long stages of a flywheel job: A_EP collection of D_1, base training, residual training
+# (iteration 2: iteration 1 is IL only), policy rollouts on new objects, A_EP of D_2.
+@pytest.mark.parametrize("stage", ["warmup", "train_base", "train_residual", "rollout", "augment"])
+def test_a_worker_killed_in_a_long_stage_resumes_and_lists_every_trajectory_once(tmp_path, stage):
+    """kill -9 the worker half-way through a stage (the worker's fault hook parks it there, so
+    the kill lands in that stage every time): once its lease expires another worker claims the
+    job, reads back the stages that finished (their markers stay as they were), reruns the killed
+    one, and the job's dataset lists every trajectory exactly once, each matching its checksum."""
     svc = Service(tmp_path, worker=False)
     try:
         token, _ = svc.token()
@@ -425,30 +430,38 @@ def test_a_killed_worker_job_resumes_from_its_last_stage(tmp_path):
         fly = svc.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
                                                 "preset": "smoke", "overrides": {"iterations": 2}},
                        token=token, expect=202)
-        w1 = start_worker(svc, "w1", lease_ms=1500)
-        later = ("train_base", "train_residual", "eval_objects", "eval_oep", "rollout", "augment")
-        svc.poll("the flywheel job to get past its warm-up",
+        w1 = start_worker(svc, "w1", lease_ms=1500, env={"DEXFLY_FAULT_HOLD_STAGE": stage})
+        svc.poll(f"w1 to be half-way through {stage}",
+                 lambda: f"fault hook: holding in stage {stage} " in (tmp_path / "w1.log").read_text())
+        svc.poll(f"the job's progress to show {stage}",
                  lambda: (j := svc.json("GET", f"/api/v1/jobs/{fly['id']}"))["status"] == "running"
-                 and j["stage"] in later)
+                 and j["stage"] == stage)
+        stages_dir = svc.data / "jobs" / str(fly["id"]) / "run" / "stages"
         w1.send_signal(signal.SIGKILL)
         w1.wait(timeout=30)
+        # The markers of the stages finished before the kill (a marker is written when its
+        # stage is complete): the resumed job must read them back, not rerun their stages.
+        before = {m.name: (m.stat().st_mtime_ns, m.read_bytes()) for m in stages_dir.glob("*.json")}
+        assert not any(stage in name for name in before), (stage, sorted(before))
+        if stage != "warmup":
+            assert "warmup.json" in before, sorted(before)
 
         start_worker(svc, "w2", lease_ms=5000)
         done = wait_job(svc, fly["id"])
         assert done["status"] == "succeeded", f"{done}; see {tmp_path}"
         assert done["attempts"] == 2
-
-        events = list(sse_events(svc, fly["id"]))
-        kinds = [e for e, _ in events]
+        kinds = [e for e, _ in sse_events(svc, fly["id"])]
         assert "lease_expired" in kinds, kinds
-        restarted = kinds.index("started", kinds.index("lease_expired"))
-        resumed = [d["data"] for e, d in events[restarted:] if e == "progress"]
-        assert any(p["stage"] == "warmup" and p["detail"].get("skipped") for p in resumed), resumed[:5]
+        after = {m.name: (m.stat().st_mtime_ns, m.read_bytes()) for m in stages_dir.glob("*.json")}
+        for name, old in before.items():
+            assert after.get(name) == old, f"stage {name} was rerun or rewritten after the kill"
+        assert any(stage in name for name in set(after) - set(before)), f"{stage} never finished"
 
         ds = svc.json("GET", f"/api/v1/datasets/{done['result']['dataset_id']}")
         trajs = svc.json("GET", f"/api/v1/datasets/{ds['id']}/trajectories")
         assert len(trajs) == ds["trajectories"] >= 1
         assert len({t["name"] for t in trajs}) == len(trajs), "a trajectory is listed twice"
+        assert len({t["sha256"] for t in trajs}) == len(trajs), "two entries share one file"
         for t in trajs:
             status, _, body = svc.request("GET", f"/api/v1/trajectories/{t['id']}/file")
             assert status == 200 and hashlib.sha256(body).hexdigest() == t["sha256"], t["name"]
@@ -562,5 +575,67 @@ def test_bad_uploads_get_codes_and_leave_nothing(tmp_path):
         assert seed["sha256"] == hashlib.sha256(grasp).hexdigest()
         status, _, got = svc.request("GET", f"/api/v1/seeds/{seed['id']}/file")
         assert status == 200 and got == grasp
+    finally:
+        svc.close()
+
+
+def test_a_full_disk_during_an_upload_is_507_and_keeps_what_was_stored(tmp_path):
+    """The server's file size limit (RLIMIT_FSIZE, SIGXFSZ ignored: writes past it fail with EFBIG,
+    as on a full disk) is below one upload: that upload gets 507 with a JSON code, its temp file is
+    gone, the seed stored before it is untouched, and the next upload that fits succeeds."""
+    limit = 1 << 20
+    grasp = (SEEDS / "grasp.mcap").read_bytes()
+    lift = (SEEDS / "lift.mcap").read_bytes()
+    assert len(grasp) < limit and len(lift) < limit
+
+    def small_disk():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    svc = Service(tmp_path, worker=False, server_preexec=small_disk)
+    try:
+        token, _ = svc.token()
+        first = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+        big = MCAP_MAGIC + os.urandom(2 * limit)
+        status, h, body = svc.request("POST", "/api/v1/seeds?task=grasp", big, token=token,
+                                      headers={"Content-Type": "application/octet-stream"})
+        err = json.loads(body)
+        assert (status, err["code"]) == (507, "insufficient_storage"), (status, err)
+        assert "disk" in err["message"] and h["content-type"] == "application/json"
+        assert list((svc.data / "tmp").iterdir()) == [], "the failed upload's temp file is left"
+        seeds = svc.json("GET", "/api/v1/seeds")
+        assert [s["id"] for s in seeds] == [first["id"]]
+        status, _, stored = svc.request("GET", f"/api/v1/seeds/{first['id']}/file")
+        assert status == 200 and hashlib.sha256(stored).hexdigest() == first["sha256"]
+        second = svc.json("POST", "/api/v1/seeds?task=lift", lift, token=token, expect=201)
+        assert second["sha256"] == hashlib.sha256(lift).hexdigest()
+        assert len(list((svc.data / "seeds").iterdir())) == 2
+    finally:
+        svc.close()
+
+
+def test_a_stalled_upload_gets_408_and_leaves_nothing(tmp_path):
+    """A client that stops sending half-way through an upload is cut off at the request timeout
+    with a JSON 408; no seed and no temp file remain, and the server keeps serving."""
+    grasp = (SEEDS / "grasp.mcap").read_bytes()
+    svc = Service(tmp_path, server_args=("--request-timeout-ms", "1500"), worker=False)
+    try:
+        token, _ = svc.token()
+        c = svc.conn(timeout=60)
+        c.putrequest("POST", "/api/v1/seeds?task=grasp")
+        c.putheader("Authorization", f"Bearer {token}")
+        c.putheader("Content-Type", "application/octet-stream")
+        c.putheader("Content-Length", str(len(grasp)))
+        c.endheaders()
+        c.send(grasp[: len(grasp) // 2])
+        r = c.getresponse()  # the server answers without waiting for the rest
+        err = json.loads(r.read())
+        c.close()
+        assert (r.status, err["code"]) == (408, "request_timeout"), (r.status, err)
+        assert svc.json("GET", "/api/v1/seeds") == []
+        svc.poll("the temp file to be removed", lambda: not any((svc.data / "tmp").iterdir()), deadline_s=30)
+        assert not any((svc.data / "seeds").iterdir())
+        svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201,
+                 headers={"Content-Type": "application/octet-stream"})
     finally:
         svc.close()

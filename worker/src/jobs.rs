@@ -29,7 +29,11 @@ impl JobCtx {
     }
 
     pub fn report(&self, p: Progress) {
+        let hold = crate::fault::is_hold_point(&p).then(|| p.clone());
         self.progress.send_replace(Some(p));
+        if let Some(p) = hold {
+            crate::fault::hold(&p);
+        }
     }
 }
 

@@ -3,6 +3,7 @@
 //! one database and data directory.
 
 mod augment;
+mod fault;
 mod flywheel;
 mod jobs;
 mod replay;
