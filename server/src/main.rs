@@ -1,21 +1,7 @@
-//! `dexfly-server`: the HTTP API of the dataset service (DESIGN.md, "HTTP API contract") over the
-//! store, plus the dashboard's static files. It never links the simulator or libtorch: anything
-//! that simulates or trains is a job for `dexfly-worker`.
+//! `dexfly-server`'s command line: serve the library's router (`dexfly_server::app`) on a
+//! store and a data directory, manage tokens, or load-test a running server.
 
-mod app;
-mod auth;
 mod bench;
-mod datasets;
-mod error;
-mod extract;
-mod files;
-#[cfg(test)]
-mod hostile_tests;
-mod jobs;
-mod replay;
-mod seeds;
-#[cfg(test)]
-mod test_support;
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -25,6 +11,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use dexfly_server::app;
 use dexfly_store::{Store, StoreOptions, now_ms};
 use tokio::sync::watch;
 use tracing_subscriber::EnvFilter;

@@ -1,4 +1,4 @@
-//! Shared by the server's unit tests: an `AppState` on a temp directory.
+//! Shared by the server's unit tests and fuzz targets: an `AppState` on a temp directory.
 
 use std::path::Path;
 use std::sync::Arc;

@@ -130,10 +130,9 @@ fn drive<R: Read>(
 ) -> Result<()> {
     let mut reader = LinearReader::new_with_options(options);
     loop {
-        // mcap 0.26's linear reader subtracts an inner record's length from its chunk's
-        // remaining bytes unchecked, so an uncompressed chunk whose records overrun it panics
-        // (debug) or wraps (release). The reader is a third-party parser of untrusted bytes:
-        // a panic in it is a corrupt file, never a crashed request. The reader is dropped.
+        // Defence in depth: `check_uncompressed_chunks` keeps the one panic we know of away
+        // from mcap's reader (a third-party parser of untrusted bytes); should another one
+        // surface, it is a corrupt file, never a crashed request. The reader is dropped.
         let r = &mut reader;
         let event = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
             let r = r; // moved into the body: the closure is FnOnce and the event may borrow it
@@ -154,6 +153,75 @@ fn drive<R: Read>(
                 }
             }
         }
+    }
+    Ok(())
+}
+
+fn u64_at(b: &[u8], at: usize) -> Option<u64> {
+    let s = b.get(at..at.checked_add(8)?)?;
+    Some(u64::from_le_bytes(s.try_into().ok()?))
+}
+
+fn u32_at(b: &[u8], at: usize) -> Option<u32> {
+    let s = b.get(at..at.checked_add(4)?)?;
+    Some(u32::from_le_bytes(s.try_into().ok()?))
+}
+
+/// mcap 0.26's linear reader subtracts each inner record of an uncompressed chunk from the
+/// chunk's remaining length without a check: records that overrun their chunk panic it (found
+/// by CI's proptest and by the upload fuzz target). So before the reader runs, the data
+/// section's top-level records are walked as framed and every uncompressed chunk's inner
+/// records are checked to tile its records area exactly. Compressed chunks are the
+/// decompressor's (bounds-checked) business; anything else odd ends the walk and is left to the
+/// reader, which names it.
+fn check_uncompressed_chunks(bytes: &[u8]) -> Result<()> {
+    let mut at = MAGIC.len();
+    while let (Some(&opcode), Some(len)) = (bytes.get(at), u64_at(bytes, at + 1)) {
+        let body = at + RECORD_PREFIX as usize;
+        let Some(end) = usize::try_from(len)
+            .ok()
+            .and_then(|l| body.checked_add(l))
+            .filter(|&e| e <= bytes.len())
+        else {
+            return Ok(());
+        };
+        match opcode {
+            op::FOOTER | op::DATA_END => return Ok(()),
+            op::CHUNK => check_chunk(&bytes[body..end])?,
+            _ => {}
+        }
+        at = end;
+    }
+    Ok(())
+}
+
+/// A chunk body: start and end time, uncompressed size (u64 each), uncompressed CRC (u32),
+/// compression (u32 length + string), records (u64 length + bytes).
+fn check_chunk(c: &[u8]) -> Result<()> {
+    let Some(clen) = u32_at(c, 28) else {
+        return Ok(());
+    };
+    if clen != 0 {
+        return Ok(());
+    }
+    let Some(rlen) = u64_at(c, 32) else {
+        return Ok(());
+    };
+    let start = 40usize;
+    let records = usize::try_from(rlen)
+        .ok()
+        .and_then(|l| c.get(start..start.checked_add(l)?))
+        .ok_or(DatasetError::ChunkOverrun)?;
+    let mut off = 0usize;
+    let prefix = RECORD_PREFIX as usize;
+    while off < records.len() {
+        let rest = &records[off..];
+        // An opcode and a length that fit, then a body that fits.
+        let len = u64_at(rest, 1).ok_or(DatasetError::ChunkOverrun)?;
+        if len > (rest.len() - prefix) as u64 {
+            return Err(DatasetError::ChunkOverrun);
+        }
+        off += prefix + len as usize;
     }
     Ok(())
 }
@@ -339,6 +407,7 @@ fn read_steps(bytes: &[u8], meta: &TrajectoryMeta, record: &MetaRecord) -> Resul
         .with_validate_chunk_crcs(true)
         .with_validate_data_section_crc(true)
         .with_validate_summary_section_crc(true);
+    check_uncompressed_chunks(bytes)?;
     drive(
         &mut &bytes[..],
         options,

@@ -77,7 +77,7 @@ pub(crate) fn run_baseline(r: &mut Runner) -> Result<()> {
         )));
     }
     let base = r.train_base(1, &ds)?;
-    r.eval_oep(1, &base, None)?;
+    r.eval_oep(1, &base, None, None)?;
     Ok(())
 }
 

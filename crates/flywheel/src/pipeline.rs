@@ -167,6 +167,9 @@ pub struct EvalObjectsOut {
 pub struct EvalOepOut {
     pub result: SetResult,
     pub wall_s: f64,
+    /// Why the base alone was evaluated although a residual was trained (`rollout_gate`).
+    #[serde(default)]
+    pub residual_gate: Option<String>,
 }
 
 /// `run.json`: what the run is and where its artifacts are.
@@ -386,17 +389,25 @@ impl<'a> Runner<'a> {
             } else {
                 None
             };
-            if !new_objects.is_empty() {
-                self.eval_objects(i, &base, residual.as_ref())?;
-            }
-            self.eval_oep(i, &base, residual.as_ref())?;
+            let to = if new_objects.is_empty() {
+                None
+            } else {
+                Some(self.eval_objects(i, &base, residual.as_ref())?)
+            };
+            // The iteration's policy is base + residual unless the residual lowered the base's
+            // SR on T_O(i), the objects it was trained on (`rollout_gate`): a residual trained on
+            // a short budget can hurt, and D_O^i is only as diverse as the policy collecting it
+            // is successful. T_OEP stays unseen by this choice.
+            let gate = rollout_gate(to.as_ref(), residual.is_some());
+            let policy_residual = residual.as_ref().filter(|_| gate.is_none());
+            self.eval_oep(i, &base, policy_residual, gate.clone())?;
             // A partial report after every iteration: a long run can be read while it goes.
             self.write_report()?;
             if i == self.cfg.iterations {
                 break;
             }
             // D_O^i, then D_i+1.
-            let rollout = self.rollout(i, &base, residual.as_ref(), &new_objects)?;
+            let rollout = self.rollout(i, &base, policy_residual, &new_objects, gate)?;
             generated = vec![rollout.clone()];
             files = if self.cfg.kind.uses_aep() {
                 let next = self.plan.iteration(i + 1).target;
@@ -694,6 +705,7 @@ impl<'a> Runner<'a> {
         i: usize,
         base: &BasePolicy,
         residual: Option<&ResidualPolicy>,
+        residual_gate: Option<String>,
     ) -> Result<EvalOepOut> {
         self.stage(Stage::EvalOep, i, |r| {
             let t0 = Instant::now();
@@ -712,11 +724,12 @@ impl<'a> Runner<'a> {
             Ok(EvalOepOut {
                 result,
                 wall_s: t0.elapsed().as_secs_f64(),
+                residual_gate,
             })
         })
     }
 
-    /// D_O^i: the combined policy on each new object (environment 0, pose 0) in finite mode —
+    /// D_O^i: the combined policy (or the base, see `rollout_gate`) on each new object (environment 0, pose 0) in finite mode —
     /// waves of one try per unfinished object until it has `successes_per_scenario` successes or
     /// `max_tries` tries; successes are written as `rollout` trajectories.
     fn rollout(
@@ -725,6 +738,7 @@ impl<'a> Runner<'a> {
         base: &BasePolicy,
         residual: Option<&ResidualPolicy>,
         objects: &[ObjectId],
+        gate: Option<String>,
     ) -> Result<DataOut> {
         let rel = format!("iter-{i}/rollout");
         let out = self.stage(Stage::Rollout, i, |r| {
@@ -829,7 +843,7 @@ impl<'a> Runner<'a> {
                 files,
                 wall_s: t0.elapsed().as_secs_f64(),
                 per_object,
-                warnings: Vec::new(),
+                warnings: gate.into_iter().collect(),
             };
             write_json(&dir.join("manifest.json"), &out)?;
             Ok(out)
@@ -1003,4 +1017,58 @@ pub fn reevaluate(
         })
         .transpose()?;
     Ok((i, b, c))
+}
+
+/// `Some(why)` when the iteration's policy (T_OEP, rollouts) is the base alone: the combined policy's SR on T_O(i) is
+/// below the base's. `None` (roll out base + residual, or the base when there is no residual).
+fn rollout_gate(to: Option<&EvalObjectsOut>, has_residual: bool) -> Option<String> {
+    let to = to.filter(|_| has_residual)?;
+    let c = to.combined.as_ref()?;
+    (c.sr.mean < to.base.sr.mean).then(|| {
+        format!(
+            "the residual lowered SR on T_O(i) ({:.1} % → {:.1} %): rolled out the base alone",
+            100.0 * to.base.sr.mean,
+            100.0 * c.sr.mean
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::MeanStd;
+
+    fn set(mean: f64) -> SetResult {
+        SetResult {
+            set: SetId::Objects(2),
+            configs: 4,
+            runs: 5,
+            per_run: vec![mean; 5],
+            sr: MeanStd { mean, std: 0.0 },
+            per_object: BTreeMap::new(),
+            rnr: None,
+            sim_errors: 0,
+        }
+    }
+
+    fn to(base: f64, combined: Option<f64>) -> EvalObjectsOut {
+        EvalObjectsOut {
+            base: set(base),
+            combined: combined.map(set),
+            wall_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_residual_is_kept_unless_it_lowers_the_base_on_t_o() {
+        // Lower: gated, with both rates in the reason.
+        let why = rollout_gate(Some(&to(0.255, Some(0.0))), true).unwrap();
+        assert!(why.contains("25.5 %") && why.contains("0.0 %"), "{why}");
+        // Equal or better: kept.
+        assert_eq!(rollout_gate(Some(&to(0.2, Some(0.2))), true), None);
+        assert_eq!(rollout_gate(Some(&to(0.2, Some(0.6))), true), None);
+        // No residual, no T_O(i): nothing to gate.
+        assert_eq!(rollout_gate(Some(&to(0.5, None)), false), None);
+        assert_eq!(rollout_gate(None, true), None);
+    }
 }

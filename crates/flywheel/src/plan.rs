@@ -202,8 +202,8 @@ impl FlywheelConfig {
     /// `paper`: the paper's counts (20 / 100 / 500 trajectories; O 1 / 11 / 22, E 3 / 8 / 12,
     /// P 5 / 10 / 15 as in its grasp row; finite mode 10 tries / 4 successes; T_OEP 40 × 5
     /// runs) with CPU-sized learning: the base's `BaseConfig::paper()` (MLP denoiser, 20 000
-    /// steps cut to 6 000 here) and a residual of 6 000 transitions instead of 1.5 M — see
-    /// crates/flywheel/README.md for what that costs.
+    /// steps) and a residual of 6 000 transitions (episodes cut at 300 steps) instead of 1.5 M —
+    /// see crates/flywheel/README.md for what that costs.
     ///
     /// `smoke`: every stage with tiny counts, seconds each.
     pub fn preset(task: Task, kind: RunKind, preset: Preset) -> Self {
@@ -220,10 +220,10 @@ impl FlywheelConfig {
                     xy_m: 0.01,
                     yaw_rad: 0.1,
                 };
-                let base = BaseConfig {
-                    steps: 6_000,
-                    ..BaseConfig::paper()
-                };
+                // The full 20 000 steps: cut to 6 000 the base reached 0 % on T_O(1)'s ten
+                // objects (100 episodes, every one to the horizon), at 20 000 it reaches 31 %
+                // (RESULTS.md), and D_O^1 is only as diverse as that base is successful.
+                let base = BaseConfig::paper();
                 let residual = ResidualConfig {
                     total_steps: 6_000,
                     exploration_start: 1_000,
@@ -260,7 +260,9 @@ impl FlywheelConfig {
                     augment,
                     base,
                     residual,
-                    residual_max_steps: task.max_steps(),
+                    // The combined policy's successes end in ≈ 60–120 steps: cutting training
+                    // episodes at 300 turns 6 000 transitions into ≥ 20 episodes instead of 10.
+                    residual_max_steps: 300.min(task.max_steps()),
                     rollout: RolloutCollectConfig {
                         max_tries: 10,
                         successes_per_scenario: 4,

@@ -44,6 +44,10 @@ pub struct IterationReport {
     pub seconds_per_trajectory: Option<f64>,
     pub joint_diff_rad: Option<f64>,
     pub rnr: Option<f64>,
+    /// Set when a residual was trained but lowered the base's SR on `T_O(i)`: the iteration's
+    /// policy (`T_OEP`, rollouts) is then the base alone, and this says why.
+    #[serde(default)]
+    pub residual_gate: Option<String>,
     pub new_objects: Vec<String>,
     pub to_base: Option<SetResult>,
     pub to_combined: Option<SetResult>,
@@ -120,6 +124,7 @@ impl RunReport {
                     "seconds_per_trajectory": opt(i.seconds_per_trajectory),
                     "joint_diff_rad": opt(i.joint_diff_rad),
                     "rnr": opt(i.rnr),
+                    "residual_gate": i.residual_gate,
                 })
             })
             .collect();
@@ -210,6 +215,7 @@ pub(crate) fn build(r: &Runner) -> Result<RunReport> {
                 .then(|| ds.gen_wall_s / d.trajectories as f64),
             joint_diff_rad: ds.joint_diff_rad,
             rnr,
+            residual_gate: oep.as_ref().and_then(|o| o.residual_gate.clone()),
             new_objects: r
                 .plan
                 .iteration(i)

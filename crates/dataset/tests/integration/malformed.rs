@@ -88,6 +88,13 @@ fn corpus() -> Vec<Case> {
             include_bytes!("../fixtures/fuzz-oom-string-prefix.mcap").to_vec(),
             |e| matches!(e, DatasetError::BadRecord { .. }),
         ),
+        // Found by the upload fuzz target (server/fuzz): an uncompressed chunk whose records
+        // overrun it, which panicked mcap's reader; kept as a fixture.
+        case(
+            "fuzz: uncompressed chunk records overrun",
+            include_bytes!("../fixtures/fuzz-upload-chunk-overrun.mcap").to_vec(),
+            |e| matches!(e, DatasetError::ChunkOverrun),
+        ),
         case("bad magic", bad_magic, |e| {
             matches!(e, DatasetError::BadMagic)
         }),

@@ -1,0 +1,19 @@
+//! `dexfly-server`: the HTTP API of the dataset service (DESIGN.md, "HTTP API contract") over the
+//! store, plus the dashboard's static files. It never links the simulator or libtorch: anything
+//! that simulates or trains is a job for `dexfly-worker`. The binary (`src/main.rs`) parses the
+//! command line and serves `app::router`; the fuzz targets (`server/fuzz/`) drive the same router
+//! in-process.
+
+pub mod app;
+mod auth;
+mod datasets;
+pub mod error;
+mod extract;
+mod files;
+#[cfg(test)]
+mod hostile_tests;
+mod jobs;
+mod replay;
+mod seeds;
+#[cfg(any(test, feature = "fuzzing"))]
+pub mod test_support;
