@@ -639,3 +639,41 @@ def test_a_stalled_upload_gets_408_and_leaves_nothing(tmp_path):
                  headers={"Content-Type": "application/octet-stream"})
     finally:
         svc.close()
+
+
+def test_an_export_cut_off_by_a_crash_is_swept_and_rebuilt(tmp_path):
+    """A server killed while it builds a LeRobot export leaves the build's hidden staging folder
+    under data/exports/ and no published export (the build renames the folder into place only
+    when complete). After kill -9 and a restart the staging folder is gone and the archive is
+    built whole on the next request."""
+    svc = Service(tmp_path)
+    try:
+        token, _ = svc.token()
+        grasp = (SEEDS / "grasp.mcap").read_bytes()
+        seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+        job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                                "preset": "smoke", "overrides": {"scenarios": 1, "threads": 1}},
+                       token=token, expect=202)
+        done = wait_job(svc, job["id"])
+        assert done["status"] == "succeeded", done
+        ds_id = done["result"]["dataset_id"]
+        svc.server.send_signal(signal.SIGKILL)
+        svc.server.wait(timeout=30)
+    finally:
+        svc.close()
+    # What the kill leaves mid-build: the staging folder with part of the export in it.
+    staging = svc.data / "exports" / f".dataset-{ds_id}-lerobot.k9Xq2a"
+    (staging / "meta").mkdir(parents=True)
+    (staging / "meta" / "info.json").write_text('{"codebase_version": "v3.0", "total_epis')
+    again = Service(tmp_path, worker=False)
+    try:
+        assert not staging.exists(), "the interrupted export's staging folder is swept at start"
+        status, h, tar_bytes = again.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=lerobot")
+        assert status == 200 and h["content-type"] == "application/x-tar", tar_bytes[:300]
+        with tarfile.open(fileobj=io.BytesIO(tar_bytes)) as tf:
+            info = json.load(tf.extractfile(f"dataset-{ds_id}-lerobot/meta/info.json"))
+        ds = again.json("GET", f"/api/v1/datasets/{ds_id}")
+        assert info["codebase_version"] == "v3.0" and info["total_episodes"] == ds["trajectories"]
+        assert [p.name for p in (again.data / "exports").iterdir()] == [f"dataset-{ds_id}-lerobot"]
+    finally:
+        again.close()
