@@ -69,6 +69,17 @@ class Service:
         subprocess.run([self.server_bin, "--db", self.db, "token", "revoke", str(token_id)],
                        capture_output=True, text=True, timeout=60, check=True)
 
+    def upload_grasp_seed(self, token):
+        """The bundled grasp seed as a stored seed record."""
+        grasp = (SEEDS / "grasp.mcap").read_bytes()
+        return self.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+
+    def submit_smoke_flywheel(self, token, seed):
+        """A queued 2-iteration smoke flywheel job from `seed`."""
+        return self.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
+                                                  "preset": "smoke", "overrides": {"iterations": 2}},
+                         token=token, expect=202)
+
     def conn(self, timeout=120):
         return http.client.HTTPConnection(self.base.hostname, self.base.port, timeout=timeout)
 
@@ -352,12 +363,8 @@ def test_flywheel_and_evaluate_jobs(service, tmp_path):
     evaluate job on its policies, and a baseline job."""
     svc = service
     token, _ = svc.token()
-    grasp = (SEEDS / "grasp.mcap").read_bytes()
-    seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
-
-    fly = svc.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
-                                            "preset": "smoke", "overrides": {"iterations": 2}},
-                   token=token, expect=202)
+    seed = svc.upload_grasp_seed(token)
+    fly = svc.submit_smoke_flywheel(token, seed)
     stages = set()
     for event, data in sse_events(svc, fly["id"]):
         if event == "progress":
@@ -425,11 +432,8 @@ def test_a_worker_killed_in_a_long_stage_resumes_and_lists_every_trajectory_once
     svc = Service(tmp_path, worker=False)
     try:
         token, _ = svc.token()
-        grasp = (SEEDS / "grasp.mcap").read_bytes()
-        seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
-        fly = svc.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
-                                                "preset": "smoke", "overrides": {"iterations": 2}},
-                       token=token, expect=202)
+        seed = svc.upload_grasp_seed(token)
+        fly = svc.submit_smoke_flywheel(token, seed)
         w1 = start_worker(svc, "w1", lease_ms=1500, env={"DEXFLY_FAULT_HOLD_STAGE": stage})
         svc.poll(f"w1 to be half-way through {stage}",
                  lambda: f"fault hook: holding in stage {stage} " in (tmp_path / "w1.log").read_text())
@@ -475,8 +479,7 @@ def test_three_workers_share_twenty_jobs_each_run_once(tmp_path):
     svc = Service(tmp_path, worker=False)
     try:
         token, _ = svc.token()
-        grasp = (SEEDS / "grasp.mcap").read_bytes()
-        seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+        seed = svc.upload_grasp_seed(token)
         jobs = [svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
                                                   "preset": "smoke",
                                                   "overrides": {"scenarios": 1, "max_tries": 1, "threads": 1, "seed": k}},
@@ -649,8 +652,7 @@ def test_an_export_cut_off_by_a_crash_is_swept_and_rebuilt(tmp_path):
     svc = Service(tmp_path)
     try:
         token, _ = svc.token()
-        grasp = (SEEDS / "grasp.mcap").read_bytes()
-        seed = svc.json("POST", "/api/v1/seeds?task=grasp", grasp, token=token, expect=201)
+        seed = svc.upload_grasp_seed(token)
         job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
                                                 "preset": "smoke", "overrides": {"scenarios": 1, "threads": 1}},
                        token=token, expect=202)

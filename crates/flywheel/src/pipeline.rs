@@ -167,7 +167,7 @@ pub struct EvalObjectsOut {
 pub struct EvalOepOut {
     pub result: SetResult,
     pub wall_s: f64,
-    /// Why the base alone was evaluated although a residual was trained (`rollout_gate`).
+    /// Why the base alone was evaluated although a residual was trained (`residual_gate_reason`).
     #[serde(default)]
     pub residual_gate: Option<String>,
 }
@@ -395,10 +395,10 @@ impl<'a> Runner<'a> {
                 Some(self.eval_objects(i, &base, residual.as_ref())?)
             };
             // The iteration's policy is base + residual unless the residual lowered the base's
-            // SR on T_O(i), the objects it was trained on (`rollout_gate`): a residual trained on
-            // a short budget can hurt, and D_O^i is only as diverse as the policy collecting it
-            // is successful. T_OEP stays unseen by this choice.
-            let gate = rollout_gate(to.as_ref(), residual.is_some());
+            // SR on T_O(i), the objects it was trained on (`residual_gate_reason`): a residual
+            // trained on a short budget can hurt, and D_O^i is only as diverse as the policy
+            // collecting it is successful. T_OEP stays unseen by this choice.
+            let gate = residual_gate_reason(to.as_ref(), residual.is_some());
             let policy_residual = residual.as_ref().filter(|_| gate.is_none());
             self.eval_oep(i, &base, policy_residual, gate.clone())?;
             // A partial report after every iteration: a long run can be read while it goes.
@@ -729,9 +729,10 @@ impl<'a> Runner<'a> {
         })
     }
 
-    /// D_O^i: the combined policy (or the base, see `rollout_gate`) on each new object (environment 0, pose 0) in finite mode —
-    /// waves of one try per unfinished object until it has `successes_per_scenario` successes or
-    /// `max_tries` tries; successes are written as `rollout` trajectories.
+    /// D_O^i: the iteration's policy (base + residual, or the base: `residual_gate_reason`) on
+    /// each new object (environment 0, pose 0) in finite mode — waves of one try per unfinished
+    /// object until it has `successes_per_scenario` successes or `max_tries` tries; successes are
+    /// written as `rollout` trajectories.
     fn rollout(
         &mut self,
         i: usize,
@@ -1021,7 +1022,7 @@ pub fn reevaluate(
 
 /// `Some(why)` when the iteration's policy (T_OEP, rollouts) is the base alone: the combined policy's SR on T_O(i) is
 /// below the base's. `None` (roll out base + residual, or the base when there is no residual).
-fn rollout_gate(to: Option<&EvalObjectsOut>, has_residual: bool) -> Option<String> {
+fn residual_gate_reason(to: Option<&EvalObjectsOut>, has_residual: bool) -> Option<String> {
     let to = to.filter(|_| has_residual)?;
     let c = to.combined.as_ref()?;
     (c.sr.mean < to.base.sr.mean).then(|| {
@@ -1062,13 +1063,13 @@ mod tests {
     #[test]
     fn the_residual_is_kept_unless_it_lowers_the_base_on_t_o() {
         // Lower: gated, with both rates in the reason.
-        let why = rollout_gate(Some(&to(0.255, Some(0.0))), true).unwrap();
+        let why = residual_gate_reason(Some(&to(0.255, Some(0.0))), true).unwrap();
         assert!(why.contains("25.5 %") && why.contains("0.0 %"), "{why}");
         // Equal or better: kept.
-        assert_eq!(rollout_gate(Some(&to(0.2, Some(0.2))), true), None);
-        assert_eq!(rollout_gate(Some(&to(0.2, Some(0.6))), true), None);
+        assert_eq!(residual_gate_reason(Some(&to(0.2, Some(0.2))), true), None);
+        assert_eq!(residual_gate_reason(Some(&to(0.2, Some(0.6))), true), None);
         // No residual, no T_O(i): nothing to gate.
-        assert_eq!(rollout_gate(Some(&to(0.5, None)), false), None);
-        assert_eq!(rollout_gate(None, true), None);
+        assert_eq!(residual_gate_reason(Some(&to(0.5, None)), false), None);
+        assert_eq!(residual_gate_reason(None, true), None);
     }
 }
