@@ -353,6 +353,10 @@ fn train_residual_cmd(
     let base = load_base(base_dir, opts.task)?;
     let cfg = ResidualConfig {
         n_action_steps: base.config().n_action_steps,
+        success_bonus: dexfly_policy::residual_success_bonus(
+            f64::from(dexfly_sim::tasks::max_step_reward(opts.task)),
+            cfg.gamma,
+        ),
         ..cfg.clone()
     };
     if opts.envs == 0 {

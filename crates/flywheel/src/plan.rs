@@ -196,6 +196,16 @@ pub struct FlywheelConfig {
     pub oep_seed: u64,
 }
 
+/// The residual's reward for finishing: `r_max / (1 − γ)` of the task's shaped reward (see
+/// `ResidualConfig::success_bonus`). Without it, grasp's best-paid residual training episode
+/// (return 3 892) held the object near the success height for 300 steps and never finished.
+fn task_success_bonus(task: Task, gamma: f64) -> f64 {
+    dexfly_policy::residual_success_bonus(
+        f64::from(dexfly_sim::tasks::max_step_reward(task)),
+        gamma,
+    )
+}
+
 impl FlywheelConfig {
     /// The preset for a task and run kind.
     ///
@@ -229,6 +239,7 @@ impl FlywheelConfig {
                     exploration_start: 1_000,
                     exploration_full: 4_000,
                     eval_episodes: 0,
+                    success_bonus: task_success_bonus(task, ResidualConfig::paper().gamma),
                     ..ResidualConfig::paper()
                 };
                 FlywheelConfig {
@@ -293,6 +304,7 @@ impl FlywheelConfig {
                     exploration_full: 80,
                     batch_size: 32,
                     eval_episodes: 0,
+                    success_bonus: task_success_bonus(task, ResidualConfig::smoke().gamma),
                     ..ResidualConfig::smoke()
                 };
                 let max = 150.min(task.max_steps());

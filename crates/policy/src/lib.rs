@@ -21,7 +21,7 @@ pub use env::{Environment, PointReach, StepResult};
 pub use normalize::{Normalizer, Normalizers};
 pub use residual::{
     Counters, EvalReport, ResidualConfig, ResidualPolicy, ResidualProgress, ResidualTrainer,
-    evaluate, exploration_probability, train_residual,
+    evaluate, exploration_probability, success_bonus as residual_success_bonus, train_residual,
 };
 
 /// Errors of the policy crate: bad shapes and values at the API edge, I/O and libtorch failures.

@@ -23,6 +23,8 @@ use crate::replay::{ReplayBuffer, ReplayMeta, Transition};
 use crate::{Error, Result, check_shapes, default_device, dim_check};
 
 const FORMAT_VERSION: u32 = 1;
+/// Trainer checkpoints: 2 since the critics see (obs, a_base, Δa) instead of (obs, ã).
+const TRAINER_FORMAT_VERSION: u32 = 2;
 const LOG_STD_MIN: f64 = -5.0;
 const LOG_STD_MAX: f64 = 2.0;
 
@@ -65,6 +67,22 @@ pub struct ResidualConfig {
     pub eval_episodes: usize,
     pub log_every_steps: u64,
     pub seed: u64,
+    /// Added to the reward of a transition that ends its episode in success (the training
+    /// reward only; reported returns are the environment's). Success ends the episode, so
+    /// without it a shaped reward that is positive while the task is nearly done (grasp: up to
+    /// 20 per step with the object held just under the success height) is worth more when the
+    /// policy never finishes. `r_max / (1 − γ)` makes succeeding worth at least as much as any
+    /// way of staying in the episode; 0 turns it off.
+    #[serde(default)]
+    pub success_bonus: f64,
+    /// β of the actor's pull toward the base: the actor minimises
+    /// `(α·log π − Q) / mean|Q| + β·‖Δa‖²` (TD3+BC's normalisation). With few transitions the
+    /// critic's gradient in Δa is mostly noise, and without the pull SAC's mean drifts to
+    /// saturation (|Δa| ≈ 0.9 on every dim after 1 200 updates in grasp's iteration 3, which
+    /// knocked the object off the table); with it Δa moves only where Q's slope is consistently
+    /// larger than `2β·Δa` of its scale. 0 = plain SAC (the paper's); `paper()` has 0.3.
+    #[serde(default)]
+    pub residual_penalty: f64,
 }
 
 impl ResidualConfig {
@@ -97,6 +115,11 @@ impl ResidualConfig {
             eval_episodes: 50,
             log_every_steps: 1_000,
             seed: 0,
+            success_bonus: 0.0,
+            // Not in the paper (its 1.5 M transitions average the critic's noise out): at
+            // 6 000, plain SAC took grasp's T_O(3) from 56.4 % to 0 %, β = 0.1 to 47.3 %,
+            // β = 0.3 to 58.2 % (RESULTS.md).
+            residual_penalty: 0.3,
         }
     }
 
@@ -167,7 +190,24 @@ impl ResidualConfig {
         if self.buffer_capacity == 0 || self.buffer_segment == 0 {
             return bad("buffer capacity and segment must be positive");
         }
+        if !(self.success_bonus.is_finite() && self.success_bonus >= 0.0) {
+            return bad("success_bonus must be finite and non-negative");
+        }
+        if !(self.residual_penalty.is_finite() && self.residual_penalty >= 0.0) {
+            return bad("residual_penalty must be finite and non-negative");
+        }
         Ok(())
+    }
+}
+
+/// The success bonus `r_max / (1 − γ)` for a task whose per-step reward is at most `r_max`:
+/// the discounted return of earning `r_max` forever, so that ending the episode in success is
+/// never worth less than any way of staying in it.
+pub fn success_bonus(max_step_reward: f64, gamma: f64) -> f64 {
+    if gamma < 1.0 {
+        max_step_reward.max(0.0) / (1.0 - gamma)
+    } else {
+        0.0
     }
 }
 
@@ -226,6 +266,11 @@ impl Actor {
     }
 }
 
+/// Twin Q(s, a_base, Δa). The residual's MDP has the frozen base inside its environment: its
+/// state is (s, a_base) and its action is Δa. A critic of (s, ã) alone reads value off the base's
+/// action (late in an episode the base lifts and closes the hand, and those states pay), and its
+/// gradient then pushed every Δa toward "higher, more closed" in every state: grasp's first
+/// iteration-3 residual saturated near +0.8 on all 13 dims and stalled the hand above the object.
 #[derive(Debug)]
 struct Critics {
     q1: Mlp,
@@ -234,7 +279,7 @@ struct Critics {
 
 impl Critics {
     fn new(p: nn::Path, obs_dim: usize, action_dim: usize, hidden: &[usize]) -> Critics {
-        let mut sizes = vec![obs_dim + action_dim];
+        let mut sizes = vec![obs_dim + 2 * action_dim];
         sizes.extend(hidden);
         sizes.push(1);
         Critics {
@@ -243,13 +288,13 @@ impl Critics {
         }
     }
 
-    fn both(&self, obs: &Tensor, action: &Tensor) -> (Tensor, Tensor) {
-        let x = Tensor::cat(&[obs, action], 1);
+    fn both(&self, obs: &Tensor, base: &Tensor, da: &Tensor) -> (Tensor, Tensor) {
+        let x = Tensor::cat(&[obs, base, da], 1);
         (self.q1.forward(&x), self.q2.forward(&x))
     }
 
-    fn min(&self, obs: &Tensor, action: &Tensor) -> Tensor {
-        let (a, b) = self.both(obs, action);
+    fn min(&self, obs: &Tensor, base: &Tensor, da: &Tensor) -> Tensor {
+        let (a, b) = self.both(obs, base, da);
         a.minimum(&b)
     }
 }
@@ -284,8 +329,15 @@ impl ResidualPolicy {
         cfg.validate()?;
         check_shapes(obs_dim, action_dim, &normalizers)?;
         let vs = nn::VarStore::new(default_device());
-        let actor = Actor::new(vs.root() / "actor", obs_dim, action_dim, &cfg.hidden);
+        let mut actor = Actor::new(vs.root() / "actor", obs_dim, action_dim, &cfg.hidden);
         seeded_init(&vs, mix_seed(cfg.seed, 1));
+        // Δa starts at exactly 0: the untrained combined policy is the base.
+        tch::no_grad(|| {
+            let _ = actor.mean.ws.zero_();
+            if let Some(b) = actor.mean.bs.as_mut() {
+                let _ = b.zero_();
+            }
+        });
         Ok(ResidualPolicy {
             cfg: cfg.clone(),
             obs_dim,
@@ -604,7 +656,16 @@ impl ResidualTrainer {
             reason: "no LATEST checkpoint".into(),
         })?;
         let meta: TrainerMeta = read_json(&dir.join("trainer.json"))?;
-        check_version(&dir, meta.format_version)?;
+        if meta.format_version != TRAINER_FORMAT_VERSION {
+            return Err(Error::Checkpoint {
+                path: dir.display().to_string(),
+                reason: format!(
+                    "trainer format version {} (expected {TRAINER_FORMAT_VERSION}); \
+                     start the residual again without --resume",
+                    meta.format_version
+                ),
+            });
+        }
         let mut t = ResidualTrainer::new(
             meta.obs_dim,
             meta.action_dim,
@@ -682,7 +743,7 @@ impl ResidualTrainer {
             Tensor::write_safetensors(&moments, tmp.join("optim.safetensors"))?;
             let replay = self.buffer.save(tmp, prev.as_deref())?;
             let meta = TrainerMeta {
-                format_version: FORMAT_VERSION,
+                format_version: TRAINER_FORMAT_VERSION,
                 obs_dim: self.policy.obs_dim,
                 action_dim: self.policy.action_dim,
                 config: self.policy.cfg.clone(),
@@ -816,7 +877,11 @@ impl ResidualTrainer {
                         obs: &slot.obs_n,
                         base: &slot.base_n,
                         action: &combined_n[i],
-                        reward: r.reward,
+                        reward: if terminal {
+                            r.reward + cfg.success_bonus as f32
+                        } else {
+                            r.reward
+                        },
                         mask: if terminal { 0.0 } else { 1.0 },
                         next_obs: &next_obs_n,
                         next_base: &next_base_n,
@@ -895,11 +960,16 @@ impl ResidualTrainer {
         let eps_next = normal_tensor(&mut self.rng, &[bsz, a], device);
         let target = tch::no_grad(|| {
             let (da, logp) = self.policy.actor.sample(&b.next_obs, &eps_next);
-            let a2 = &b.next_base + da * scale;
-            let q = self.targets.min(&b.next_obs, &a2) - &alpha * logp;
+            let q = self.targets.min(&b.next_obs, &b.next_base, &da) - &alpha * logp;
             &b.reward + cfg.gamma * &b.mask * q
         });
-        let (q1, q2) = self.critics.both(&b.obs, &b.action);
+        // The stored action is ã = a_base + α·Δa (normalised); the critics take Δa back.
+        let da_taken = if scale > 0.0 {
+            (&b.action - &b.base) / scale
+        } else {
+            b.action.zeros_like()
+        };
+        let (q1, q2) = self.critics.both(&b.obs, &b.base, &da_taken);
         let critic_loss =
             q1.mse_loss(&target, tch::Reduction::Mean) + q2.mse_loss(&target, tch::Reduction::Mean);
         self.critic_opt.zero_grad();
@@ -909,8 +979,15 @@ impl ResidualTrainer {
 
         let eps = normal_tensor(&mut self.rng, &[bsz, a], device);
         let (da, logp) = self.policy.actor.sample(&b.obs, &eps);
-        let act = &b.base + da * scale;
-        let actor_loss = (&alpha * &logp - self.critics.min(&b.obs, &act)).mean(Kind::Float);
+        let q = self.critics.min(&b.obs, &b.base, &da);
+        let sac = &alpha * &logp - &q;
+        let actor_loss = if cfg.residual_penalty > 0.0 {
+            let q_scale = q.abs().mean(Kind::Float).detach() + 1e-6;
+            let pull = da.square().sum_dim_intlist(-1, false, Kind::Float);
+            sac.mean(Kind::Float) / q_scale + cfg.residual_penalty * pull.mean(Kind::Float)
+        } else {
+            sac.mean(Kind::Float)
+        };
         self.actor_opt.zero_grad();
         actor_loss.f_backward()?;
         self.actor_opt.clip_grad_norm(cfg.max_grad_norm);

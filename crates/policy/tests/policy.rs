@@ -4,7 +4,7 @@
 use dexfly_policy::{
     BaseActor, BaseConfig, BaseDataset, BasePolicy, ChunkExecutor, Environment, Episode,
     PointReach, ResidualConfig, ResidualTrainer, Result, evaluate, exploration_probability,
-    train_residual,
+    residual_success_bonus, train_residual,
 };
 
 fn threads() {
@@ -197,6 +197,63 @@ fn progressive_exploration_schedule() {
         (1_500, 10_000)
     );
     assert_eq!(cfg.updates_per_round(), 1, "5 transitions × UTD 0.2");
+}
+
+#[test]
+fn the_success_bonus_is_the_value_of_the_best_reward_forever() {
+    // r_max / (1 − γ) = Σ γ^k r_max: grasp's 21 per step at γ = 0.97 is worth 700.
+    assert!((residual_success_bonus(21.0, 0.97) - 700.0).abs() < 1e-9);
+    let forever: f64 = (0..10_000).map(|k| 21.0 * 0.97f64.powi(k)).sum();
+    assert!((residual_success_bonus(21.0, 0.97) - forever).abs() < 1e-6);
+    assert_eq!(
+        residual_success_bonus(21.0, 1.0),
+        0.0,
+        "undiscounted: no finite bonus"
+    );
+    assert_eq!(residual_success_bonus(-3.0, 0.9), 0.0);
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let cfg = ResidualConfig {
+            success_bonus: bad,
+            ..ResidualConfig::smoke()
+        };
+        assert!(cfg.validate().is_err(), "success_bonus {bad} accepted");
+    }
+    // Configs saved before the field existed still load (it defaults to 0).
+    let mut v = serde_json::to_value(ResidualConfig::smoke()).unwrap();
+    v.as_object_mut().unwrap().remove("success_bonus");
+    let old: ResidualConfig = serde_json::from_value(v).unwrap();
+    assert_eq!(old.success_bonus, 0.0);
+}
+
+#[test]
+fn an_untrained_residual_is_exactly_the_base() -> Result<()> {
+    let env = PointReach::new();
+    let (o, a) = (env.obs_dim(), env.action_dim());
+    let norm = dexfly_policy::Normalizers::identity(o, a);
+    let policy = dexfly_policy::ResidualPolicy::new(o, a, norm, &ResidualConfig::smoke())?;
+    let obs = PointReach::new().reset(5);
+    assert!(policy.residual(&obs)?.iter().all(|d| *d == 0.0));
+    assert_eq!(policy.combine(&obs, &[0.1, 0.2])?, vec![0.1, 0.2]);
+    Ok(())
+}
+
+#[test]
+fn plain_sac_without_the_pull_toward_the_base_learns_the_toy_task_too() -> Result<()> {
+    threads();
+    let cfg = ResidualConfig {
+        seed: 11,
+        residual_penalty: 0.0,
+        ..ResidualConfig::smoke()
+    };
+    assert!(ResidualConfig::smoke().residual_penalty > 0.0);
+    let (_, report) = train_residual(&mut toy_envs(2), &Scripted, &cfg, None, &mut |_| {})?;
+    assert!(
+        report.combined_success_rate >= report.base_success_rate + 0.3,
+        "combined {} vs base {}",
+        report.combined_success_rate,
+        report.base_success_rate
+    );
+    Ok(())
 }
 
 /// The toy task's scripted base: aims at the nominal object position, wrong for kinds 1–3.

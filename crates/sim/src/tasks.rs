@@ -110,6 +110,19 @@ pub fn scenario(
     })
 }
 
+/// The largest reward [`evaluate`] can give in one control step (every shaping term at its
+/// maximum, penalties at zero). Grasp: 1 (fingertips) + 100 · 0.2 (lift at the target height);
+/// pour: 5 (ball inside) + 10 · (0.5 + 50 · 0.08) + 50 · (1 + 10); lift: 1 + 1 + 4 + 10;
+/// handover: 1 + 10 + 5 + 5.
+pub fn max_step_reward(task: Task) -> f32 {
+    match task {
+        Task::Grasp => 1.0 + 100.0 * 0.2,
+        Task::Pour => 5.0 + 10.0 * (0.5 + 50.0 * 0.08) + 50.0 * (1.0 + 10.0),
+        Task::Lift => 1.0 + 1.0 + 4.0 + 10.0,
+        Task::Handover => 1.0 + 10.0 + 5.0 + 5.0,
+    }
+}
+
 /// Per-episode bookkeeping the success tests and rewards need.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TaskState {

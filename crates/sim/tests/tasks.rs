@@ -164,3 +164,20 @@ fn scenarios_reject_objects_of_other_tasks() {
     assert!(dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(99), PoseId(0)).is_err());
     assert!(dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(0), PoseId(999)).is_err());
 }
+
+#[test]
+fn no_step_of_a_seed_earns_more_than_the_tasks_max_step_reward() {
+    // The residual's success bonus is `max_step_reward / (1 − γ)`; a bound that a real episode
+    // beats would leave finishing worth less than dawdling.
+    let cat = catalog();
+    for task in Task::ALL {
+        let traj = record_seed(&cat, task, 0, SimConfig::default()).unwrap();
+        let bound = dexfly_sim::tasks::max_step_reward(task);
+        let best = traj.steps.iter().map(|s| s.reward).fold(f32::MIN, f32::max);
+        assert!(best > 0.0, "{task}: the seed never earns a positive reward");
+        assert!(
+            best <= bound,
+            "{task}: a seed step earned {best}, above the bound {bound}"
+        );
+    }
+}
