@@ -10,104 +10,36 @@
 
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
-import { spawn, spawnSync } from "node:child_process";
 import fs from "node:fs";
-import os from "node:os";
 import path from "node:path";
-import readline from "node:readline";
-import { fileURLToPath } from "node:url";
-import { chromium } from "playwright-core";
+import { ARTIFACTS, Harness, SEED, skip } from "./harness.mjs";
 
-const ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
-const ARTIFACTS = process.env.DEXFLY_ARTIFACTS || path.join(ROOT, "tests/browser/artifacts");
-const CHROMIUM = process.env.DEXFLY_CHROMIUM || "/usr/bin/chromium";
-const SEED = path.join(ROOT, "assets/seeds/grasp.mcap");
 // Generous: simulation speed depends on the machine and its load; correctness does not.
 const JOB_DEADLINE_MS = 240_000;
 const MCAP_MAGIC = Buffer.from([0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a]);
 
-const serverBin = process.env.DEXFLY_SERVER_BIN;
-const workerBin = process.env.DEXFLY_WORKER_BIN;
-const skip = !serverBin || !workerBin ? "DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN not set (scripts/test.sh sets them)"
-  : !fs.existsSync(CHROMIUM) ? `${CHROMIUM} missing (scripts/setup.sh installs Debian's chromium)` : false;
-
-let tmp, base, token, browser, page;
+const h = new Harness("dexfly-browser-", "browser-worker");
+let tmp, base, token, page;
 let passed = false;
-const procs = [];
-const consoleErrors = [];
-
-function startServer(db, data) {
-  const log = fs.openSync(path.join(tmp, "server.log"), "w");
-  const p = spawn(serverBin, ["--db", db, "--data", data, "--bind", "127.0.0.1:0", "--web", path.join(ROOT, "web"),
-    "--sse-poll-ms", "50"], { stdio: ["ignore", "pipe", log] });
-  procs.push(p);
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`server did not start; see ${tmp}/server.log`)), 60_000);
-    p.once("exit", (code) => reject(new Error(`server exited with ${code}; see ${tmp}/server.log`)));
-    // The server prints its URL first, then nothing.
-    readline.createInterface({ input: p.stdout }).once("line", (line) => {
-      clearTimeout(timer);
-      const m = line.match(/listening on (http:\/\/\S+)/);
-      if (m) resolve(m[1].replace(/\/$/, ""));
-      else reject(new Error(`unexpected first line ${JSON.stringify(line)}`));
-    });
-  });
-}
-
-function startWorker(db, data) {
-  const log = fs.openSync(path.join(tmp, "worker.log"), "w");
-  procs.push(spawn(workerBin, ["--db", db, "--data", data, "--id", "browser-worker", "--poll-ms", "50",
-    "--heartbeat-ms", "300", "--threads", "2"], { stdio: ["ignore", "ignore", log] }));
-}
-
-function createToken(db) {
-  const p = spawnSync(serverBin, ["--db", db, "token", "create", "--name", "browser"], { encoding: "utf8", timeout: 60_000 });
-  assert.equal(p.status, 0, p.stderr);
-  return p.stdout.trim().split("\n").pop();
-}
+const consoleErrors = h.consoleErrors;
+const until = (what, fn, deadlineMs) => h.until(what, fn, deadlineMs);
 
 async function shot(name, locator = page) {
   await locator.screenshot({ path: path.join(ARTIFACTS, `${name}.png`) });
 }
 
-/** Polls `fn` (async, truthy = done) until the deadline. */
-async function until(what, fn, deadlineMs = 30_000) {
-  const end = Date.now() + deadlineMs;
-  for (;;) {
-    const v = await fn();
-    if (v) return v;
-    if (Date.now() > end) throw new Error(`timed out waiting for ${what}; logs in ${tmp}`);
-    await new Promise((r) => setTimeout(r, 100)); // poll interval, not synchronisation
-  }
-}
-
 before(async () => {
   if (skip) return;
-  tmp = fs.mkdtempSync(path.join(os.tmpdir(), "dexfly-browser-"));
-  fs.mkdirSync(ARTIFACTS, { recursive: true });
-  const db = `sqlite://${path.join(tmp, "service.db")}`;
-  const data = path.join(tmp, "data");
-  base = await startServer(db, data);
-  token = createToken(db);
-  startWorker(db, data);
-  browser = await chromium.launch({
-    executablePath: CHROMIUM,
+  await h.start([
     // WebGL without a GPU: SwiftShader through ANGLE.
-    args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"],
-  });
-  const context = await browser.newContext({ viewport: { width: 1440, height: 900 }, acceptDownloads: true });
-  page = await context.newPage();
-  page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(`${m.text()} @ ${m.location().url}`); });
-  page.on("pageerror", (e) => consoleErrors.push(`pageerror: ${e.message}`));
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+  ]);
+  ({ tmp, base, token, page } = h);
 });
 
 after(async () => {
-  await browser?.close();
-  for (const p of procs.reverse()) if (p.exitCode === null) p.kill("SIGTERM");
-  await Promise.all(procs.map((p) => (p.exitCode !== null ? null : new Promise((r) => p.once("exit", r)))));
   // Logs and the database stay behind for a failed run.
-  if (passed) fs.rmSync(tmp, { recursive: true, force: true });
-  else if (tmp) console.error(`server and worker logs kept in ${tmp}`);
+  await h.stop(passed);
 });
 
 test("dashboard: token, seed upload, augment job, report, dataset, download, 3D viewer", { skip, timeout: 300_000 }, async () => {
