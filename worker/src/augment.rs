@@ -7,10 +7,7 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
-use dexfly_augment::{
-    AugmentConfig, AugmentReport, Augmentor, SourceDemo, SourceSelection, curriculum,
-};
-use dexfly_core::ObjectId;
+use dexfly_augment::{AugmentConfig, AugmentReport, Augmentor, SourceDemo};
 use dexfly_sim::catalog::Catalog;
 use dexfly_store::{
     AugmentOverrides, JobPayload, NewDataset, NewScenario, NewTrajectory, Progress,
@@ -42,59 +39,14 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     };
     let seed_object = first.scenario().object_id.clone();
 
-    // The same resolution as crates/cli/src/augment.rs, flag by flag.
-    let mut cfg = AugmentConfig::preset(&payload.preset)
+    // The same resolution as `dexfly augment` (AugmentConfig::with_overrides).
+    let preset = AugmentConfig::preset(&payload.preset)
         .ok_or_else(|| anyhow!("unknown preset `{}`", payload.preset))?;
-    cfg.seed = ov.seed.unwrap_or(0);
-    if let Some(n) = ov.scenarios {
-        if n == 0 {
-            bail!("scenarios must be at least 1");
-        }
-        cfg.scenarios = n;
-    }
-    cfg.factors.objects = if let Some(k) = ov.new_objects {
-        let objs = curriculum::new_objects(&cat, task, &seed_object, k)?;
-        if objs.is_empty() {
-            bail!("new_objects {k}: the task has no objects besides {seed_object}");
-        }
-        objs
-    } else {
-        ov.objects
-            .iter()
-            .flatten()
-            .map(|o| ObjectId::parse(o.trim()))
-            .collect::<Result<Vec<_>, _>>()?
+    let resolved = AugmentOverrides {
+        threads: Some(ov.threads.unwrap_or(ctx.threads)),
+        ..ov
     };
-    if let Some(k) = ov.envs {
-        cfg.factors.envs = curriculum::first_envs(&cat, k);
-    }
-    if let Some(k) = ov.poses {
-        cfg.factors.poses = curriculum::near_poses(&cat, task, k);
-    }
-    cfg.threads = ov.threads.unwrap_or(ctx.threads);
-    if let Some(n) = ov.max_tries {
-        cfg.max_tries = n;
-        cfg.successes_per_scenario = cfg.successes_per_scenario.min(n);
-    }
-    if let Some(n) = ov.successes_per_scenario {
-        cfg.successes_per_scenario = n;
-    }
-    cfg.target = ov.target.or(cfg.target);
-    if let Some(k) = ov.blend_steps {
-        cfg.blend_steps = k;
-    }
-    if let Some(k) = ov.hold_steps {
-        cfg.hold_steps = k;
-    }
-    cfg.noise.pos_sigma_m = ov.noise_pos_m.unwrap_or(0.0);
-    cfg.noise.rot_sigma_rad = ov.noise_rot_rad.unwrap_or(0.0);
-    cfg.jitter.xy_m = ov.jitter_xy_m.unwrap_or(0.0);
-    cfg.jitter.yaw_rad = ov.jitter_yaw_rad.unwrap_or(0.0);
-    cfg.source_selection = match ov.select.as_deref() {
-        Some("random") => SourceSelection::Random,
-        _ => SourceSelection::NearestPose,
-    };
-    cfg.iteration = ov.iteration.unwrap_or(1);
+    let cfg = preset.with_overrides(&resolved, &cat, task, &seed_object)?;
     let iteration = i64::from(cfg.iteration);
 
     let aug = Augmentor::new(&cat, task, sources, cfg)?;

@@ -192,6 +192,85 @@ impl AugmentConfig {
     }
 }
 
+impl AugmentConfig {
+    /// This preset with `ov` applied, for `task` with sources whose first object is
+    /// `seed_object`: what `dexfly augment` and an augment job both run. Errors name the
+    /// override (`scenarios`, `new_objects`, `objects`, `select`).
+    pub fn with_overrides(
+        mut self,
+        ov: &dexfly_core::AugmentOverrides,
+        catalog: &dexfly_sim::catalog::Catalog,
+        task: dexfly_core::Task,
+        seed_object: &ObjectId,
+    ) -> crate::Result<Self> {
+        use crate::curriculum;
+        let bad = |m: String| crate::Error::BadConfig(m);
+        if let Some(s) = ov.seed {
+            self.seed = s;
+        }
+        if let Some(n) = ov.scenarios {
+            if n == 0 {
+                return Err(bad("scenarios must be at least 1".into()));
+            }
+            self.scenarios = n;
+        }
+        self.factors.objects = if let Some(k) = ov.new_objects {
+            let objs = curriculum::new_objects(catalog, task, seed_object, k)?;
+            if objs.is_empty() {
+                return Err(bad(format!(
+                    "new_objects {k}: the task has no objects besides {seed_object}"
+                )));
+            }
+            objs
+        } else {
+            ov.objects
+                .iter()
+                .flatten()
+                .map(|o| ObjectId::parse(o.trim()).map_err(|e| bad(format!("objects: {e}"))))
+                .collect::<crate::Result<Vec<_>>>()?
+        };
+        if let Some(k) = ov.envs {
+            self.factors.envs = curriculum::first_envs(catalog, k);
+        }
+        if let Some(k) = ov.poses {
+            self.factors.poses = curriculum::near_poses(catalog, task, k);
+        }
+        if let Some(t) = ov.threads {
+            self.threads = t;
+        }
+        if let Some(n) = ov.max_tries {
+            self.max_tries = n;
+            self.successes_per_scenario = self.successes_per_scenario.min(n);
+        }
+        if let Some(n) = ov.successes_per_scenario {
+            self.successes_per_scenario = n;
+        }
+        self.target = ov.target.or(self.target);
+        let set = |slot: &mut u32, v: Option<u32>| *slot = v.unwrap_or(*slot);
+        set(&mut self.blend_steps, ov.blend_steps);
+        set(&mut self.hold_steps, ov.hold_steps);
+        let setf = |slot: &mut f32, v: Option<f32>| *slot = v.unwrap_or(*slot);
+        setf(&mut self.noise.pos_sigma_m, ov.noise_pos_m);
+        setf(&mut self.noise.rot_sigma_rad, ov.noise_rot_rad);
+        setf(&mut self.jitter.xy_m, ov.jitter_xy_m);
+        setf(&mut self.jitter.yaw_rad, ov.jitter_yaw_rad);
+        match ov.select.as_deref() {
+            None => {}
+            Some("random") => self.source_selection = SourceSelection::Random,
+            Some("nearest") => self.source_selection = SourceSelection::NearestPose,
+            Some(other) => {
+                return Err(bad(format!(
+                    "select must be random or nearest, not `{other}`"
+                )));
+            }
+        }
+        if let Some(i) = ov.iteration {
+            self.iteration = i;
+        }
+        Ok(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,8 +7,8 @@ use std::sync::OnceLock;
 
 use dexfly_augment::transform::edit_actions;
 use dexfly_augment::{
-    ActionNoise, AttemptRecord, AugmentConfig, AugmentReport, Augmentor, Error, Factors, Manifest,
-    PoseJitter, SourceDemo,
+    ActionNoise, AttemptRecord, AugmentConfig, AugmentOverrides as Overrides, AugmentReport,
+    Augmentor, Error, Factors, Manifest, PoseJitter, SourceDemo, SourceSelection,
 };
 use dexfly_core::{Action, EnvId, ObjectId, Pose, PoseId, Scenario, SegmentFrame, Source, Task};
 use dexfly_sim::catalog::Catalog;
@@ -429,4 +429,79 @@ fn a_canceled_run_stops_and_publishes_nothing() {
         .count()
     });
     assert_eq!(n, 0, "nothing published under {}", published.display());
+}
+
+#[test]
+fn overrides_change_only_what_they_name_and_refuse_bad_values() {
+    let cat = catalog();
+    let cube = ObjectId::parse("cube").unwrap();
+    // None of them: the preset as it is (the noise and jitter included, as `dexfly augment` without
+    // flags had it; augment jobs used to zero them).
+    let same = AugmentConfig::paper()
+        .with_overrides(&Overrides::default(), cat, Task::Grasp, &cube)
+        .unwrap();
+    assert_eq!(same, AugmentConfig::paper());
+    let ov = Overrides {
+        seed: Some(7),
+        scenarios: Some(3),
+        new_objects: Some(2),
+        envs: Some(2),
+        poses: Some(4),
+        max_tries: Some(3),
+        noise_pos_m: Some(0.0),
+        jitter_yaw_rad: Some(0.2),
+        select: Some("random".into()),
+        iteration: Some(2),
+        ..Overrides::default()
+    };
+    let c = AugmentConfig::paper()
+        .with_overrides(&ov, cat, Task::Grasp, &cube)
+        .unwrap();
+    assert_eq!((c.seed, c.scenarios, c.iteration), (7, 3, 2));
+    assert_eq!(c.factors.objects.len(), 2);
+    assert!(
+        !c.factors.objects.contains(&cube),
+        "new objects exclude the seed's"
+    );
+    assert_eq!((c.factors.envs.len(), c.factors.poses.len()), (2, 4));
+    assert_eq!(
+        (c.max_tries, c.successes_per_scenario),
+        (3, 3),
+        "successes capped at tries"
+    );
+    assert_eq!(c.noise.pos_sigma_m, 0.0);
+    assert_eq!(
+        c.noise.rot_sigma_rad,
+        AugmentConfig::paper().noise.rot_sigma_rad
+    );
+    assert_eq!(c.jitter.yaw_rad, 0.2);
+    assert_eq!(c.source_selection, SourceSelection::Random);
+    for (bad, what) in [
+        (
+            Overrides {
+                scenarios: Some(0),
+                ..Overrides::default()
+            },
+            "scenarios",
+        ),
+        (
+            Overrides {
+                objects: Some(vec!["Not An Id".into()]),
+                ..Overrides::default()
+            },
+            "objects",
+        ),
+        (
+            Overrides {
+                select: Some("best".into()),
+                ..Overrides::default()
+            },
+            "select",
+        ),
+    ] {
+        let e = AugmentConfig::paper()
+            .with_overrides(&bad, cat, Task::Grasp, &cube)
+            .unwrap_err();
+        assert!(e.to_string().contains(what), "{e}");
+    }
 }

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args as ClapArgs, ValueEnum};
-use dexfly_augment::{AugmentConfig, Augmentor, SourceDemo, SourceSelection, curriculum};
-use dexfly_core::{ObjectId, Task};
+use dexfly_augment::{AugmentConfig, AugmentOverrides, Augmentor, SourceDemo};
+use dexfly_core::Task;
 use serde_json::json;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -109,69 +109,37 @@ pub fn run(args: Args) -> Result<()> {
         })
         .collect::<Result<Vec<_>>>()?;
     let seed_object = sources[0].scenario().object_id.clone();
-    let mut cfg = match args.preset {
+    let preset = match args.preset {
         Preset::Smoke => AugmentConfig::smoke(),
         Preset::Paper => AugmentConfig::paper(),
     };
-    cfg.seed = args.seed;
-    if let Some(n) = args.scenarios {
-        if n == 0 {
-            bail!("--scenarios must be at least 1");
-        }
-        cfg.scenarios = n;
-    }
-    cfg.factors.objects = if let Some(k) = args.new_objects {
-        let objs = curriculum::new_objects(&cat, args.task, &seed_object, k)?;
-        if objs.is_empty() {
-            bail!("--new-objects {k}: the task has no objects besides {seed_object}");
-        }
-        objs
-    } else {
-        args.objects
-            .iter()
-            .map(|o| ObjectId::parse(o.trim()))
-            .collect::<Result<Vec<_>, _>>()?
+    let ov = AugmentOverrides {
+        seed: Some(args.seed),
+        scenarios: args.scenarios,
+        objects: (!args.objects.is_empty()).then(|| args.objects.clone()),
+        new_objects: args.new_objects,
+        envs: args.envs,
+        poses: args.poses,
+        threads: args.threads,
+        max_tries: args.max_tries,
+        successes_per_scenario: args.successes_per_scenario,
+        target: args.target,
+        blend_steps: args.blend_steps,
+        hold_steps: args.hold_steps,
+        noise_pos_m: args.noise_pos_m,
+        noise_rot_rad: args.noise_rot_rad,
+        jitter_xy_m: args.jitter_xy_m,
+        jitter_yaw_rad: args.jitter_yaw_rad,
+        select: Some(
+            match args.select {
+                Select::Random => "random",
+                Select::Nearest => "nearest",
+            }
+            .into(),
+        ),
+        iteration: Some(args.iteration),
     };
-    if let Some(k) = args.envs {
-        cfg.factors.envs = curriculum::first_envs(&cat, k);
-    }
-    if let Some(k) = args.poses {
-        cfg.factors.poses = curriculum::near_poses(&cat, args.task, k);
-    }
-    if let Some(t) = args.threads {
-        cfg.threads = t;
-    }
-    if let Some(n) = args.max_tries {
-        cfg.max_tries = n;
-        cfg.successes_per_scenario = cfg.successes_per_scenario.min(n);
-    }
-    if let Some(n) = args.successes_per_scenario {
-        cfg.successes_per_scenario = n;
-    }
-    cfg.target = args.target.or(cfg.target);
-    if let Some(k) = args.blend_steps {
-        cfg.blend_steps = k;
-    }
-    if let Some(k) = args.hold_steps {
-        cfg.hold_steps = k;
-    }
-    if let Some(v) = args.noise_pos_m {
-        cfg.noise.pos_sigma_m = v;
-    }
-    if let Some(v) = args.noise_rot_rad {
-        cfg.noise.rot_sigma_rad = v;
-    }
-    if let Some(v) = args.jitter_xy_m {
-        cfg.jitter.xy_m = v;
-    }
-    if let Some(v) = args.jitter_yaw_rad {
-        cfg.jitter.yaw_rad = v;
-    }
-    cfg.source_selection = match args.select {
-        Select::Random => SourceSelection::Random,
-        Select::Nearest => SourceSelection::NearestPose,
-    };
-    cfg.iteration = args.iteration;
+    let cfg = preset.with_overrides(&ov, &cat, args.task, &seed_object)?;
 
     let aug = Augmentor::new(&cat, args.task, sources, cfg)?;
     for w in &aug.sampling().warnings {
