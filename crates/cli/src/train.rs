@@ -353,10 +353,7 @@ fn train_residual_cmd(
     let base = load_base(base_dir, opts.task)?;
     let cfg = ResidualConfig {
         n_action_steps: base.config().n_action_steps,
-        success_bonus: dexfly_policy::residual_success_bonus(
-            f64::from(dexfly_sim::tasks::max_step_reward(opts.task)),
-            cfg.gamma,
-        ),
+        success_bonus: dexfly_flywheel::plan::task_success_bonus(opts.task, cfg.gamma),
         ..cfg.clone()
     };
     if opts.envs == 0 {

@@ -199,7 +199,7 @@ pub struct FlywheelConfig {
 /// The residual's reward for finishing: `r_max / (1 − γ)` of the task's shaped reward (see
 /// `ResidualConfig::success_bonus`). Without it, grasp's best-paid residual training episode
 /// (return 3 892) held the object near the success height for 300 steps and never finished.
-fn task_success_bonus(task: Task, gamma: f64) -> f64 {
+pub fn task_success_bonus(task: Task, gamma: f64) -> f64 {
     dexfly_policy::residual_success_bonus(
         f64::from(dexfly_sim::tasks::max_step_reward(task)),
         gamma,

@@ -70,7 +70,7 @@ pub struct ResidualConfig {
     /// Added to the reward of a transition that ends its episode in success (the training
     /// reward only; reported returns are the environment's). Success ends the episode, so
     /// without it a shaped reward that is positive while the task is nearly done (grasp: up to
-    /// 20 per step with the object held just under the success height) is worth more when the
+    /// 21 per step with the object held just under the success height) is worth more when the
     /// policy never finishes. `r_max / (1 − γ)` makes succeeding worth at least as much as any
     /// way of staying in the episode; 0 turns it off.
     #[serde(default)]
