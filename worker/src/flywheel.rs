@@ -69,7 +69,11 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
         Some(a) => a.parse::<RunKind>()?,
         None => RunKind::Flywheel,
     };
-    run_pipeline(ctx, &config(&p, kind, ov.iterations, ov.seed)?)
+    let mut cfg = config(&p, kind, ov.iterations, ov.seed)?;
+    if let Some(a) = &ov.aep_objects {
+        cfg.aep_objects = a.parse()?;
+    }
+    run_pipeline(ctx, &cfg)
 }
 
 pub fn run_baseline(ctx: &JobCtx) -> Result<JobOutput> {

@@ -10,7 +10,9 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use dexfly_core::Task;
-use dexfly_flywheel::{FlywheelConfig, Hooks, Preset, Progress, RunKind, RunReport, SetId};
+use dexfly_flywheel::{
+    AepObjects, FlywheelConfig, Hooks, Preset, Progress, RunKind, RunReport, SetId,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
@@ -50,8 +52,28 @@ pub struct FlywheelArgs {
     /// Run an ablation of the loop instead (no-residual, no-aep, no-both).
     #[arg(long, hide = true)]
     kind: Option<String>,
+    /// Objects the A_EP of D_i+1 edits onto: `introduced` (default: every object introduced so
+    /// far, so objects the rollouts missed are tried by replaying other objects' demos) or
+    /// `collected` (the paper's loop: only objects the rollouts succeeded on).
+    #[arg(long, value_enum)]
+    aep_objects: Option<AepObjectsArg>,
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum AepObjectsArg {
+    Collected,
+    Introduced,
+}
+
+impl From<AepObjectsArg> for AepObjects {
+    fn from(a: AepObjectsArg) -> Self {
+        match a {
+            AepObjectsArg::Collected => AepObjects::Collected,
+            AepObjectsArg::Introduced => AepObjects::Introduced,
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -235,6 +257,9 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
             bail!("--iterations must be at least 1");
         }
         cfg.iterations = n;
+    }
+    if let Some(o) = a.aep_objects {
+        cfg.aep_objects = o.into();
     }
     cfg.seed = a.run_seed;
     run_kind(cfg, &a.seed, &a.out, a.json)

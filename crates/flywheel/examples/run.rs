@@ -22,6 +22,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(n) = a.get(4) {
         cfg.iterations = n.parse()?;
     }
+    // DEXFLY_AEP_OBJECTS=collected runs the paper's loop (see `AepObjects`).
+    if let Ok(o) = std::env::var("DEXFLY_AEP_OBJECTS") {
+        cfg.aep_objects = o.parse()?;
+    }
     let t0 = Instant::now();
     let last: Mutex<String> = Mutex::new(String::new());
     let progress = |p: &Progress| {

@@ -26,7 +26,7 @@ mod seeds;
 
 pub use evalset::{SetId, SetResult, eval_figures};
 pub use pipeline::{DatasetOut, Hooks, Manifest, Progress, Stage, reevaluate, run, run_datasets};
-pub use plan::{FlywheelConfig, Plan, Preset, RunKind};
+pub use plan::{AepObjects, FlywheelConfig, Plan, Preset, RunKind};
 pub use report::{IterationReport, RunReport};
 
 pub use env::{

@@ -20,7 +20,7 @@ use sha2::{Digest, Sha256};
 
 use crate::evalset::{SetId, SetResult, evaluate_set, objects_set, oep_set};
 use crate::metrics::{Diversity, FileEntry, dataset_joint_diff, diversity, file_entry};
-use crate::plan::{FlywheelConfig, Plan};
+use crate::plan::{AepObjects, FlywheelConfig, Plan};
 use crate::player::{Job, PlayOptions, play};
 use crate::report::{self, RunReport};
 use crate::rundir::{self, RunDir, read_json, write_json};
@@ -421,13 +421,22 @@ impl<'a> Runner<'a> {
                         objects_with_sources.push(s.scenario().object_id.clone());
                         sources.push(s);
                     }
-                    // Only objects the data holds: A_EP varies environments and poses; new
-                    // objects come in through policy rollouts.
-                    let objects: Vec<ObjectId> = r.plan.objects[..next.objects]
+                    // `collected` (the paper): only objects the data holds, so new objects
+                    // come in through policy rollouts alone. `introduced`: also the objects
+                    // introduced so far that the rollouts missed (see `AepObjects`).
+                    let introduced = r.cfg.aep_objects == AepObjects::Introduced;
+                    let mut objects: Vec<ObjectId> = r.plan.objects[..next.objects]
                         .iter()
-                        .filter(|o| objects_with_sources.contains(o))
+                        .filter(|o| introduced || objects_with_sources.contains(o))
                         .cloned()
                         .collect();
+                    if introduced {
+                        for o in &new_objects {
+                            if !objects.contains(o) {
+                                objects.push(o.clone());
+                            }
+                        }
+                    }
                     let cfg =
                         r.augment_config(i + 1, objects, next.envs, next.poses, next.trajectories);
                     r.augment(&format!("iter-{i}/aep"), i, Stage::Augment, sources, cfg)

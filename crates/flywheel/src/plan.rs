@@ -173,6 +173,55 @@ pub struct RolloutCollectConfig {
     pub successes_per_scenario: u32,
 }
 
+/// Which objects the A_EP stage that makes `D_i+1` edits the data onto.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AepObjects {
+    /// The paper's loop: only objects that `D_i ∪ D_O^i` already holds. A_EP varies
+    /// environments and poses; new objects come in only through successful policy rollouts, so
+    /// an object every rollout failed on never enters the data.
+    #[default]
+    Collected,
+    /// Our extension: every object introduced so far (those of `D_i` and iteration i's new
+    /// ones). An object the rollouts missed gets the nearest-pose demo of another object edited
+    /// onto it, as the replay-only baseline does, and is kept only if that replay succeeds in
+    /// simulation. Objects the rollouts collected still use their own rollouts as sources.
+    Introduced,
+}
+
+impl AepObjects {
+    pub fn is_collected(&self) -> bool {
+        *self == AepObjects::Collected
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AepObjects::Collected => "collected",
+            AepObjects::Introduced => "introduced",
+        }
+    }
+}
+
+impl fmt::Display for AepObjects {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for AepObjects {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "collected" => Ok(AepObjects::Collected),
+            "introduced" => Ok(AepObjects::Introduced),
+            _ => Err(Error::Invalid(format!(
+                "aep objects {s:?}: expected collected or introduced"
+            ))),
+        }
+    }
+}
+
 /// Every knob of a run. Serialised into `run.json`; a resumed run must have the same config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlywheelConfig {
@@ -194,6 +243,10 @@ pub struct FlywheelConfig {
     pub eval: EvalConfig,
     /// Seed of `T_OEP`, fixed per task (recorded in the report).
     pub oep_seed: u64,
+    /// Objects of `D_i+1`'s A_EP (`introduced` in both presets). Absent from the JSON when
+    /// `collected`, so the configs and hashes of runs made before the field existed are unchanged.
+    #[serde(default, skip_serializing_if = "AepObjects::is_collected")]
+    pub aep_objects: AepObjects,
 }
 
 /// The residual's reward for finishing: `r_max / (1 − γ)` of the task's shaped reward (see
@@ -285,6 +338,7 @@ impl FlywheelConfig {
                         threads: 2,
                     },
                     oep_seed,
+                    aep_objects: AepObjects::Introduced,
                 }
             }
             Preset::Smoke => {
@@ -346,6 +400,7 @@ impl FlywheelConfig {
                         threads: 2,
                     },
                     oep_seed,
+                    aep_objects: AepObjects::Introduced,
                 }
             }
         }

@@ -361,6 +361,81 @@ mod pipeline {
         assert_eq!(rep.comparisons[0].kind, RunKind::HumanDemoDefault);
     }
 
+    /// `aep_objects` decides which objects D_2's A_EP tries: `collected` only the objects
+    /// `D_1 ∪ D_O^1` holds, `introduced` also iteration 1's new objects that the rollouts missed.
+    /// Every stage before that A_EP is the same in both runs.
+    #[test]
+    fn aep_objects_decides_whether_objects_the_rollouts_missed_are_tried() {
+        use std::collections::BTreeSet;
+
+        use dexfly_flywheel::AepObjects;
+
+        dexfly_policy::set_torch_threads(1);
+        let tmp = tempfile::tempdir().unwrap();
+        let seed = seeds_dir().join("grasp.mcap");
+        let preset = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
+        assert_eq!(preset.aep_objects, AepObjects::Introduced);
+        let seed_object = catalog().seed_object(Task::Grasp).id.clone();
+        let plan = dexfly_flywheel::Plan::new(&catalog(), &preset, &seed_object).unwrap();
+        let d2_objects: BTreeSet<String> = plan.objects[..plan.iteration(2).target.objects]
+            .iter()
+            .map(|o| o.to_string())
+            .collect();
+        let mut runs = Vec::new();
+        for mode in [AepObjects::Collected, AepObjects::Introduced] {
+            let cfg = FlywheelConfig {
+                aep_objects: mode,
+                ..preset.clone()
+            };
+            let out = tmp.path().join(mode.as_str());
+            // Stop once D_2 exists (before iteration 2 trains).
+            let stop = AtomicBool::new(false);
+            let progress = |p: &Progress| {
+                if p.stage == Stage::TrainBase && p.iteration == 2 {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            };
+            let cancel = || stop.load(Ordering::Relaxed);
+            let hooks = Hooks {
+                progress: &progress,
+                cancel: &cancel,
+            };
+            let err = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &hooks).unwrap_err();
+            assert!(matches!(err, dexfly_flywheel::Error::Canceled), "{err}");
+            let rollout: serde_json::Value = serde_json::from_slice(
+                &std::fs::read(out.join("iter-1/rollout/manifest.json")).unwrap(),
+            )
+            .unwrap();
+            let mut held: BTreeSet<String> = BTreeSet::new();
+            held.insert(plan.seed_object.to_string());
+            for (o, v) in rollout["per_object"].as_object().unwrap() {
+                if v[1].as_u64().unwrap() > 0 {
+                    held.insert(o.clone());
+                }
+            }
+            let tried: BTreeSet<String> =
+                std::fs::read_to_string(out.join("iter-1/aep/attempts.jsonl"))
+                    .unwrap()
+                    .lines()
+                    .map(|l| {
+                        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                        v["object_id"].as_str().unwrap().to_string()
+                    })
+                    .collect();
+            runs.push((rollout, held, tried));
+        }
+        let (c_rollout, c_held, c_tried) = &runs[0];
+        let (i_rollout, _, i_tried) = &runs[1];
+        assert_eq!(c_rollout["per_object"], i_rollout["per_object"]);
+        assert!(c_tried.is_subset(c_held), "{c_tried:?} ⊄ {c_held:?}");
+        assert_eq!(i_tried, &d2_objects, "introduced tries every object of D_2");
+        // The barely trained smoke base misses iteration 1's new object, so the two differ.
+        assert!(
+            c_held.len() < d2_objects.len(),
+            "{c_held:?} vs {d2_objects:?}"
+        );
+    }
+
     /// Replays the seed's actions chunk by chunk (a "policy" that succeeds), to check that a
     /// recorded rollout becomes a valid rollout-source trajectory file.
     struct SeedReplay {

@@ -120,12 +120,23 @@ pub struct FlywheelOverrides {
     pub seed: Option<u64>,
     /// Run a loop ablation instead: no_residual, no_aep or no_both.
     pub ablation: Option<String>,
+    /// Objects D_i+1's A_EP edits onto (`dexfly flywheel --aep-objects`): `introduced` (the
+    /// presets': also the introduced objects the rollouts missed) or `collected` (the paper's
+    /// loop: only objects the data holds).
+    pub aep_objects: Option<String>,
 }
 
 impl FlywheelOverrides {
     pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
         let o: Self = parse_obj(v)?;
         check_iterations(o.iterations)?;
+        if let Some(a) = &o.aep_objects
+            && !["introduced", "collected"].contains(&a.as_str())
+        {
+            return Err(format!(
+                "aep_objects `{a}` is not one of [\"introduced\", \"collected\"]"
+            ));
+        }
         if let Some(a) = &o.ablation
             && !ABLATIONS.contains(&a.as_str())
         {
@@ -221,6 +232,8 @@ mod tests {
         assert!(FlywheelOverrides::parse(&json!({"ablation": "no_aep"})).is_ok());
         assert!(FlywheelOverrides::parse(&json!({"ablation": "flywheel"})).is_err());
         assert!(FlywheelOverrides::parse(&json!({"nonsense": 1})).is_err());
+        assert!(FlywheelOverrides::parse(&json!({"aep_objects": "collected"})).is_ok());
+        assert!(FlywheelOverrides::parse(&json!({"aep_objects": "all"})).is_err());
         assert!(BaselineOverrides::parse(&serde_json::Value::Null).is_err());
         assert!(BaselineOverrides::parse(&json!({"kind": "replay_only_default"})).is_ok());
         assert!(BaselineOverrides::parse(&json!({"kind": "flywheel"})).is_err());
