@@ -52,9 +52,10 @@ pub struct FlywheelArgs {
     /// Run an ablation of the loop instead (no-residual, no-aep, no-both).
     #[arg(long, hide = true)]
     kind: Option<String>,
-    /// Objects the A_EP of D_i+1 edits onto: `introduced` (default: every object introduced so
-    /// far, so objects the rollouts missed are tried by replaying other objects' demos) or
-    /// `collected` (the paper's loop: only objects the rollouts succeeded on).
+    /// Objects the A_EP of D_i+1 edits onto: `collected` (default, the paper's loop: only
+    /// objects the data holds, so new ones enter through successful rollouts alone) or
+    /// `introduced` (also every object introduced so far that the rollouts missed, by replaying
+    /// other objects' demos onto it).
     #[arg(long, value_enum)]
     aep_objects: Option<AepObjectsArg>,
     #[arg(long)]

@@ -243,8 +243,10 @@ pub struct FlywheelConfig {
     pub eval: EvalConfig,
     /// Seed of `T_OEP`, fixed per task (recorded in the report).
     pub oep_seed: u64,
-    /// Objects of `D_i+1`'s A_EP (`introduced` in both presets). Absent from the JSON when
-    /// `collected`, so the configs and hashes of runs made before the field existed are unchanged.
+    /// Objects of `D_i+1`'s A_EP (`collected`, the paper's loop, in both presets: on grasp,
+    /// `introduced` ended iteration 3 at 55.0 % on T_OEP against 67.5 %; RESULTS.md). Absent
+    /// from the JSON when `collected`, so the configs and hashes of runs made before the field
+    /// existed are unchanged.
     #[serde(default, skip_serializing_if = "AepObjects::is_collected")]
     pub aep_objects: AepObjects,
 }
@@ -338,7 +340,7 @@ impl FlywheelConfig {
                         threads: 2,
                     },
                     oep_seed,
-                    aep_objects: AepObjects::Introduced,
+                    aep_objects: AepObjects::Collected,
                 }
             }
             Preset::Smoke => {
@@ -400,7 +402,7 @@ impl FlywheelConfig {
                         threads: 2,
                     },
                     oep_seed,
-                    aep_objects: AepObjects::Introduced,
+                    aep_objects: AepObjects::Collected,
                 }
             }
         }

@@ -374,7 +374,7 @@ mod pipeline {
         let tmp = tempfile::tempdir().unwrap();
         let seed = seeds_dir().join("grasp.mcap");
         let preset = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
-        assert_eq!(preset.aep_objects, AepObjects::Introduced);
+        assert_eq!(preset.aep_objects, AepObjects::Collected);
         let seed_object = catalog().seed_object(Task::Grasp).id.clone();
         let plan = dexfly_flywheel::Plan::new(&catalog(), &preset, &seed_object).unwrap();
         let d2_objects: BTreeSet<String> = plan.objects[..plan.iteration(2).target.objects]

@@ -120,9 +120,9 @@ pub struct FlywheelOverrides {
     pub seed: Option<u64>,
     /// Run a loop ablation instead: no_residual, no_aep or no_both.
     pub ablation: Option<String>,
-    /// Objects D_i+1's A_EP edits onto (`dexfly flywheel --aep-objects`): `introduced` (the
-    /// presets': also the introduced objects the rollouts missed) or `collected` (the paper's
-    /// loop: only objects the data holds).
+    /// Objects D_i+1's A_EP edits onto (`dexfly flywheel --aep-objects`): `collected` (the
+    /// presets', the paper's loop: only objects the data holds) or `introduced` (also the
+    /// introduced objects the rollouts missed).
     pub aep_objects: Option<String>,
 }
 
