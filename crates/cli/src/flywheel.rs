@@ -56,25 +56,10 @@ pub struct FlywheelArgs {
     /// objects the data holds, so new ones enter through successful rollouts alone) or
     /// `introduced` (also every object introduced so far that the rollouts missed, by replaying
     /// other objects' demos onto it).
-    #[arg(long, value_enum)]
-    aep_objects: Option<AepObjectsArg>,
+    #[arg(long)]
+    aep_objects: Option<AepObjects>,
     #[arg(long)]
     json: bool,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum AepObjectsArg {
-    Collected,
-    Introduced,
-}
-
-impl From<AepObjectsArg> for AepObjects {
-    fn from(a: AepObjectsArg) -> Self {
-        match a {
-            AepObjectsArg::Collected => AepObjects::Collected,
-            AepObjectsArg::Introduced => AepObjects::Introduced,
-        }
-    }
 }
 
 #[derive(Debug, Args)]
@@ -260,7 +245,7 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
         cfg.iterations = n;
     }
     if let Some(o) = a.aep_objects {
-        cfg.aep_objects = o.into();
+        cfg.aep_objects = o;
     }
     cfg.seed = a.run_seed;
     run_kind(cfg, &a.seed, &a.out, a.json)

@@ -265,6 +265,23 @@ mod pipeline {
         }
     }
 
+    /// Runs `cfg` into `out` and cancels it as soon as `stage` of `iteration` starts.
+    fn run_until(cfg: &FlywheelConfig, seed: &Path, out: &Path, stage: Stage, iteration: usize) {
+        let stop = AtomicBool::new(false);
+        let progress = |p: &Progress| {
+            if p.stage == stage && p.iteration == iteration {
+                stop.store(true, Ordering::Relaxed);
+            }
+        };
+        let cancel = || stop.load(Ordering::Relaxed);
+        let hooks = Hooks {
+            progress: &progress,
+            cancel: &cancel,
+        };
+        let err = dexfly_flywheel::run(catalog(), cfg, seed, out, &hooks).unwrap_err();
+        assert!(matches!(err, dexfly_flywheel::Error::Canceled), "{err}");
+    }
+
     /// The smoke preset end to end, killed once (cancel) after the warm-up and resumed, then run
     /// a third time with every stage read back from its marker.
     #[test]
@@ -276,19 +293,7 @@ mod pipeline {
         let cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
 
         // 1: stop as soon as base training of iteration 1 starts.
-        let stop = AtomicBool::new(false);
-        let progress = |p: &Progress| {
-            if p.stage == Stage::TrainBase {
-                stop.store(true, Ordering::Relaxed);
-            }
-        };
-        let cancel = || stop.load(Ordering::Relaxed);
-        let hooks = Hooks {
-            progress: &progress,
-            cancel: &cancel,
-        };
-        let err = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &hooks).unwrap_err();
-        assert!(matches!(err, dexfly_flywheel::Error::Canceled), "{err}");
+        run_until(&cfg, &seed, &out, Stage::TrainBase, 1);
         let stages = out.join("stages");
         assert!(stages.join("warmup.json").is_file());
         assert!(!stages.join("iter-1-train_base.json").exists());
@@ -389,19 +394,7 @@ mod pipeline {
             };
             let out = tmp.path().join(mode.as_str());
             // Stop once D_2 exists (before iteration 2 trains).
-            let stop = AtomicBool::new(false);
-            let progress = |p: &Progress| {
-                if p.stage == Stage::TrainBase && p.iteration == 2 {
-                    stop.store(true, Ordering::Relaxed);
-                }
-            };
-            let cancel = || stop.load(Ordering::Relaxed);
-            let hooks = Hooks {
-                progress: &progress,
-                cancel: &cancel,
-            };
-            let err = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &hooks).unwrap_err();
-            assert!(matches!(err, dexfly_flywheel::Error::Canceled), "{err}");
+            run_until(&cfg, &seed, &out, Stage::TrainBase, 2);
             let rollout: serde_json::Value = serde_json::from_slice(
                 &std::fs::read(out.join("iter-1/rollout/manifest.json")).unwrap(),
             )
