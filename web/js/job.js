@@ -239,9 +239,10 @@ async function reportSection(box, job, charts) {
     figures,
     h("h3", "Table 1 — data diversity and policy performance"), h("div.panel.flush.scroll#table1", table1(report, job)),
     comparisons.length ? [h("h3", "Comparison runs"), h("div.panel.flush#comparisons", table(
-      ["Run", { label: "SR on T_OEP (± std)", class: "num" }, { label: "Gen. SR", class: "num" }, { label: "Trajectories", class: "num" }],
+      ["Run", { label: "SR on T_OEP (± std)", class: "num" }, { label: "Gen. SR", class: "num" }, { label: "Trajectories", class: "num" },
+        { label: "Objects", class: "num" }],
       comparisons.map((c) => h("tr", h("td", c.label ?? c.kind), h("td.num", fmtPm(c.sr_oep_mean, c.sr_oep_std)),
-        h("td.num", fmtPct(c.gen_success_rate, 1)), h("td.num", fmtInt(c.trajectories))))))] : null,
+        h("td.num", fmtPct(c.gen_success_rate, 1)), h("td.num", fmtInt(c.trajectories)), h("td.num", fmtInt(c.objects))))))] : null,
     grid,
     warnings.length ? h("div.msg.error", warnings.join("; ")) : null,
     h("div", { style: { marginTop: "12px" } }, links(job)),

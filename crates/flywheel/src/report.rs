@@ -72,6 +72,10 @@ pub struct ComparisonRow {
     pub gen_success_rate: Option<f64>,
     pub trajectories: usize,
     pub configs: usize,
+    /// Distinct objects in the run's final dataset (the paper's "objects successfully
+    /// manipulated during data generation"); absent in reports written before it was added.
+    #[serde(default)]
+    pub objects: Option<usize>,
     pub wall_s: f64,
 }
 
@@ -148,12 +152,27 @@ impl RunReport {
         let last = self.iterations.last();
         ComparisonRow {
             kind: self.kind,
-            label: self.kind.label().to_string(),
+            // A run still going (or stopped) shows its latest iteration: say so.
+            label: if self.complete {
+                self.kind.label().to_string()
+            } else {
+                format!(
+                    "{} (incomplete: iteration {} of {})",
+                    self.kind.label(),
+                    last.map_or(0, |i| i.iteration),
+                    if self.kind.is_loop() {
+                        self.config.iterations
+                    } else {
+                        1
+                    }
+                )
+            },
             sr_oep_mean: last.and_then(|i| i.sr_oep_mean),
             sr_oep_std: last.and_then(|i| i.sr_oep_std),
             gen_success_rate: last.and_then(|i| i.gen_success_rate),
             trajectories: last.map_or(0, |i| i.trajectories),
             configs: last.map_or(0, |i| i.configs),
+            objects: last.map(|i| i.o),
             wall_s: self.wall_s,
         }
     }
@@ -528,18 +547,19 @@ pub fn html(rep: &RunReport) -> String {
     let table = |h: &mut String, title: &str, rows: &[&ComparisonRow]| {
         let _ = write!(
             h,
-            "<h2>{title}</h2><table><tr><th>Method</th><th>SR on T_OEP ({})</th><th>Data generation SR</th><th>Traj.</th><th>Configs</th></tr>",
+            "<h2>{title}</h2><table><tr><th>Method</th><th>SR on T_OEP ({})</th><th>Data generation SR</th><th>Traj.</th><th>Configs</th><th>Objects</th></tr>",
             rep.task
         );
         for r in rows {
             let _ = write!(
                 h,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
                 esc(&r.label),
                 pm(r.sr_oep_mean, r.sr_oep_std),
                 pct(r.gen_success_rate),
                 r.trajectories,
-                r.configs
+                r.configs,
+                r.objects.map_or("—".into(), |o| o.to_string())
             );
         }
         h.push_str("</table>");

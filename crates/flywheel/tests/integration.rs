@@ -364,6 +364,22 @@ mod pipeline {
         let rep = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &Hooks::none()).unwrap();
         assert_eq!(rep.comparisons.len(), 1);
         assert_eq!(rep.comparisons[0].kind, RunKind::HumanDemoDefault);
+        assert_eq!(rep.comparisons[0].objects, Some(1), "the seed object only");
+        assert_eq!(rep.comparisons[0].label, "Human Demo (Default)");
+        // A comparison run that has not finished says so in its row.
+        let partial = RunReport {
+            complete: false,
+            ..brep.clone()
+        };
+        assert_eq!(
+            partial.headline().label,
+            "Human Demo (Default) (incomplete: iteration 1 of 1)"
+        );
+        let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+        assert!(
+            html.contains("<th>Objects</th>"),
+            "the comparison tables count objects"
+        );
     }
 
     /// `aep_objects` decides which objects D_2's A_EP tries: `collected` only the objects
