@@ -76,7 +76,15 @@ pub struct ComparisonRow {
     /// manipulated during data generation"); absent in reports written before it was added.
     #[serde(default)]
     pub objects: Option<usize>,
+    /// Whether the run was evaluated on the same `T_OEP` (and task) as the run it is compared
+    /// with; a row on another test set is listed, labelled, but is not a comparison.
+    #[serde(default = "yes")]
+    pub same_oep: bool,
     pub wall_s: f64,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -142,6 +150,7 @@ impl RunReport {
                 "kind": c.kind.as_str(),
                 "sr_oep_mean": opt(c.sr_oep_mean),
                 "sr_oep_std": opt(c.sr_oep_std),
+                "same_oep": c.same_oep,
             })).collect::<Vec<_>>(),
             "stage_wall_s": self.wall_s,
         })
@@ -173,6 +182,7 @@ impl RunReport {
             trajectories: last.map_or(0, |i| i.trajectories),
             configs: last.map_or(0, |i| i.configs),
             objects: last.map(|i| i.o),
+            same_oep: true,
             wall_s: self.wall_s,
         }
     }
@@ -284,14 +294,19 @@ pub(crate) fn build(r: &Runner) -> Result<RunReport> {
         oep: r.oep.clone(),
         oep_seen_in_training,
         iterations,
-        comparisons: comparisons(&r.dir.root)?,
+        comparisons: comparisons(&r.dir.root, r.cfg.task, &r.oep)?,
         wall_s: wall,
         stages_done: r.dir.done_stages(),
     })
 }
 
-/// Reports of runs under `<root>/baselines/*/`.
-fn comparisons(root: &std::path::Path) -> Result<Vec<ComparisonRow>> {
+/// Reports of runs under `<root>/baselines/*/`. A run of another task, or one evaluated on
+/// another `T_OEP` (another `--iterations` or OEP seed draws another set), is kept but marked.
+fn comparisons(
+    root: &std::path::Path,
+    task: dexfly_core::Task,
+    oep: &[ScenarioSpec],
+) -> Result<Vec<ComparisonRow>> {
     let dir = root.join("baselines");
     let mut rows = Vec::new();
     let Ok(entries) = std::fs::read_dir(&dir) else {
@@ -302,7 +317,12 @@ fn comparisons(root: &std::path::Path) -> Result<Vec<ComparisonRow>> {
         if p.is_file() {
             let rep: RunReport = read_json(&p)
                 .map_err(|err| Error::Invalid(format!("baseline report {}: {err}", p.display())))?;
-            rows.push(rep.headline());
+            let mut row = rep.headline();
+            if rep.task != task || rep.oep != oep {
+                row.same_oep = false;
+                row.label = format!("{} (another T_OEP: not comparable)", row.label);
+            }
+            rows.push(row);
         }
     }
     rows.sort_by_key(|r| r.kind);
@@ -331,13 +351,13 @@ const W: f64 = 560.0;
 const H: f64 = 260.0;
 const PAD: f64 = 44.0;
 
-/// Lines over iterations; values in 0..=ymax.
+/// Lines over iterations; values in 0..=ymax, `tick` labels the five grid lines.
 fn svg_lines(
     title: &str,
     xs: &[String],
     series: &[(&str, &str, Vec<Option<f64>>)],
     ymax: f64,
-    unit: &str,
+    tick: &dyn Fn(f64) -> String,
 ) -> String {
     let mut s = String::new();
     let n = xs.len().max(1);
@@ -360,7 +380,8 @@ fn svg_lines(
         let v = ymax * k as f64 / 4.0;
         let _ = write!(
             s,
-            r##"<line x1="{PAD}" x2="{x2}" y1="{yy}" y2="{yy}" stroke="#ddd"/><text x="{tx}" y="{ty}" font-size="10" text-anchor="end">{v:.0}{unit}</text>"##,
+            r##"<line x1="{PAD}" x2="{x2}" y1="{yy}" y2="{yy}" stroke="#ddd"/><text x="{tx}" y="{ty}" font-size="10" text-anchor="end">{label}</text>"##,
+            label = esc(&tick(v)),
             x2 = W - PAD,
             yy = y(v),
             tx = PAD - 4.0,
@@ -605,7 +626,7 @@ pub fn html(rep: &RunReport) -> String {
             ),
         ],
         100.0,
-        "%",
+        &|v| format!("{v:.0}%"),
     ));
     let cmax = rep
         .iterations
@@ -615,7 +636,7 @@ pub fn html(rep: &RunReport) -> String {
         .unwrap_or(1)
         .max(1) as f64;
     h.push_str(&svg_lines(
-        "Diversity growth (log scale: 10^y)",
+        "Diversity growth (counts, log scale)",
         &xs,
         &[
             (
@@ -644,7 +665,8 @@ pub fn html(rep: &RunReport) -> String {
             ),
         ],
         cmax.log10().ceil().max(1.0),
-        "",
+        // The axis is log10 of a count: label the grid with the counts themselves.
+        &|v| format!("{}", 10f64.powf(v).round()),
     ));
     let bar_rows: Vec<(String, f64, Option<f64>)> = rows
         .iter()

@@ -366,6 +366,26 @@ mod pipeline {
         assert_eq!(rep.comparisons[0].kind, RunKind::HumanDemoDefault);
         assert_eq!(rep.comparisons[0].objects, Some(1), "the seed object only");
         assert_eq!(rep.comparisons[0].label, "Human Demo (Default)");
+        assert!(rep.comparisons[0].same_oep);
+        // A comparison run evaluated on another T_OEP is listed but marked as not comparable.
+        let mut other = brep.clone();
+        other.oep.pop();
+        let odir = out.join("baselines/other_oep");
+        std::fs::create_dir_all(&odir).unwrap();
+        std::fs::write(
+            odir.join("report.json"),
+            serde_json::to_vec(&other).unwrap(),
+        )
+        .unwrap();
+        let marked = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &Hooks::none()).unwrap();
+        assert_eq!(marked.comparisons.len(), 2);
+        let bad: Vec<_> = marked.comparisons.iter().filter(|c| !c.same_oep).collect();
+        assert_eq!(bad.len(), 1);
+        assert_eq!(
+            bad[0].label,
+            "Human Demo (Default) (another T_OEP: not comparable)"
+        );
+        std::fs::remove_dir_all(&odir).unwrap();
         // A comparison run that has not finished says so in its row.
         let partial = RunReport {
             complete: false,
