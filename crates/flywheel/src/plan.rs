@@ -262,6 +262,15 @@ pub fn task_success_bonus(task: Task, gamma: f64) -> f64 {
 }
 
 impl FlywheelConfig {
+    /// Iterations the run reports: the loop's, or 1 for a baseline (one dataset, one base).
+    pub fn reported_iterations(&self) -> usize {
+        if self.kind.is_loop() {
+            self.iterations
+        } else {
+            1
+        }
+    }
+
     /// The preset for a task and run kind.
     ///
     /// `paper`: the paper's counts (20 / 100 / 500 trajectories; O 1 / 11 / 22, E 3 / 8 / 12,

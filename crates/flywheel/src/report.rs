@@ -169,11 +169,7 @@ impl RunReport {
                     "{} (incomplete: iteration {} of {})",
                     self.kind.label(),
                     last.map_or(0, |i| i.iteration),
-                    if self.kind.is_loop() {
-                        self.config.iterations
-                    } else {
-                        1
-                    }
+                    self.config.reported_iterations()
                 )
             },
             sr_oep_mean: last.and_then(|i| i.sr_oep_mean),
@@ -193,11 +189,7 @@ pub(crate) fn build(r: &Runner) -> Result<RunReport> {
     let mut wall = 0.0;
     let warm: Option<crate::pipeline::DataOut> = r.marker(Stage::Warmup, 0);
     wall += warm.as_ref().map_or(0.0, |w| w.wall_s);
-    let n_iter = if r.cfg.kind.is_loop() {
-        r.cfg.iterations
-    } else {
-        1
-    };
+    let n_iter = r.cfg.reported_iterations();
     let mut training_configs = std::collections::BTreeSet::new();
     for i in 1..=n_iter {
         let Some(ds) = r.marker::<DatasetOut>(Stage::DatasetStats, i) else {
