@@ -14,7 +14,7 @@ use axum::http::{HeaderMap, StatusCode};
 use axum::response::Response;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use dexfly_core::Task;
-use dexfly_store::spec::PRESETS;
+use dexfly_store::spec::Preset;
 use dexfly_store::{
     AugmentOverrides, BaselineOverrides, CancelOutcome, EvaluateOverrides, FlywheelOverrides, Job,
     JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
@@ -77,13 +77,12 @@ async fn create_job(
     }
     let task = Task::from_str(&req.task)
         .map_err(|e| ApiError::unprocessable("unknown_task", e.to_string()))?;
-    let preset = req.preset.unwrap_or_else(|| "smoke".into());
-    if !PRESETS.contains(&preset.as_str()) {
-        return Err(ApiError::unprocessable(
-            "unknown_preset",
-            format!("preset `{preset}` is not one of {PRESETS:?}"),
-        ));
-    }
+    let preset = match req.preset.as_deref() {
+        None => Preset::default(),
+        Some(p) => p
+            .parse::<Preset>()
+            .map_err(|e| ApiError::unprocessable("unknown_preset", e.to_string()))?,
+    };
     match req.kind {
         JobKind::Evaluate => {}
         _ if req.seed_ids.is_empty() => {

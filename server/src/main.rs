@@ -14,7 +14,6 @@ use clap::{Args, Parser, Subcommand};
 use dexfly_server::app;
 use dexfly_store::{Store, StoreOptions, now_ms};
 use tokio::sync::watch;
-use tracing_subscriber::EnvFilter;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -95,13 +94,7 @@ enum TokenCmd {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| EnvFilter::new("info,tower_http=info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    dexfly_infra::init_tracing("info,tower_http=info");
     let rt = tokio::runtime::Runtime::new().context("starting the tokio runtime")?;
     rt.block_on(async move {
         match cli.cmd {

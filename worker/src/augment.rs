@@ -3,12 +3,12 @@
 //! trajectories become one dataset with a row per file.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use dexfly_augment::{AugmentConfig, AugmentReport, Augmentor, SourceDemo};
 use dexfly_sim::catalog::Catalog;
+use dexfly_store::spec::Stage;
 use dexfly_store::{
     AugmentOverrides, JobPayload, NewDataset, NewScenario, NewTrajectory, Progress,
 };
@@ -40,8 +40,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     let seed_object = first.scenario().object_id.clone();
 
     // The same resolution as `dexfly augment` (AugmentConfig::with_overrides).
-    let preset = AugmentConfig::preset(&payload.preset)
-        .ok_or_else(|| anyhow!("unknown preset `{}`", payload.preset))?;
+    let preset = AugmentConfig::preset(payload.preset);
     let resolved = AugmentOverrides {
         threads: Some(ov.threads.unwrap_or(ctx.threads)),
         ..ov
@@ -61,7 +60,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let total = aug.scenarios().len() as i64;
     ctx.report(Progress {
-        stage: "augment".into(),
+        stage: Stage::Augment,
         iteration: Some(iteration),
         done: 0,
         total,
@@ -71,7 +70,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         &out,
         &|p| {
             ctx.report(Progress {
-                stage: "augment".into(),
+                stage: Stage::Augment,
                 iteration: Some(iteration),
                 done: p.scenarios_done as i64,
                 total: p.scenarios_total as i64,
@@ -173,16 +172,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
 
 /// Temp file in the same directory, fsync, rename, fsync the directory.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().context("a report path has a parent")?;
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("temp file in {}", dir.display()))?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("writing {}", path.display()))?;
-    std::fs::File::open(dir)?.sync_all()?;
-    Ok(())
+    Ok(dexfly_infra::fs::write_atomic(path, bytes)?)
 }
 
 fn esc(s: &str) -> String {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, anyhow, bail};
-use dexfly_flywheel::{FlywheelConfig, Hooks, Preset, RunKind, SetId};
+use dexfly_flywheel::{FlywheelConfig, Hooks, RunKind, SetId};
 use dexfly_sim::catalog::Catalog;
 use dexfly_store::{
     BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobPayload, NewDataset, NewScenario,
@@ -43,7 +43,7 @@ fn seed_path(ctx: &JobCtx) -> Result<std::path::PathBuf> {
 fn with_hooks<T>(ctx: &JobCtx, f: impl FnOnce(&Hooks) -> T) -> T {
     let progress = |p: &dexfly_flywheel::Progress| {
         ctx.report(Progress {
-            stage: p.stage.as_str().into(),
+            stage: p.stage,
             iteration: (p.iteration > 0).then_some(p.iteration as i64),
             done: p.done as i64,
             total: p.total as i64,
@@ -65,13 +65,10 @@ fn with_hooks<T>(ctx: &JobCtx, f: impl FnOnce(&Hooks) -> T) -> T {
 pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
     let p = payload(ctx)?;
     let ov = FlywheelOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
-    let kind = match &ov.ablation {
-        Some(a) => a.parse::<RunKind>()?,
-        None => RunKind::Flywheel,
-    };
-    let mut cfg = config(&p, kind, ov.iterations, ov.seed)?;
-    if let Some(a) = &ov.aep_objects {
-        cfg.aep_objects = a.parse()?;
+    let kind = ov.ablation.map_or(RunKind::Flywheel, RunKind::from);
+    let mut cfg = config(&p, kind, ov.iterations, ov.seed);
+    if let Some(a) = ov.aep_objects {
+        cfg.aep_objects = a;
     }
     run_pipeline(ctx, &cfg)
 }
@@ -79,8 +76,7 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
 pub fn run_baseline(ctx: &JobCtx) -> Result<JobOutput> {
     let p = payload(ctx)?;
     let ov = BaselineOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
-    let kind: RunKind = ov.kind.parse()?;
-    run_pipeline(ctx, &config(&p, kind, ov.iterations, ov.seed)?)
+    run_pipeline(ctx, &config(&p, ov.kind.into(), ov.iterations, ov.seed))
 }
 
 /// The preset of `kind`, then the job's iterations and run seed (as `dexfly flywheel` does).
@@ -89,14 +85,13 @@ fn config(
     kind: RunKind,
     iterations: Option<usize>,
     seed: Option<u64>,
-) -> Result<FlywheelConfig> {
-    let preset: Preset = p.preset.parse()?;
-    let mut cfg = FlywheelConfig::preset(p.task, kind, preset);
+) -> FlywheelConfig {
+    let mut cfg = FlywheelConfig::preset(p.task, kind, p.preset);
     if let Some(n) = iterations {
         cfg.iterations = n;
     }
     cfg.seed = seed.unwrap_or(0);
-    Ok(cfg)
+    cfg
 }
 
 fn run_pipeline(ctx: &JobCtx, cfg: &FlywheelConfig) -> Result<JobOutput> {
@@ -196,7 +191,7 @@ pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
     dexfly_policy::set_torch_threads(1);
     let p = payload(ctx)?;
     let ov = EvaluateOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
-    let set: SetId = ov.set.as_deref().unwrap_or("oep").parse()?;
+    let set = ov.set.unwrap_or(SetId::Oep);
     let runs = ov.runs.unwrap_or(5);
     let run_dir = ctx.data_dir.join(run_rel(ov.run_job));
     if !run_dir.join("run.json").is_file() {

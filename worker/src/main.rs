@@ -15,7 +15,6 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::Parser;
 use dexfly_store::{Store, StoreOptions};
-use tracing_subscriber::EnvFilter;
 
 use crate::runner::{Outcome, Worker};
 
@@ -67,12 +66,7 @@ fn default_id() -> String {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    dexfly_infra::init_tracing("info");
     let rt = tokio::runtime::Runtime::new().context("starting the tokio runtime")?;
     rt.block_on(run(cli))
 }

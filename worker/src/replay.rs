@@ -15,7 +15,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         bail!("a replay_seed job names exactly one seed");
     };
     ctx.report(Progress {
-        stage: "replay".into(),
+        stage: dexfly_store::spec::Stage::Replay,
         iteration: None,
         done: 0,
         total: 1,

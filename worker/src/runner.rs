@@ -89,26 +89,26 @@ impl Worker {
             }
         };
         match end {
-            End::Done(r) if r.is_ok() => {
-                let Ok(out) = *r else { unreachable!() };
-                let finish = Finish::Succeeded {
-                    result: out.result,
-                    dataset: out.dataset.map(Box::new),
-                    seed_replay: out.seed_replay,
-                };
-                self.finish(id, finish).await?;
-            }
-            End::Done(r) => {
-                let Err(e) = *r else { unreachable!() };
-                tracing::warn!(job = id, %kind, error = %format!("{e:#}"), "job failed");
-                self.finish(
-                    id,
-                    Finish::Failed {
-                        error: format!("{e:#}"),
-                    },
-                )
-                .await?;
-            }
+            End::Done(r) => match *r {
+                Ok(out) => {
+                    let finish = Finish::Succeeded {
+                        result: out.result,
+                        dataset: out.dataset.map(Box::new),
+                        seed_replay: out.seed_replay,
+                    };
+                    self.finish(id, finish).await?;
+                }
+                Err(e) => {
+                    tracing::warn!(job = id, %kind, error = %format!("{e:#}"), "job failed");
+                    self.finish(
+                        id,
+                        Finish::Failed {
+                            error: format!("{e:#}"),
+                        },
+                    )
+                    .await?;
+                }
+            },
             End::Cancel => {
                 // The stages poll the flag between attempts, episodes and stages. The job ends
                 // now (no heartbeats while we wait); then wait for the thread so this worker

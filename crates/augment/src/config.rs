@@ -138,11 +138,10 @@ impl AugmentConfig {
     }
 
     /// Preset by name (`smoke` or `paper`).
-    pub fn preset(name: &str) -> Option<Self> {
-        match name {
-            "smoke" => Some(Self::smoke()),
-            "paper" => Some(Self::paper()),
-            _ => None,
+    pub fn preset(preset: dexfly_spec::Preset) -> Self {
+        match preset {
+            dexfly_spec::Preset::Smoke => Self::smoke(),
+            dexfly_spec::Preset::Paper => Self::paper(),
         }
     }
 
@@ -195,10 +194,10 @@ impl AugmentConfig {
 impl AugmentConfig {
     /// This preset with `ov` applied, for `task` with sources whose first object is
     /// `seed_object`: what `dexfly augment` and an augment job both run. Errors name the
-    /// override (`scenarios`, `new_objects`, `objects`, `select`).
+    /// override (`scenarios`, `new_objects`, `objects`).
     pub fn with_overrides(
         mut self,
-        ov: &dexfly_core::AugmentOverrides,
+        ov: &dexfly_spec::AugmentOverrides,
         catalog: &dexfly_sim::catalog::Catalog,
         task: dexfly_core::Task,
         seed_object: &ObjectId,
@@ -254,14 +253,13 @@ impl AugmentConfig {
         setf(&mut self.noise.rot_sigma_rad, ov.noise_rot_rad);
         setf(&mut self.jitter.xy_m, ov.jitter_xy_m);
         setf(&mut self.jitter.yaw_rad, ov.jitter_yaw_rad);
-        match ov.select.as_deref() {
+        match ov.select {
             None => {}
-            Some("random") => self.source_selection = SourceSelection::Random,
-            Some("nearest") => self.source_selection = SourceSelection::NearestPose,
-            Some(other) => {
-                return Err(bad(format!(
-                    "select must be random or nearest, not `{other}`"
-                )));
+            Some(dexfly_spec::SourceSelect::Random) => {
+                self.source_selection = SourceSelection::Random
+            }
+            Some(dexfly_spec::SourceSelect::Nearest) => {
+                self.source_selection = SourceSelection::NearestPose
             }
         }
         if let Some(i) = ov.iteration {
@@ -295,7 +293,10 @@ mod tests {
     fn presets_validate() {
         AugmentConfig::paper().validate().unwrap();
         AugmentConfig::smoke().validate().unwrap();
-        assert!(AugmentConfig::preset("huge").is_none());
+        assert_eq!(
+            AugmentConfig::preset(dexfly_spec::Preset::Smoke),
+            AugmentConfig::smoke()
+        );
         let bad = AugmentConfig {
             successes_per_scenario: 11,
             ..AugmentConfig::paper()

@@ -29,7 +29,7 @@ pub use augmentor::{
     AttemptRecord, AugmentOutcome, AugmentReport, Augmentor, CategoryTally, ObjectTally, Progress,
 };
 pub use config::{ActionNoise, AugmentConfig, Factors, PoseJitter, SourceSelection};
-pub use dexfly_core::AugmentOverrides;
+pub use dexfly_spec::AugmentOverrides;
 pub use output::{ATTEMPTS_FILE, MANIFEST_FILE, Manifest, ManifestFile, TRAJECTORIES_DIR};
 pub use sampler::{Sampling, ScenarioSampler, ScenarioSpec};
 pub use source::SourceDemo;

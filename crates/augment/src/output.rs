@@ -4,8 +4,6 @@
 //! downsampled ones are moved into `trajectories/`, so no half-written or discarded file is ever
 //! visible there; the manifest is written last and marks a finished run.
 
-use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -93,44 +91,14 @@ pub(crate) fn finish(out: &Path) -> Result<()> {
 }
 
 fn sync_dir(dir: &Path) -> Result<()> {
-    File::open(dir)
-        .and_then(|d| d.sync_all())
-        .map_err(|e| Error::io("fsync directory", dir, e))
+    dexfly_infra::fs::sync_dir(dir).map_err(|e| Error::io("fsync directory", dir, e))
 }
 
-/// Write `bytes` to `path` atomically: temp file in the same directory, fsync, rename, fsync dir.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io("create temp file in", dir, e))?;
-    tmp.write_all(bytes)
-        .map_err(|e| Error::io("write", tmp.path(), e))?;
-    tmp.as_file()
-        .sync_all()
-        .map_err(|e| Error::io("fsync", tmp.path(), e))?;
-    tmp.persist(path)
-        .map_err(|e| Error::io("rename temp file to", path, e.error))?;
-    sync_dir(dir)
-}
-
-/// One JSON object per line.
+/// One JSON object per line, written atomically (`dexfly_infra::fs`).
 pub(crate) fn write_jsonl<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
-    let mut buf = Vec::new();
-    for r in rows {
-        serde_json::to_writer(&mut buf, r)
-            .map_err(|e| Error::io("encode", path, std::io::Error::other(e)))?;
-        buf.push(b'\n');
-    }
-    write_atomic(path, &buf)
+    dexfly_infra::fs::write_jsonl(path, rows).map_err(|e| Error::io("write", path, e))
 }
 
 pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    let mut buf = serde_json::to_vec_pretty(value)
-        .map_err(|e| Error::io("encode", path, std::io::Error::other(e)))?;
-    buf.push(b'\n');
-    write_atomic(path, &buf)
+    dexfly_infra::fs::write_json(path, value).map_err(|e| Error::io("write", path, e))
 }

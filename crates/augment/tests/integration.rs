@@ -450,7 +450,7 @@ fn overrides_change_only_what_they_name_and_refuse_bad_values() {
         max_tries: Some(3),
         noise_pos_m: Some(0.0),
         jitter_yaw_rad: Some(0.2),
-        select: Some("random".into()),
+        select: Some(dexfly_spec::SourceSelect::Random),
         iteration: Some(2),
         ..Overrides::default()
     };
@@ -490,13 +490,6 @@ fn overrides_change_only_what_they_name_and_refuse_bad_values() {
                 ..Overrides::default()
             },
             "objects",
-        ),
-        (
-            Overrides {
-                select: Some("best".into()),
-                ..Overrides::default()
-            },
-            "select",
         ),
     ] {
         let e = AugmentConfig::paper()

@@ -5,24 +5,11 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args as ClapArgs, ValueEnum};
+use clap::Args as ClapArgs;
 use dexfly_augment::{AugmentConfig, AugmentOverrides, Augmentor, SourceDemo};
 use dexfly_core::Task;
+use dexfly_spec::{Preset, SourceSelect};
 use serde_json::json;
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum Preset {
-    /// 2 scenarios, 2 tries, 1 success each.
-    Smoke,
-    /// The paper's finite mode: 10 tries, 4 successes per scenario.
-    Paper,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum Select {
-    Random,
-    Nearest,
-}
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -50,7 +37,9 @@ pub struct Args {
     /// Use the first K poses, near → far (default: 10).
     #[arg(long)]
     poses: Option<usize>,
-    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    /// smoke (2 scenarios, 2 tries, 1 success each) or paper (the paper's finite mode: 10
+    /// tries, 4 successes per scenario).
+    #[arg(long, default_value_t = Preset::Paper)]
     preset: Preset,
     /// Run seed.
     #[arg(long, default_value_t = 0)]
@@ -86,8 +75,8 @@ pub struct Args {
     #[arg(long)]
     jitter_yaw_rad: Option<f32>,
     /// How an attempt picks among several sources.
-    #[arg(long, value_enum, default_value_t = Select::Nearest)]
-    select: Select,
+    #[arg(long, default_value_t = SourceSelect::Nearest)]
+    select: SourceSelect,
     /// Flywheel iteration stamped on the trajectories.
     #[arg(long, default_value_t = 1)]
     iteration: u32,
@@ -109,10 +98,7 @@ pub fn run(args: Args) -> Result<()> {
         })
         .collect::<Result<Vec<_>>>()?;
     let seed_object = sources[0].scenario().object_id.clone();
-    let preset = match args.preset {
-        Preset::Smoke => AugmentConfig::smoke(),
-        Preset::Paper => AugmentConfig::paper(),
-    };
+    let preset = AugmentConfig::preset(args.preset);
     let ov = AugmentOverrides {
         seed: Some(args.seed),
         scenarios: args.scenarios,
@@ -130,13 +116,7 @@ pub fn run(args: Args) -> Result<()> {
         noise_rot_rad: args.noise_rot_rad,
         jitter_xy_m: args.jitter_xy_m,
         jitter_yaw_rad: args.jitter_yaw_rad,
-        select: Some(
-            match args.select {
-                Select::Random => "random",
-                Select::Nearest => "nearest",
-            }
-            .into(),
-        ),
+        select: Some(args.select),
         iteration: Some(args.iteration),
     };
     let cfg = preset.with_overrides(&ov, &cat, args.task, &seed_object)?;

@@ -4,25 +4,19 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args as ClapArgs, ValueEnum};
+use clap::Args as ClapArgs;
 use dexfly_export::{ExportOptions, Format};
 use serde_json::json;
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum FormatArg {
-    /// LeRobot dataset format v3.0 (parquet + JSON metadata).
-    Lerobot,
-    /// robomimic HDF5 (data/demo_N, mask/train, mask/valid).
-    Hdf5,
-}
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Dataset directory: `dexfly augment` output, or any folder with .mcap trajectories (recursive).
     #[arg(long)]
     dataset: PathBuf,
-    #[arg(long, value_enum)]
-    format: FormatArg,
+    /// lerobot (LeRobot dataset format v3.0: parquet + JSON metadata) or hdf5 (robomimic:
+    /// data/demo_N, mask/train, mask/valid; `robomimic` is another name for it).
+    #[arg(long)]
+    format: Format,
     /// Output: the LeRobot root, or for hdf5 a directory (gets dataset.hdf5) or a .hdf5 file.
     /// Must not exist yet (an empty directory is fine).
     #[arg(long)]
@@ -38,10 +32,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let format = match args.format {
-        FormatArg::Lerobot => Format::LeRobot,
-        FormatArg::Hdf5 => Format::Hdf5,
-    };
+    let format = args.format;
     let mut options = ExportOptions {
         data_file_size_mb: args.data_file_size_mb,
         ..ExportOptions::default()

@@ -8,27 +8,18 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use dexfly_core::Task;
 use dexfly_flywheel::{
     AepObjects, FlywheelConfig, Hooks, Preset, Progress, RunKind, RunReport, SetId,
 };
+use dexfly_spec::{Ablation, BaselineKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum PresetArg {
-    Smoke,
-    Paper,
-}
-
-impl From<PresetArg> for Preset {
-    fn from(p: PresetArg) -> Self {
-        match p {
-            PresetArg::Smoke => Preset::Smoke,
-            PresetArg::Paper => Preset::Paper,
-        }
-    }
+/// A name as the spec writes it, with `-` accepted for `_` (`--kind no-residual`).
+fn snake<T: std::str::FromStr>(s: &str) -> Result<T, T::Err> {
+    s.replace('-', "_").parse()
 }
 
 #[derive(Debug, Args)]
@@ -38,8 +29,9 @@ pub struct FlywheelArgs {
     /// The seed demonstration (MCAP), e.g. assets/seeds/grasp.mcap or `dexfly seed`'s output.
     #[arg(long)]
     seed: PathBuf,
-    #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
-    preset: PresetArg,
+    /// smoke or paper.
+    #[arg(long, default_value_t = Preset::Paper)]
+    preset: Preset,
     /// Iterations (default: the preset's; the curriculum keeps growing past its schedule).
     #[arg(long)]
     iterations: Option<usize>,
@@ -50,8 +42,8 @@ pub struct FlywheelArgs {
     #[arg(long, default_value_t = 0)]
     run_seed: u64,
     /// Run an ablation of the loop instead (no-residual, no-aep, no-both).
-    #[arg(long, hide = true)]
-    kind: Option<String>,
+    #[arg(long, hide = true, value_parser = snake::<Ablation>)]
+    kind: Option<Ablation>,
     /// Objects the A_EP of D_i+1 edits onto: `collected` (default, the paper's loop: only
     /// objects the data holds, so new ones enter through successful rollouts alone) or
     /// `introduced` (also every object introduced so far that the rollouts missed, by replaying
@@ -69,7 +61,7 @@ pub struct EvalArgs {
     run: PathBuf,
     /// `oep` or `o:N`.
     #[arg(long)]
-    set: String,
+    set: SetId,
     #[arg(long, default_value_t = 5)]
     runs: usize,
     /// Whose policies (default: the set's iteration for o:N, the last for oep).
@@ -83,15 +75,16 @@ pub struct EvalArgs {
 pub struct BaselineArgs {
     /// human_demo_default, human_demo_enhanced, replay_only_default, replay_only_enhanced,
     /// no_residual, no_aep or no_both.
-    #[arg(long)]
-    kind: String,
+    #[arg(long, value_parser = snake::<BaselineKind>)]
+    kind: BaselineKind,
     #[arg(long)]
     task: Task,
     /// Put it under a flywheel run's `baselines/<kind>` to have the run's report compare it.
     #[arg(long)]
     out: PathBuf,
-    #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
-    preset: PresetArg,
+    /// smoke or paper.
+    #[arg(long, default_value_t = Preset::Paper)]
+    preset: Preset,
     /// Seed demonstration (default: the bundled seed of the task).
     #[arg(long)]
     seed: Option<PathBuf>,
@@ -227,17 +220,8 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
     if !a.seed.is_file() {
         bail!("seed file {} does not exist", a.seed.display());
     }
-    let kind = match &a.kind {
-        Some(k) => {
-            let k: RunKind = k.replace('-', "_").parse()?;
-            if !k.is_loop() {
-                bail!("{k} is a baseline: use `dexfly baseline --kind {k}`");
-            }
-            k
-        }
-        None => RunKind::Flywheel,
-    };
-    let mut cfg = FlywheelConfig::preset(a.task, kind, a.preset.into());
+    let kind = a.kind.map_or(RunKind::Flywheel, RunKind::from);
+    let mut cfg = FlywheelConfig::preset(a.task, kind, a.preset);
     if let Some(n) = a.iterations {
         if n == 0 {
             bail!("--iterations must be at least 1");
@@ -252,11 +236,7 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
 }
 
 pub fn baseline(a: BaselineArgs) -> Result<()> {
-    let kind: RunKind = a.kind.replace('-', "_").parse()?;
-    if kind == RunKind::Flywheel {
-        bail!("flywheel is not a baseline: use `dexfly flywheel`");
-    }
-    let mut cfg = FlywheelConfig::preset(a.task, kind, a.preset.into());
+    let mut cfg = FlywheelConfig::preset(a.task, a.kind.into(), a.preset);
     if let Some(n) = a.iterations {
         if n == 0 {
             bail!("--iterations must be at least 1");
@@ -293,7 +273,7 @@ pub fn baseline(a: BaselineArgs) -> Result<()> {
 pub fn eval(a: EvalArgs) -> Result<()> {
     dexfly_policy::set_torch_threads(1);
     let t0 = Instant::now();
-    let set: SetId = a.set.parse()?;
+    let set = a.set;
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }

@@ -4,14 +4,12 @@
 
 mod ids;
 pub mod layout;
-mod overrides;
 mod pose;
 mod task;
 mod trajectory;
 
 pub use ids::{EnvId, ObjectId, PoseId, TrajectoryId};
 pub use layout::{ArmLayout, Layout};
-pub use overrides::AugmentOverrides;
 pub use pose::Pose;
 pub use task::{ArmId, RobotKind, Task};
 pub use trajectory::{

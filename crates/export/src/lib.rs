@@ -19,9 +19,7 @@ pub mod robomimic;
 mod source;
 mod stats;
 
-use std::fmt;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::time::Instant;
 
 use dexfly_core::Task;
@@ -32,41 +30,8 @@ pub use source::{Episode, find_trajectories};
 /// File name of the HDF5 export inside an output directory.
 pub const HDF5_FILE_NAME: &str = "dataset.hdf5";
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// LeRobot dataset format v3.0 (parquet).
-    LeRobot,
-    /// robomimic HDF5.
-    Hdf5,
-}
-
-impl Format {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Format::LeRobot => "lerobot",
-            Format::Hdf5 => "hdf5",
-        }
-    }
-}
-
-impl fmt::Display for Format {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Format {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "lerobot" => Ok(Format::LeRobot),
-            "hdf5" | "robomimic" => Ok(Format::Hdf5),
-            _ => Err(format!(
-                "unknown export format `{s}` (expected lerobot or hdf5)"
-            )),
-        }
-    }
-}
+/// The export formats are dexfly-spec's vocabulary (`lerobot`, `hdf5`/`robomimic`).
+pub use dexfly_spec::ExportFormat as Format;
 
 #[derive(Debug, Clone)]
 pub struct ExportOptions {

@@ -17,50 +17,7 @@ use crate::player::{Job, PlayOptions, play};
 use crate::seeds::{Stream, derive};
 use crate::{Error, Result};
 
-/// Which set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "set", content = "iteration")]
-pub enum SetId {
-    /// `T_O(i)`.
-    Objects(usize),
-    /// `T_OEP`.
-    Oep,
-}
-
-impl SetId {
-    pub fn name(self) -> String {
-        match self {
-            SetId::Objects(i) => format!("T_O({i})"),
-            SetId::Oep => "T_OEP".into(),
-        }
-    }
-
-    fn stream_key(self) -> u64 {
-        match self {
-            SetId::Objects(i) => i as u64,
-            SetId::Oep => 1 << 32,
-        }
-    }
-}
-
-impl std::str::FromStr for SetId {
-    type Err = Error;
-    /// `oep` or `o:N`.
-    fn from_str(s: &str) -> Result<Self> {
-        if s == "oep" {
-            return Ok(SetId::Oep);
-        }
-        if let Some(n) = s.strip_prefix("o:")
-            && let Ok(i) = n.parse::<usize>()
-            && i >= 1
-        {
-            return Ok(SetId::Objects(i));
-        }
-        Err(Error::Invalid(format!(
-            "unknown evaluation set {s:?} (oep or o:N with N >= 1)"
-        )))
-    }
-}
+pub use dexfly_spec::SetId;
 
 /// `T_O(i)`: each of the iteration's new objects, environment 0, pose 0.
 pub fn objects_set(plan: &Plan, i: usize) -> Vec<ScenarioSpec> {

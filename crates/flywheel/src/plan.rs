@@ -2,9 +2,6 @@
 //! sizes, and the curriculum plan — which objects, environments and poses each iteration covers —
 //! resolved against the catalog before anything runs, so the evaluation sets are fixed up front.
 
-use std::fmt;
-use std::str::FromStr;
-
 use dexfly_augment::{ActionNoise, AugmentConfig, PoseJitter};
 use dexfly_core::{EnvId, ObjectId, PoseId, Task};
 use dexfly_policy::{BaseConfig, ResidualConfig};
@@ -13,135 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
-/// The flywheel and its comparison rows (paper Tables 2 and 4), all trained with the same base
-/// policy configuration and evaluated on the same `T_OEP`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RunKind {
-    /// The full loop: base + residual + A_EP.
-    Flywheel,
-    /// 20 demos in one fixed scenario (scripted seed replayed with noise: different sim seeds).
-    HumanDemoDefault,
-    /// 20 demos across diverse scenarios.
-    HumanDemoEnhanced,
-    /// A_EP from the one seed across objects, environments and poses; no policy (DexMimicGen).
-    ReplayOnlyDefault,
-    /// The same from 10 seed demos.
-    ReplayOnlyEnhanced,
-    /// The loop without the residual policy (rollouts of the base alone).
-    NoResidual,
-    /// The loop without A_EP (D_i+1 = D_i ∪ D_O^i).
-    NoAep,
-    /// Neither.
-    NoBoth,
-}
-
-impl RunKind {
-    pub const ALL: [RunKind; 8] = [
-        RunKind::Flywheel,
-        RunKind::HumanDemoDefault,
-        RunKind::HumanDemoEnhanced,
-        RunKind::ReplayOnlyDefault,
-        RunKind::ReplayOnlyEnhanced,
-        RunKind::NoResidual,
-        RunKind::NoAep,
-        RunKind::NoBoth,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            RunKind::Flywheel => "flywheel",
-            RunKind::HumanDemoDefault => "human_demo_default",
-            RunKind::HumanDemoEnhanced => "human_demo_enhanced",
-            RunKind::ReplayOnlyDefault => "replay_only_default",
-            RunKind::ReplayOnlyEnhanced => "replay_only_enhanced",
-            RunKind::NoResidual => "no_residual",
-            RunKind::NoAep => "no_aep",
-            RunKind::NoBoth => "no_both",
-        }
-    }
-
-    /// Runs the iterative loop (as opposed to building one dataset and training once).
-    pub fn is_loop(self) -> bool {
-        matches!(
-            self,
-            RunKind::Flywheel | RunKind::NoResidual | RunKind::NoAep | RunKind::NoBoth
-        )
-    }
-
-    pub fn uses_residual(self) -> bool {
-        matches!(self, RunKind::Flywheel | RunKind::NoAep)
-    }
-
-    pub fn uses_aep(self) -> bool {
-        matches!(self, RunKind::Flywheel | RunKind::NoResidual)
-    }
-
-    /// The label the paper's tables use.
-    pub fn label(self) -> &'static str {
-        match self {
-            RunKind::Flywheel => "DexFlyWheel (ours)",
-            RunKind::HumanDemoDefault => "Human Demo (Default)",
-            RunKind::HumanDemoEnhanced => "Human Demo (Enhanced)",
-            RunKind::ReplayOnlyDefault => "DexMimicGen (Default)",
-            RunKind::ReplayOnlyEnhanced => "DexMimicGen (Enhanced)",
-            RunKind::NoResidual => "w/o residual",
-            RunKind::NoAep => "w/o A_EP",
-            RunKind::NoBoth => "w/o both",
-        }
-    }
-}
-
-impl fmt::Display for RunKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for RunKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        RunKind::ALL
-            .into_iter()
-            .find(|k| k.as_str() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = RunKind::ALL.iter().map(|k| k.as_str()).collect();
-                Error::Invalid(format!(
-                    "unknown run kind {s:?} (one of {})",
-                    names.join(", ")
-                ))
-            })
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Preset {
-    Smoke,
-    Paper,
-}
-
-impl Preset {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Preset::Smoke => "smoke",
-            Preset::Paper => "paper",
-        }
-    }
-}
-
-impl FromStr for Preset {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "smoke" => Ok(Preset::Smoke),
-            "paper" => Ok(Preset::Paper),
-            _ => Err(Error::Invalid(format!(
-                "unknown preset {s:?} (smoke or paper)"
-            ))),
-        }
-    }
-}
+pub use dexfly_spec::{AepObjects, Preset, RunKind};
 
 /// Diversity targets of `D_i`: objects, environments and poses it may cover (the first k of each
 /// curriculum order) and the trajectories it is downsampled to.
@@ -171,55 +40,6 @@ pub struct EvalConfig {
 pub struct RolloutCollectConfig {
     pub max_tries: u32,
     pub successes_per_scenario: u32,
-}
-
-/// Which objects the A_EP stage that makes `D_i+1` edits the data onto.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AepObjects {
-    /// The paper's loop: only objects that `D_i ∪ D_O^i` already holds. A_EP varies
-    /// environments and poses; new objects come in only through successful policy rollouts, so
-    /// an object every rollout failed on never enters the data.
-    #[default]
-    Collected,
-    /// Our extension: every object introduced so far (those of `D_i` and iteration i's new
-    /// ones). An object the rollouts missed gets the nearest-pose demo of another object edited
-    /// onto it, as the replay-only baseline does, and is kept only if that replay succeeds in
-    /// simulation. Objects the rollouts collected still use their own rollouts as sources.
-    Introduced,
-}
-
-impl AepObjects {
-    pub fn is_collected(&self) -> bool {
-        *self == AepObjects::Collected
-    }
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            AepObjects::Collected => "collected",
-            AepObjects::Introduced => "introduced",
-        }
-    }
-}
-
-impl fmt::Display for AepObjects {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for AepObjects {
-    type Err = Error;
-
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "collected" => Ok(AepObjects::Collected),
-            "introduced" => Ok(AepObjects::Introduced),
-            _ => Err(Error::Invalid(format!(
-                "aep objects {s:?}: expected collected or introduced"
-            ))),
-        }
-    }
 }
 
 /// Every knob of a run. Serialised into `run.json`; a resumed run must have the same config.
@@ -563,15 +383,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn kinds_round_trip_and_flags() {
-        for k in RunKind::ALL {
-            assert_eq!(k.as_str().parse::<RunKind>().unwrap(), k);
-            assert_eq!(
-                serde_json::to_string(&k).unwrap(),
-                format!("\"{}\"", k.as_str())
-            );
-        }
-        assert!("teleop".parse::<RunKind>().is_err());
+    fn kind_flags() {
+        // Names and their round trip are dexfly-spec's tests.
         assert!(RunKind::Flywheel.uses_residual() && RunKind::Flywheel.uses_aep());
         assert!(!RunKind::NoBoth.uses_residual() && !RunKind::NoBoth.uses_aep());
         assert!(!RunKind::ReplayOnlyDefault.is_loop());

@@ -1,14 +1,19 @@
-//! The run directory: `run.json` (the manifest), `stages/<name>.json` markers and atomic writes.
-//! A stage is complete exactly when its marker exists; the marker holds the stage's output, so a
-//! re-run reads it back instead of redoing the work.
+//! The run directory: `run.json` (the [`Manifest`]), `stages/<key>.json` markers and atomic
+//! writes. A stage is complete exactly when its marker exists; the marker holds the stage's
+//! output, so a re-run reads it back instead of redoing the work. [`StageKey`] is the one place
+//! that names a marker.
 
-use std::io::Write;
+use std::collections::BTreeMap;
+use std::fmt;
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
+use dexfly_augment::ScenarioSpec;
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
-use crate::{Error, Result};
+use crate::plan::{FlywheelConfig, Plan};
+use crate::{Error, Result, Stage};
 
 pub const MANIFEST: &str = "run.json";
 pub const STAGES_DIR: &str = "stages";
@@ -22,35 +27,63 @@ pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     }
 }
 
-/// Write `bytes` to `path` atomically: temp file in the same directory, fsync, rename.
+/// Replaces `path` with `bytes` atomically and durably (`dexfly_infra::fs::write_atomic`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(io_err(dir))?;
-    tmp.write_all(bytes).map_err(io_err(path))?;
-    tmp.as_file().sync_all().map_err(io_err(path))?;
-    tmp.persist(path).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        source: e.error,
-    })?;
-    Ok(())
+    dexfly_infra::fs::write_atomic(path, bytes).map_err(io_err(path))
 }
 
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    let mut buf = serde_json::to_vec_pretty(value)
-        .map_err(|e| Error::Invalid(format!("encoding {}: {e}", path.display())))?;
-    buf.push(b'\n');
-    write_atomic(path, &buf)
+    dexfly_infra::fs::write_json(path, value).map_err(io_err(path))
 }
 
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     let bytes = std::fs::read(path).map_err(io_err(path))?;
-    serde_json::from_slice(&bytes).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))
+    serde_json::from_slice(&bytes).map_err(|e| crate::corrupt(path, e))
+}
+
+/// A stage of a run: which stage, in which iteration (0 for run-level stages: the warm-up, the
+/// report). Its marker is `stages/<key>.json` with key `iter-<i>-<stage>` or `<stage>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct StageKey {
+    pub stage: Stage,
+    pub iteration: usize,
+}
+
+impl StageKey {
+    pub fn new(stage: Stage, iteration: usize) -> Self {
+        StageKey { stage, iteration }
+    }
+}
+
+impl fmt::Display for StageKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.iteration > 0 {
+            write!(f, "iter-{}-{}", self.iteration, self.stage)
+        } else {
+            write!(f, "{}", self.stage)
+        }
+    }
+}
+
+/// `run.json`: what the run is and where its artifacts are.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub generator: String,
+    pub config: FlywheelConfig,
+    pub config_hash: String,
+    pub seed_file: String,
+    pub seed_sha256: String,
+    pub plan: Plan,
+    pub oep: Vec<ScenarioSpec>,
+    pub stages_done: Vec<String>,
+    /// Per iteration: dataset directory(ies), base and residual models.
+    pub artifacts: BTreeMap<String, String>,
+}
+
+/// The SHA-256 of a config's JSON: a resumed run must have the same.
+pub fn config_hash(cfg: &FlywheelConfig) -> String {
+    let json = serde_json::to_vec(cfg).unwrap_or_default();
+    hex::encode(Sha256::digest(&json))
 }
 
 /// A run directory.
@@ -70,12 +103,31 @@ impl RunDir {
         self.root.join(rel)
     }
 
-    pub fn marker(&self, stage: &str) -> PathBuf {
-        self.root.join(STAGES_DIR).join(format!("{stage}.json"))
+    /// The marker file of `key`.
+    pub fn marker(&self, key: StageKey) -> PathBuf {
+        self.root.join(STAGES_DIR).join(format!("{key}.json"))
     }
 
-    pub fn is_done(&self, stage: &str) -> bool {
-        self.marker(stage).is_file()
+    pub fn is_done(&self, key: StageKey) -> bool {
+        self.marker(key).is_file()
+    }
+
+    /// The output a finished stage recorded, if it has finished (and its marker reads).
+    pub fn read_marker<T: DeserializeOwned>(&self, key: StageKey) -> Option<T> {
+        read_json(&self.marker(key)).ok()
+    }
+
+    /// Records `key` as finished with `out` as its output.
+    pub fn write_marker<T: Serialize>(&self, key: StageKey, out: &T) -> Result<()> {
+        write_json(&self.marker(key), out)
+    }
+
+    pub fn manifest(&self) -> Result<Manifest> {
+        read_json(&self.path(MANIFEST))
+    }
+
+    pub fn write_manifest(&self, m: &Manifest) -> Result<()> {
+        write_json(&self.path(MANIFEST), m)
     }
 
     /// Stage names with a marker, sorted.

@@ -14,7 +14,7 @@ use sqlx::SqlitePool;
 
 use crate::datasets::{self, NewDataset, NewScenario, NewTrajectory};
 use crate::events;
-use crate::spec::JobKind;
+use crate::spec::{JobKind, Stage};
 use crate::{Result, StoreError};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
@@ -78,7 +78,7 @@ pub struct Job {
     pub task: Option<String>,
     pub status: JobStatus,
     /// Current stage of a running job (e.g. `augment`, `replay`).
-    pub stage: Option<String>,
+    pub stage: Option<Stage>,
     /// Flywheel iteration of the current stage.
     pub iteration: Option<i64>,
     pub progress_done: i64,
@@ -134,13 +134,21 @@ impl TryFrom<JobRow> for Job {
         let json =
             |what: &str, s: &str| serde_json::from_str(s).map_err(|e| bad(what, e.to_string()));
         Ok(Job {
-            kind: r.kind.parse().map_err(|e| bad("kind", e))?,
+            kind: r
+                .kind
+                .parse()
+                .map_err(|e: dexfly_spec::ParseError| bad("kind", e.to_string()))?,
             status: r.status.parse().map_err(|e| bad("status", e))?,
             payload: json("payload", &r.payload)?,
             result: r.result.as_deref().map(|s| json("result", s)).transpose()?,
             id: r.id,
             task: r.task,
-            stage: r.stage,
+            stage: r
+                .stage
+                .as_deref()
+                .map(str::parse)
+                .transpose()
+                .map_err(|e: dexfly_spec::ParseError| bad("stage", e.to_string()))?,
             iteration: r.iteration,
             progress_done: r.progress_done,
             progress_total: r.progress_total,
@@ -170,7 +178,7 @@ pub struct NewJob {
 /// Persisted progress of a running job.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Progress {
-    pub stage: String,
+    pub stage: Stage,
     pub iteration: Option<i64>,
     pub done: i64,
     pub total: i64,
@@ -387,7 +395,7 @@ impl Jobs<'_> {
         )
         .bind(id)
         .bind(owner)
-        .bind(&p.stage)
+        .bind(p.stage.as_str())
         .bind(p.iteration)
         .bind(p.done)
         .bind(p.total)

@@ -7,7 +7,6 @@ pub mod datasets;
 pub mod events;
 pub mod jobs;
 pub mod seeds;
-pub mod spec;
 pub mod tokens;
 
 use std::str::FromStr;
@@ -29,6 +28,9 @@ pub use spec::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobKind, JobPayload,
 };
 pub use tokens::{ApiToken, Tokens};
+
+/// The job vocabulary lives in `dexfly-spec`; the store re-exports it for its callers.
+pub use dexfly_spec as spec;
 
 pub use sqlx::SqlitePool;
 

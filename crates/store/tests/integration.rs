@@ -129,7 +129,7 @@ async fn a_silent_worker_loses_its_job_to_another() {
         Heartbeat::Lost
     );
     let p = dexfly_store::Progress {
-        stage: "augment".into(),
+        stage: dexfly_store::spec::Stage::Augment,
         iteration: None,
         done: 1,
         total: 2,

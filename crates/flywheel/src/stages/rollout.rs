@@ -1,0 +1,154 @@
+//! `rollout`: `D_O^i`, the iteration's policy (base + residual, or the base alone when the
+//! residual gate says so) on each new object (environment 0, pose 0) in finite mode; its
+//! successes are written as `rollout` trajectories.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use dexfly_core::{EnvId, ObjectId, PoseId, Trajectory};
+use dexfly_policy::{BasePolicy, ResidualPolicy};
+use sha2::{Digest, Sha256};
+
+use super::DataOut;
+use crate::context::Ctx;
+use crate::metrics::file_entry;
+use crate::player::{Job, PlayOptions, play};
+use crate::rundir::{self, write_json};
+use crate::seeds::{Stream, derive};
+use crate::{Error, Result, Stage};
+
+/// Waves of one try per unfinished object until each has `successes_per_scenario` successes or
+/// `max_tries` tries.
+pub(crate) fn rollout(
+    ctx: &mut Ctx,
+    i: usize,
+    base: &BasePolicy,
+    residual: Option<&ResidualPolicy>,
+    objects: &[ObjectId],
+    gate: Option<String>,
+) -> Result<DataOut> {
+    let rel = format!("iter-{i}/rollout");
+    let out = ctx.stage(Stage::Rollout, i, |ctx| {
+        let t0 = Instant::now();
+        let dir = ctx.dir().fresh_dir(&rel)?;
+        let traj_dir = dir.join("trajectories");
+        std::fs::create_dir_all(&traj_dir).map_err(rundir::io_err(&traj_dir))?;
+        let scenarios = objects
+            .iter()
+            .map(|o| dexfly_sim::tasks::scenario(ctx.catalog(), ctx.task(), o, EnvId(0), PoseId(0)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let run_seed = ctx.cfg().seed;
+        let mode = ctx.cfg().rollout;
+        let mut successes = vec![0u32; scenarios.len()];
+        let mut per_object: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+        let mut files = Vec::new();
+        let (mut attempts, mut total_ok) = (0usize, 0usize);
+        let total = (scenarios.len() as u64) * u64::from(mode.max_tries);
+        let opts = PlayOptions {
+            max_steps: ctx.cfg().eval.max_steps,
+            n_action_steps: base.config().n_action_steps,
+            threads: ctx.cfg().eval.threads,
+            record: true,
+        };
+        let cfg_hash = ctx.config_hash().to_string();
+        for t in 0..mode.max_tries {
+            let open: Vec<usize> = (0..scenarios.len())
+                .filter(|&k| successes[k] < mode.successes_per_scenario)
+                .collect();
+            if open.is_empty() {
+                break;
+            }
+            let jobs: Vec<Job> = open
+                .iter()
+                .map(|&k| {
+                    let key = (i as u64) << 32 | k as u64;
+                    Job {
+                        scenario: scenarios[k].clone(),
+                        sim_seed: derive(run_seed, Stream::RolloutSim, key, u64::from(t)),
+                        policy_seed: derive(run_seed, Stream::RolloutPolicy, key, u64::from(t)),
+                    }
+                })
+                .collect();
+            let hooks = ctx.hooks();
+            let done0 = attempts as u64;
+            let played = play(
+                ctx.catalog(),
+                &jobs,
+                base,
+                residual,
+                opts,
+                &|| (hooks.cancel)(),
+                &mut |d| ctx.progress(Stage::Rollout, i, done0 + d as u64, total),
+            )?;
+            for ((k, job), p) in open.iter().zip(&jobs).zip(played) {
+                attempts += 1;
+                let e = per_object
+                    .entry(scenarios[*k].object_id.to_string())
+                    .or_default();
+                e.0 += 1;
+                if !p.success {
+                    continue;
+                }
+                e.1 += 1;
+                successes[*k] += 1;
+                total_ok += 1;
+                let Some(mut traj) = p.trajectory else {
+                    continue;
+                };
+                stamp(
+                    &mut traj,
+                    i,
+                    &cfg_hash,
+                    job.sim_seed,
+                    &format!("iter-{i}/base"),
+                );
+                let id = trajectory_id(&traj, *k, t);
+                let path = traj_dir.join(format!("{id}.mcap"));
+                dexfly_dataset::write_trajectory(&path, &traj).map_err(|source| {
+                    Error::Dataset {
+                        path: path.display().to_string(),
+                        source,
+                    }
+                })?;
+                files.push(file_entry(&ctx.dir().root, &path)?);
+            }
+        }
+        let ok = successes
+            .iter()
+            .filter(|&&s| s >= mode.successes_per_scenario)
+            .count();
+        let out = DataOut {
+            dir: rel.clone(),
+            attempts,
+            successes: total_ok,
+            scenarios: scenarios.len(),
+            scenarios_ok: ok,
+            files,
+            wall_s: t0.elapsed().as_secs_f64(),
+            per_object,
+            warnings: gate.into_iter().collect(),
+        };
+        write_json(&dir.join("manifest.json"), &out)?;
+        Ok(out)
+    })?;
+    ctx.artifact(format!("iter-{i}:rollout"), &rel)?;
+    Ok(out)
+}
+
+fn stamp(traj: &mut Trajectory, i: usize, cfg_hash: &str, sim_seed: u64, parent: &str) {
+    traj.meta.iteration = i as u32;
+    traj.meta.config_hash = cfg_hash.to_string();
+    traj.meta.sim_seed = sim_seed;
+    traj.meta.parent = Some(parent.to_string());
+}
+
+fn trajectory_id(traj: &Trajectory, k: usize, t: u32) -> String {
+    let key = serde_json::json!({
+        "scenario": traj.meta.scenario,
+        "sim_seed": traj.meta.sim_seed,
+        "iteration": traj.meta.iteration,
+        "index": k,
+        "try": t,
+    });
+    hex::encode(&Sha256::digest(key.to_string().as_bytes())[..8])
+}

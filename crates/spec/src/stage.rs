@@ -1,0 +1,21 @@
+//! The stages a job reports progress in: the flywheel's, in the words of the paper, and the
+//! single-stage jobs'.
+
+vocabulary! {
+    /// A stage of a job (`jobs.stage`, progress events, `DEXFLY_FAULT_HOLD_STAGE`).
+    pub enum Stage as "stage" {
+        /// A_EP from the seed (or a baseline's data generation) → D_1.
+        Warmup,
+        DatasetStats,
+        TrainBase,
+        TrainResidual,
+        EvalObjects,
+        EvalOep,
+        Rollout,
+        /// A_EP → D_i+1 in the flywheel; the whole of an augment job.
+        Augment,
+        Report,
+        /// A seed replay job (`replay_seed`).
+        Replay,
+    }
+}
