@@ -145,6 +145,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             env!("CARGO_MANIFEST_DIR"),
             "/../../assets/environments.json"
         ))?,
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../assets/poses.json"
+        ))?,
     )?;
     let mut cfg = SimConfig::default();
     let g = &mut cfg.gains;

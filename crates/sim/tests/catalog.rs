@@ -27,6 +27,9 @@ fn loads_from_the_assets_folder_like_the_bundled_copy() {
     let bundled = catalog();
     assert_eq!(loaded.objects(), bundled.objects());
     assert_eq!(loaded.environments(), bundled.environments());
+    for task in Task::ALL {
+        assert_eq!(loaded.pose_set(task), bundled.pose_set(task));
+    }
     let err = Catalog::load("/nonexistent").unwrap_err().to_string();
     assert!(
         err.contains("cannot read") && err.contains("objects.json"),
