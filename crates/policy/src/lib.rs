@@ -3,6 +3,7 @@
 //! checkpoints that let a killed training job resume. Simulation stays behind [`Environment`].
 
 pub mod base;
+mod bench;
 mod checkpoint;
 pub mod ddim;
 pub mod env;
