@@ -30,8 +30,7 @@ RUNS = {
 }
 
 # Figures that are measurements of the machine, not results of the run.
-VOLATILE = ("wall_s", "gen_wall_s", "elapsed_s", "seconds", "created", "generated_at",
-            "time_per_traj_s", "train_wall_s", "s_per_trajectory")
+VOLATILE = ("wall_s", "gen_wall_s", "elapsed_s", "seconds_per_trajectory", "seconds_per_success")
 
 
 def dexfly(*args):
@@ -48,7 +47,7 @@ def strip(value, out_dir):
     """The figures of a JSON value without wall times, with the run's own path made relative."""
     if isinstance(value, dict):
         return {k: strip(v, out_dir) for k, v in value.items()
-                if not any(k == t or k.endswith("_wall_s") for t in VOLATILE)}
+                if k not in VOLATILE and not k.endswith("_wall_s")}
     if isinstance(value, list):
         return [strip(v, out_dir) for v in value]
     if isinstance(value, str):
