@@ -72,7 +72,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             trace(&base, &mut env, &traj, nas)?;
             return Ok(());
         }
-        let o0 = env.reset(seed);
+        let o0 = env.reset(seed)?;
         let r0 = traj.steps[0].obs.to_vec();
         let d0 = o0
             .iter()
@@ -83,7 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut ok = false;
         let mut maxdev = 0.0f32;
         for (t, s) in traj.steps.iter().enumerate() {
-            let r = env.step(&s.action.to_vec());
+            let r = env.step(&s.action.to_vec())?;
             if let Some(n) = traj.steps.get(t + 1) {
                 let d = r
                     .obs
@@ -121,7 +121,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // (d) closed loop in the exact scenario, 3 chunk seeds
         let mut cl = Vec::new();
         for rep in 0..3u64 {
-            let mut obs = env.reset(seed);
+            let mut obs = env.reset(seed)?;
             let mut ex = ChunkExecutor::new(nas, rep);
             let mut succ = false;
             let mut steps = 0;
@@ -139,7 +139,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         first_dev = Some(t);
                     }
                 }
-                let r = env.step(&act);
+                let r = env.step(&act)?;
                 obs = r.obs;
                 steps = t + 1;
                 if r.done {
@@ -167,7 +167,7 @@ pub fn trace(
     nas: usize,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let seed = traj.meta.sim_seed;
-    let mut obs = env.reset(seed);
+    let mut obs = env.reset(seed)?;
     let mut ex = ChunkExecutor::new(nas, 0);
     let n = traj.steps.len();
     for t in 0..200 {
@@ -190,7 +190,7 @@ pub fn trace(
             "t {t:3} act-rec pos {p:.4} | ee-rec {ee:.4} | obj-rec {ob:.4} objz {:.3} rec {:.3} | hand {hand:.2} rec {rhand:.2} | act z {:.3} rec z {:.3}",
             obs[2], ro[2], act[2], rec[2]
         );
-        let r = env.step(&act);
+        let r = env.step(&act)?;
         obs = r.obs;
         if r.done {
             println!("done success {}", r.success);

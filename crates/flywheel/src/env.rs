@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use dexfly_core::{Action, EnvId, Layout, ObjectId, PoseId, Scenario, Task, Trajectory};
-use dexfly_policy::{Environment, Episode, StepResult};
+use dexfly_policy::{EnvError, Environment, Episode, StepResult};
 use dexfly_sim::catalog::Catalog;
 use dexfly_sim::world::{SimConfig, SimWorld};
 
@@ -16,10 +16,9 @@ use crate::{Error, Result};
 ///
 /// `reset(seed)` picks scenario `seed % scenarios.len()` (so seeds `0..n` cycle through the
 /// scenarios, and the trainer's hashed seeds sample them) and builds a fresh world with `seed` as
-/// the sim seed. The trait has no error channel, so a failure inside the simulator (a reset that
-/// cannot build its world, an action of the wrong size or with non-finite values) ends the
-/// episode: the step comes back `done` with reward 0 and the last observation, and
-/// [`SimEnv::last_error`] says why. A trainer then treats it as a time limit, not a success.
+/// the sim seed. A failure inside the simulator (a reset that cannot build its world, an action of
+/// the wrong size or with non-finite values) is an [`EnvError`] and ends the episode: further
+/// steps fail until the next reset. The episode runner counts it as a failure.
 pub struct SimEnv {
     catalog: Arc<Catalog>,
     scenarios: Vec<Scenario>,
@@ -27,8 +26,6 @@ pub struct SimEnv {
     cfg: SimConfig,
     max_steps: u32,
     world: Option<SimWorld>,
-    last_obs: Vec<f32>,
-    last_error: Option<String>,
 }
 
 impl std::fmt::Debug for SimEnv {
@@ -62,14 +59,12 @@ impl SimEnv {
         }
         let layout = Layout::of(task);
         Ok(SimEnv {
-            last_obs: vec![0.0; layout.obs_dim()],
             catalog,
             scenarios,
             layout,
             cfg: SimConfig::default(),
             max_steps: task.max_steps(),
             world: None,
-            last_error: None,
         })
     }
 
@@ -117,25 +112,9 @@ impl SimEnv {
         &self.scenarios[(seed % self.scenarios.len() as u64) as usize]
     }
 
-    /// Why the last episode ended early, if a simulator error ended it.
-    pub fn last_error(&self) -> Option<&str> {
-        self.last_error.as_deref()
-    }
-
     /// The current world (`None` before the first reset or after an error ended the episode).
     pub fn world(&self) -> Option<&SimWorld> {
         self.world.as_ref()
-    }
-
-    fn fail(&mut self, reason: String) -> StepResult {
-        self.world = None;
-        self.last_error = Some(reason);
-        StepResult {
-            obs: self.last_obs.clone(),
-            reward: 0.0,
-            success: false,
-            done: true,
-        }
     }
 }
 
@@ -148,58 +127,46 @@ impl Environment for SimEnv {
         self.layout.action_dim()
     }
 
-    fn reset(&mut self, seed: u64) -> Vec<f32> {
-        self.last_error = None;
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
         let scenario = self.scenario_for_seed(seed).clone();
-        match SimWorld::new(&self.catalog, &scenario, seed, self.cfg) {
-            Ok(w) => {
-                self.last_obs = w.observe().to_vec();
-                self.world = Some(w);
-            }
-            Err(e) => {
-                // The next step reports `done`; a zero observation keeps the shape the trainer
-                // checks.
-                self.world = None;
-                self.last_obs = vec![0.0; self.layout.obs_dim()];
-                self.last_error = Some(format!("reset failed: {e}"));
-            }
-        }
-        self.last_obs.clone()
+        self.world = None;
+        let w = SimWorld::new(&self.catalog, &scenario, seed, self.cfg)
+            .map_err(|e| EnvError::Reset(e.to_string()))?;
+        let obs = w.observe().to_vec();
+        self.world = Some(w);
+        Ok(obs)
     }
 
-    fn step(&mut self, action: &[f32]) -> StepResult {
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
         let Some(mut cmd) = Action::from_slice(&self.layout, action) else {
-            return self.fail(format!(
-                "action has {} values, the {} layout has {}",
-                action.len(),
-                self.layout.task,
-                self.layout.action_dim()
-            ));
+            self.world = None;
+            return Err(EnvError::ActionDim {
+                expected: self.layout.action_dim(),
+                got: action.len(),
+            });
         };
-        // A policy's output (base + residual) can leave the demonstrated 0..1 range of the hand
-        // actuators; the motors' targets are only defined inside it.
-        for arm in &mut cmd.arms {
-            arm.hand.iter_mut().for_each(|h| *h = h.clamp(0.0, 1.0));
-        }
-        let Some(world) = self.world.as_mut() else {
-            let why = self
-                .last_error
-                .clone()
-                .unwrap_or_else(|| "step before reset".into());
-            return self.fail(why);
-        };
+        clamp_hands(&mut cmd);
+        let world = self.world.as_mut().ok_or(EnvError::NotReset)?;
         match world.step(&cmd) {
-            Ok((reward, success)) => {
-                self.last_obs = world.observe().to_vec();
-                StepResult {
-                    obs: self.last_obs.clone(),
-                    reward,
-                    success,
-                    done: success || world.steps >= self.max_steps,
-                }
+            Ok((reward, success)) => Ok(StepResult {
+                obs: world.observe().to_vec(),
+                reward,
+                success,
+                done: success || world.steps >= self.max_steps,
+            }),
+            Err(e) => {
+                self.world = None;
+                Err(EnvError::Step(e.to_string()))
             }
-            Err(e) => self.fail(format!("step failed: {e}")),
         }
+    }
+}
+
+/// A policy's output (base + residual) can leave the demonstrated 0..1 range of the hand
+/// actuators; the motors' targets are only defined inside it.
+pub(crate) fn clamp_hands(cmd: &mut Action) {
+    for arm in &mut cmd.arms {
+        arm.hand.iter_mut().for_each(|h| *h = h.clamp(0.0, 1.0));
     }
 }
 

@@ -1,14 +1,19 @@
-//! Plays a base (+ residual) policy in simulator worlds, several side by side: the policy runs on
-//! the calling thread (inference is cheap, once per chunk), the worlds step on scoped threads
-//! (physics is the cost). Used by the evaluation sets and, with recording on, by the rollout
-//! stage that turns successful episodes into `D_O^i` trajectories.
+//! Plays a base (+ residual) policy in simulator worlds, several side by side, through the policy
+//! crate's episode runner: the policy runs on the calling thread (inference is cheap, once per
+//! chunk), the worlds step on scoped threads (physics is the cost). Used by the evaluation sets
+//! and, with recording on, by the rollout stage that turns successful episodes into `D_O^i`
+//! trajectories; each job's world records its own steps (`JobEnv`).
 
 use dexfly_core::{Action, Layout, Scenario, Source, Step, Trajectory};
-use dexfly_policy::{BaseActor, ChunkExecutor, ResidualPolicy};
+use dexfly_policy::{
+    BaseActor, BaseOnly, Combined, EnvError, Environment, EpisodeSpec, ResidualPolicy,
+    RunnerConfig, StepResult, run_episodes,
+};
 use dexfly_sim::catalog::Catalog;
 use dexfly_sim::episode::{Episode, Provenance, to_trajectory};
 use dexfly_sim::world::{SimConfig, SimWorld};
 
+use crate::env::clamp_hands;
 use crate::{Error, Result};
 
 /// One episode to play.
@@ -42,16 +47,6 @@ pub struct Played {
     pub trajectory: Option<Trajectory>,
 }
 
-struct Slot {
-    world: Option<SimWorld>,
-    exec: ChunkExecutor,
-    steps: Vec<Step>,
-    done: bool,
-    played: Played,
-    rnr_sum: f64,
-    physics_steps: u64,
-}
-
 /// Plays every job, `opts.threads` at a time; results come back in job order. `cancel` is polled
 /// between batches; `on_done` sees the number of finished jobs. A policy error aborts the call;
 /// a simulator error ends only its episode (a failure with `error` set).
@@ -75,6 +70,69 @@ pub fn play(
     Ok(out)
 }
 
+/// One job's world as an [`Environment`] that can record what it plays: the observation, the
+/// (hand-clamped) command and the link frames of every step, for the trajectory file.
+struct JobEnv<'a> {
+    catalog: &'a Catalog,
+    scenario: &'a Scenario,
+    layout: Layout,
+    cfg: SimConfig,
+    max_steps: u32,
+    record: bool,
+    world: Option<SimWorld>,
+    steps: Vec<Step>,
+    physics_steps: u64,
+}
+
+impl Environment for JobEnv<'_> {
+    fn obs_dim(&self) -> usize {
+        self.layout.obs_dim()
+    }
+
+    fn action_dim(&self) -> usize {
+        self.layout.action_dim()
+    }
+
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        let w = SimWorld::new(self.catalog, self.scenario, seed, self.cfg)
+            .map_err(|e| EnvError::Reset(e.to_string()))?;
+        let obs = w.observe().to_vec();
+        self.world = Some(w);
+        Ok(obs)
+    }
+
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+        let mut cmd = Action::from_slice(&self.layout, action).ok_or(EnvError::ActionDim {
+            expected: self.layout.action_dim(),
+            got: action.len(),
+        })?;
+        clamp_hands(&mut cmd);
+        let w = self.world.as_mut().ok_or(EnvError::NotReset)?;
+        let obs = w.observe();
+        let t = w.time();
+        let frames = if self.record { w.frames() } else { Vec::new() };
+        // The world stays after an error: a recorded episode still becomes a (failed) trajectory.
+        let (reward, ok) = w.step(&cmd).map_err(|e| EnvError::Step(e.to_string()))?;
+        self.physics_steps += self.cfg.physics_per_control() as u64;
+        if self.record {
+            self.steps.push(Step {
+                t,
+                obs,
+                action: cmd,
+                reward,
+                success: ok,
+                frames,
+            });
+        }
+        Ok(StepResult {
+            obs: w.observe().to_vec(),
+            reward,
+            success: ok,
+            done: ok || w.steps >= self.max_steps,
+        })
+    }
+}
+
 fn play_batch(
     catalog: &Catalog,
     jobs: &[Job],
@@ -83,122 +141,61 @@ fn play_batch(
     opts: PlayOptions,
 ) -> Result<Vec<Played>> {
     let cfg = SimConfig::default();
-    let mut slots: Vec<Slot> = jobs
+    // One layout for the batch, the first job's (a run plays one task).
+    let task = jobs
+        .first()
+        .map_or(dexfly_core::Task::Grasp, |j| j.scenario.task);
+    let mut envs: Vec<JobEnv<'_>> = jobs
         .iter()
-        .map(|j| {
-            let (world, error) = match SimWorld::new(catalog, &j.scenario, j.sim_seed, cfg) {
-                Ok(w) => (Some(w), None),
-                Err(e) => (None, Some(format!("reset failed: {e}"))),
-            };
-            Slot {
-                done: world.is_none(),
-                world,
-                exec: ChunkExecutor::new(opts.n_action_steps, j.policy_seed),
-                steps: Vec::new(),
-                played: Played {
-                    success: false,
-                    steps: 0,
-                    rnr: None,
-                    error,
-                    trajectory: None,
-                },
-                rnr_sum: 0.0,
-                physics_steps: 0,
-            }
+        .map(|j| JobEnv {
+            catalog,
+            scenario: &j.scenario,
+            layout: Layout::of(task),
+            cfg,
+            max_steps: opts.max_steps,
+            record: opts.record,
+            world: None,
+            steps: Vec::new(),
+            physics_steps: 0,
         })
         .collect();
-    let layout = Layout::of(
-        jobs.first()
-            .map_or(dexfly_core::Task::Grasp, |j| j.scenario.task),
-    );
-    loop {
-        // Policy on this thread.
-        let mut actions: Vec<Option<(Action, dexfly_core::Observation)>> = Vec::new();
-        for s in &mut slots {
-            let Some(w) = s.world.as_ref().filter(|_| !s.done) else {
-                actions.push(None);
-                continue;
-            };
-            let obs = w.observe();
-            let flat = obs.to_vec();
-            let b = s.exec.next_action(base, &flat)?;
-            let a = match residual {
-                Some(r) => {
-                    let c = r.combine(&flat, &b)?;
-                    s.rnr_sum += rnr(&c, &b);
-                    c
-                }
-                None => b,
-            };
-            match Action::from_slice(&layout, &a) {
-                Some(mut cmd) => {
-                    // As SimEnv: the hand targets are only defined in 0..1.
-                    for arm in &mut cmd.arms {
-                        arm.hand.iter_mut().for_each(|h| *h = h.clamp(0.0, 1.0));
-                    }
-                    actions.push(Some((cmd, obs)));
-                }
-                None => {
-                    s.done = true;
-                    s.played.error = Some(format!("policy action has {} values", a.len()));
-                    actions.push(None);
-                }
-            }
-        }
-        if actions.iter().all(Option::is_none) {
-            break;
-        }
-        // Physics on scoped threads.
-        let record = opts.record;
-        let per = cfg.physics_per_control() as u64;
-        std::thread::scope(|sc| {
-            for (s, a) in slots.iter_mut().zip(actions) {
-                let Some((action, obs)) = a else { continue };
-                sc.spawn(move || {
-                    let Some(w) = s.world.as_mut() else { return };
-                    let t = w.time();
-                    let frames = if record { w.frames() } else { Vec::new() };
-                    match w.step(&action) {
-                        Ok((reward, ok)) => {
-                            s.physics_steps += per;
-                            s.played.steps += 1;
-                            if record {
-                                s.steps.push(Step {
-                                    t,
-                                    obs,
-                                    action,
-                                    reward,
-                                    success: ok,
-                                    frames,
-                                });
-                            }
-                            if ok || w.steps >= opts.max_steps {
-                                s.done = true;
-                                s.played.success = ok;
-                            }
-                        }
-                        Err(e) => {
-                            s.done = true;
-                            s.played.error = Some(format!("step failed: {e}"));
-                        }
-                    }
-                });
-            }
-        });
-    }
-    Ok(slots
+    let specs: Vec<EpisodeSpec> = jobs
+        .iter()
+        .map(|j| EpisodeSpec {
+            env_seed: j.sim_seed,
+            chunk_seed: j.policy_seed,
+        })
+        .collect();
+    let rc = RunnerConfig {
+        max_steps: opts.max_steps as usize,
+        n_action_steps: opts.n_action_steps,
+        plan_after_time_limit: false,
+    };
+    let played = match residual {
+        Some(r) => run_episodes(&mut envs, &specs, Some(base), &mut Combined(r), &rc)?,
+        None => run_episodes(&mut envs, &specs, Some(base), &mut BaseOnly, &rc)?,
+    };
+    Ok(envs
         .into_iter()
-        .map(|mut s| {
-            if residual.is_some() {
-                s.played.rnr = Some(s.rnr_sum / f64::from(s.played.steps.max(1)));
-            }
+        .zip(played)
+        .map(|(mut env, e)| {
+            // `Played::steps` counts the steps the world completed; a step that failed did not.
+            let failed_step = matches!(&e.error, Some(err) if !matches!(err, EnvError::Reset(_)));
+            let steps = (e.steps - usize::from(failed_step)) as u32;
+            let mut played = Played {
+                success: e.success,
+                steps,
+                rnr: residual.map(|_| e.rnr_sum / f64::from(steps.max(1))),
+                error: e.error.map(|err| err.to_string()),
+                trajectory: None,
+            };
             if opts.record
-                && let Some(w) = &s.world
+                && let Some(w) = &env.world
             {
                 let ep = Episode {
-                    steps: std::mem::take(&mut s.steps),
-                    success: s.played.success,
-                    physics_steps: s.physics_steps,
+                    steps: std::mem::take(&mut env.steps),
+                    success: played.success,
+                    physics_steps: env.physics_steps,
                 };
                 let prov = Provenance {
                     source: Source::Rollout,
@@ -208,25 +205,9 @@ fn play_batch(
                     subtasks: Vec::new(),
                     parent: None,
                 };
-                s.played.trajectory = Some(to_trajectory(w, ep, prov));
+                played.trajectory = Some(to_trajectory(w, ep, prov));
             }
-            s.played
+            played
         })
         .collect())
-}
-
-/// Residual norm ratio of one step: ‖ã − a_base‖ / (‖a_base‖ + 1e-6).
-pub(crate) fn rnr(combined: &[f32], base: &[f32]) -> f64 {
-    let diff = combined
-        .iter()
-        .zip(base)
-        .map(|(x, y)| f64::from(x - y).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let norm = base
-        .iter()
-        .map(|x| f64::from(*x).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    diff / (norm + 1e-6)
 }

@@ -1,10 +1,12 @@
 //! Evaluation by rollouts: a base policy, alone or with a residual on top, plays seeded episodes in
-//! an [`Environment`] (the flywheel's `T_O` measurement and the residual stage's before/after).
-//! `dexfly_policy::evaluate` needs a residual; this loop also measures the base alone.
+//! one [`Environment`] through the policy crate's episode runner (`dexfly train eval`'s
+//! measurement). `dexfly_policy::evaluate` needs a residual; this also measures the base alone.
 
-use dexfly_policy::{BaseActor, ChunkExecutor, Environment, ResidualPolicy};
+use dexfly_policy::{
+    BaseActor, BaseOnly, Combined, Environment, EpisodeSpec, ResidualPolicy, RunnerConfig,
+    mean_rnr, run_episodes,
+};
 
-use crate::player::rnr;
 use crate::{Error, Result};
 
 /// What to play: episodes get seeds `seed, seed + 1, …` (a [`crate::SimEnv`] cycles its
@@ -45,9 +47,10 @@ pub struct RolloutReport {
 }
 
 /// Plays `cfg.episodes` episodes of `base` (plus `residual`'s deterministic correction when
-/// given) in `env`. Actions must have `env.action_dim()` values; a policy error aborts.
+/// given) in `env`, one after the other. Actions must have `env.action_dim()` values; a policy
+/// error aborts, a simulator error ends its episode as a failure.
 pub fn rollout(
-    env: &mut dyn Environment,
+    env: &mut (dyn Environment + Send),
     base: &dyn BaseActor,
     residual: Option<&ResidualPolicy>,
     cfg: &RolloutConfig,
@@ -57,72 +60,51 @@ pub fn rollout(
             "a rollout needs at least one episode and one step".into(),
         ));
     }
-    let mut per_episode = Vec::with_capacity(cfg.episodes);
-    let mut all_finite = true;
-    let mut rnr_sum = 0.0;
-    let mut total_steps = 0usize;
-    for i in 0..cfg.episodes as u64 {
-        let seed = cfg.seed.wrapping_add(i);
-        let mut obs = env.reset(seed);
-        check_dim("reset observation", env.obs_dim(), obs.len())?;
-        // Chunk noise gets its own stream so it does not repeat the simulator's seed.
-        let mut exec = ChunkExecutor::new(cfg.n_action_steps, seed ^ 0x9e37_79b9_7f4a_7c15);
-        let mut ep = EpisodeStats {
-            seed,
-            success: false,
-            steps: 0,
-            ret: 0.0,
-            rnr: 0.0,
-        };
-        let mut ep_rnr = 0.0;
-        while ep.steps < cfg.max_steps {
-            let b = exec.next_action(base, &obs)?;
-            check_dim("base action", env.action_dim(), b.len())?;
-            let a = match residual {
-                Some(r) => {
-                    let c = r.combine(&obs, &b)?;
-                    ep_rnr += rnr(&c, &b);
-                    c
-                }
-                None => b,
-            };
-            all_finite &= a.iter().all(|x| x.is_finite());
-            let r = env.step(&a);
-            ep.steps += 1;
-            ep.ret += f64::from(r.reward);
-            obs = r.obs;
-            if r.done {
-                ep.success = r.success;
-                break;
+    let specs: Vec<EpisodeSpec> = (0..cfg.episodes as u64)
+        .map(|i| {
+            let seed = cfg.seed.wrapping_add(i);
+            // Chunk noise gets its own stream so it does not repeat the simulator's seed.
+            EpisodeSpec {
+                env_seed: seed,
+                chunk_seed: seed ^ 0x9e37_79b9_7f4a_7c15,
             }
-        }
-        if residual.is_some() {
-            ep.rnr = ep_rnr / ep.steps.max(1) as f64;
-        }
-        rnr_sum += ep_rnr;
-        total_steps += ep.steps;
-        per_episode.push(ep);
-    }
+        })
+        .collect();
+    let rc = RunnerConfig {
+        max_steps: cfg.max_steps,
+        n_action_steps: cfg.n_action_steps,
+        plan_after_time_limit: false,
+    };
+    let mut envs = [env];
+    let played = match residual {
+        Some(r) => run_episodes(&mut envs, &specs, Some(base), &mut Combined(r), &rc)?,
+        None => run_episodes(&mut envs, &specs, Some(base), &mut BaseOnly, &rc)?,
+    };
+    let per_episode: Vec<EpisodeStats> = played
+        .iter()
+        .map(|e| EpisodeStats {
+            seed: e.spec.env_seed,
+            success: e.success,
+            steps: e.steps,
+            ret: e.ret,
+            rnr: if residual.is_some() {
+                e.mean_rnr()
+            } else {
+                0.0
+            },
+        })
+        .collect();
     let n = per_episode.len() as f64;
     let successes = per_episode.iter().filter(|e| e.success).count();
+    let total_steps: usize = per_episode.iter().map(|e| e.steps).sum();
     Ok(RolloutReport {
         episodes: per_episode.len(),
         successes,
         success_rate: successes as f64 / n,
         mean_steps: total_steps as f64 / n,
         mean_return: per_episode.iter().map(|e| e.ret).sum::<f64>() / n,
-        mean_rnr: residual.map(|_| rnr_sum / total_steps.max(1) as f64),
-        all_actions_finite: all_finite,
+        mean_rnr: residual.map(|_| mean_rnr(&played)),
+        all_actions_finite: played.iter().all(|e| e.all_actions_finite),
         per_episode,
     })
-}
-
-fn check_dim(what: &str, expected: usize, got: usize) -> Result<()> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(Error::Invalid(format!(
-            "{what} has {got} values, expected {expected}"
-        )))
-    }
 }

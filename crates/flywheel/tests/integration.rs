@@ -51,19 +51,15 @@ fn sim_env_shapes_and_determinism_for_every_task() {
             let mut env = seed_env(task).with_max_steps(50);
             assert_eq!(env.obs_dim(), layout.obs_dim());
             assert_eq!(env.action_dim(), layout.action_dim());
-            let obs = env.reset(3);
+            let obs = env.reset(3).expect("reset");
             assert_eq!(obs.len(), layout.obs_dim(), "{task}");
             let a = hold_action(&env);
             assert_eq!(a.len(), layout.action_dim(), "{task}");
             let mut last = obs;
             for _ in 0..5 {
-                let r = env.step(&a);
+                let r = env.step(&a).unwrap_or_else(|e| panic!("{task}: {e}"));
                 assert_eq!(r.obs.len(), layout.obs_dim());
-                assert!(
-                    r.reward.is_finite() && !r.done,
-                    "{task}: {:?}",
-                    env.last_error()
-                );
+                assert!(r.reward.is_finite() && !r.done, "{task}");
                 last = r.obs;
             }
             last
@@ -76,33 +72,35 @@ fn sim_env_shapes_and_determinism_for_every_task() {
 #[test]
 fn max_steps_ends_the_episode() {
     let mut env = seed_env(Task::Grasp).with_max_steps(3);
-    env.reset(0);
+    env.reset(0).unwrap();
     let a = hold_action(&env);
-    let done: Vec<bool> = (0..3).map(|_| env.step(&a).done).collect();
+    let done: Vec<bool> = (0..3).map(|_| env.step(&a).unwrap().done).collect();
     assert_eq!(done, [false, false, true]);
 }
 
 #[test]
-fn wrong_size_or_non_finite_action_is_a_done_step() {
+fn wrong_size_or_non_finite_action_is_an_error_that_ends_the_episode() {
+    use dexfly_policy::EnvError;
     let mut env = seed_env(Task::Grasp);
-    let obs = env.reset(0);
-    let r = env.step(&[0.0; 5]);
-    assert!(r.done && !r.success && r.reward == 0.0);
-    assert_eq!(r.obs, obs);
-    assert!(env.last_error().unwrap().contains("5 values"));
-    // Also done after the failure, until the next reset.
-    assert!(env.step(&[0.0; 13]).done);
+    env.reset(0).unwrap();
+    assert_eq!(
+        env.step(&[0.0; 5]),
+        Err(EnvError::ActionDim {
+            expected: 13,
+            got: 5
+        })
+    );
+    // Also an error after the failure, until the next reset.
+    assert_eq!(env.step(&[0.0; 13]), Err(EnvError::NotReset));
 
-    env.reset(0);
+    env.reset(0).unwrap();
     let mut a = hold_action(&env);
     a[0] = f32::NAN;
-    let r = env.step(&a);
-    assert!(r.done && !r.success);
-    assert!(env.last_error().is_some());
+    assert!(env.step(&a).is_err());
     // A reset recovers.
-    env.reset(0);
+    env.reset(0).unwrap();
     let a = hold_action(&env);
-    assert!(!env.step(&a).done);
+    assert!(!env.step(&a).unwrap().done);
 }
 
 #[test]

@@ -1,6 +1,7 @@
-//! What the residual trainer needs from a simulator: flat observation and action vectors in
-//! `dexfly_core::Layout` order, a seeded reset and a step. `dexfly-sim` implements it for the real
-//! tasks; [`PointReach`] is a tiny pure-Rust task that makes SAC testable in seconds.
+//! What the episode runner needs from a simulator: flat observation and action vectors in
+//! `dexfly_core::Layout` order, a seeded reset and a step, each failing with an [`EnvError`].
+//! The flywheel's `SimEnv` implements it for the real tasks; [`PointReach`] is a tiny pure-Rust
+//! task that makes SAC testable in seconds.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -16,13 +17,58 @@ pub struct StepResult {
     pub done: bool,
 }
 
+/// Why an environment could not start or continue an episode. The episode runner ends that
+/// episode (a failure) and goes on with the others.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum EnvError {
+    #[error("reset failed: {0}")]
+    Reset(String),
+    #[error("step failed: {0}")]
+    Step(String),
+    #[error("action has {got} values, the environment takes {expected}")]
+    ActionDim { expected: usize, got: usize },
+    /// A step without a live episode: before the first reset, or after an error ended it.
+    #[error("no episode to step (reset first)")]
+    NotReset,
+}
+
 /// A simulated task seen as flat vectors (`Layout::obs_dim` / `Layout::action_dim` long).
 pub trait Environment {
     fn obs_dim(&self) -> usize;
     fn action_dim(&self) -> usize;
     /// Starts a new episode; the same seed must give the same episode.
-    fn reset(&mut self, seed: u64) -> Vec<f32>;
-    fn step(&mut self, action: &[f32]) -> StepResult;
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError>;
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError>;
+}
+
+impl<T: Environment + ?Sized> Environment for Box<T> {
+    fn obs_dim(&self) -> usize {
+        (**self).obs_dim()
+    }
+    fn action_dim(&self) -> usize {
+        (**self).action_dim()
+    }
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        (**self).reset(seed)
+    }
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+        (**self).step(action)
+    }
+}
+
+impl<T: Environment + ?Sized> Environment for &mut T {
+    fn obs_dim(&self) -> usize {
+        (**self).obs_dim()
+    }
+    fn action_dim(&self) -> usize {
+        (**self).action_dim()
+    }
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        (**self).reset(seed)
+    }
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+        (**self).step(action)
+    }
 }
 
 /// A 2-D point-mass reaching task with a hidden per-object grasp offset.
@@ -110,7 +156,7 @@ impl Environment for PointReach {
         2
     }
 
-    fn reset(&mut self, seed: u64) -> Vec<f32> {
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         self.goal = [rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3)];
         let s = self.start_spread.abs().max(1e-6);
@@ -120,16 +166,17 @@ impl Environment for PointReach {
         ];
         self.kind = rng.random_range(0..self.offsets.len().max(1));
         self.t = 0;
-        self.obs()
+        Ok(self.obs())
     }
 
-    fn step(&mut self, action: &[f32]) -> StepResult {
-        // A malformed action is a no-op move rather than a panic: the trait has no error channel
-        // and the trainer checks dimensions before stepping.
-        let a = [
-            action.first().copied().unwrap_or(self.pos[0]),
-            action.get(1).copied().unwrap_or(self.pos[1]),
-        ];
+    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+        let &[x, y] = action else {
+            return Err(EnvError::ActionDim {
+                expected: 2,
+                got: action.len(),
+            });
+        };
+        let a = [x, y];
         let d = [a[0] - self.pos[0], a[1] - self.pos[1]];
         let n = (d[0] * d[0] + d[1] * d[1]).sqrt();
         let s = if n > self.max_step {
@@ -149,12 +196,12 @@ impl Environment for PointReach {
         let success = dist < self.tolerance && moved < 0.5 * self.tolerance;
         // Negative per-step reward: finishing early is always better than lingering.
         let reward = -10.0 * dist;
-        StepResult {
+        Ok(StepResult {
             obs: self.obs(),
             reward,
             success,
             done: success || self.t >= self.horizon,
-        }
+        })
     }
 }
 
@@ -167,11 +214,11 @@ mod tests {
         let mut env = PointReach::new();
         let mut by_kind = [(0usize, 0usize); 4];
         for seed in 0..200 {
-            let mut obs = env.reset(seed);
+            let mut obs = env.reset(seed).unwrap();
             let kind = env.kind;
             let success = loop {
                 let a = PointReach::scripted_chunk(&obs, 1).remove(0);
-                let r = env.step(&a);
+                let r = env.step(&a).unwrap();
                 obs = r.obs;
                 if r.done {
                     break r.success;
@@ -195,5 +242,12 @@ mod tests {
         let mut b = PointReach::new();
         assert_eq!(a.reset(7), b.reset(7));
         assert_ne!(a.reset(7), a.reset(8));
+        assert_eq!(
+            a.step(&[0.0]),
+            Err(EnvError::ActionDim {
+                expected: 2,
+                got: 1
+            })
+        );
     }
 }

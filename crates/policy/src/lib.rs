@@ -1,12 +1,14 @@
 //! The learning half of the flywheel: a diffusion base policy trained by imitation on `D_i`, a
 //! SAC residual policy trained on top of the frozen base, the normalizers both share, and
-//! checkpoints that let a killed training job resume. Simulation stays behind [`Environment`].
+//! checkpoints that let a killed training job resume. Simulation stays behind [`Environment`], and
+//! every policy-in-simulator loop is the one episode runner ([`run_episodes`]).
 
 pub mod base;
 mod bench;
 mod checkpoint;
 pub mod ddim;
 pub mod env;
+pub mod episode;
 mod net;
 pub mod normalize;
 mod optim;
@@ -18,11 +20,16 @@ pub use base::{
     Prediction, TrainProgress, TrainReport, bench_figures,
 };
 pub use ddim::DdimScheduler;
-pub use env::{Environment, PointReach, StepResult};
+pub use env::{EnvError, Environment, PointReach, StepResult};
+pub use episode::{
+    BaseOnly, Driver, EpisodeResult, EpisodeSpec, Row, RunnerConfig, Stepped, mean_rnr, rnr,
+    run_episodes,
+};
 pub use normalize::{Normalizer, Normalizers};
 pub use residual::{
-    Counters, EvalReport, ResidualConfig, ResidualPolicy, ResidualProgress, ResidualTrainer,
-    evaluate, exploration_probability, success_bonus as residual_success_bonus, train_residual,
+    Combined, Counters, EvalReport, ResidualConfig, ResidualPolicy, ResidualProgress,
+    ResidualTrainer, evaluate, exploration_probability, success_bonus as residual_success_bonus,
+    train_residual,
 };
 
 /// Errors of the policy crate: bad shapes and values at the API edge, I/O and libtorch failures.

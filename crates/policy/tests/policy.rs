@@ -231,7 +231,7 @@ fn an_untrained_residual_is_exactly_the_base() -> Result<()> {
     let (o, a) = (env.obs_dim(), env.action_dim());
     let norm = dexfly_policy::Normalizers::identity(o, a);
     let policy = dexfly_policy::ResidualPolicy::new(o, a, norm, &ResidualConfig::smoke())?;
-    let obs = PointReach::new().reset(5);
+    let obs = PointReach::new().reset(5).unwrap();
     assert!(policy.residual(&obs)?.iter().all(|d| *d == 0.0));
     assert_eq!(policy.combine(&obs, &[0.1, 0.2])?, vec![0.1, 0.2]);
     Ok(())
@@ -303,7 +303,7 @@ fn sac_residual_beats_the_base_on_the_toy_task() -> Result<()> {
     let dir = tempfile::tempdir().unwrap();
     policy.save(&dir.path().join("res"))?;
     let loaded = dexfly_policy::ResidualPolicy::load(&dir.path().join("res"))?;
-    let obs = PointReach::new().reset(3);
+    let obs = PointReach::new().reset(3).unwrap();
     assert_eq!(
         loaded.combine(&obs, &[0.1, 0.2])?,
         policy.combine(&obs, &[0.1, 0.2])?

@@ -6,22 +6,24 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor, nn};
 
+use super::collect::Collect;
 use super::config::{ResidualConfig, exploration_probability};
 use super::eval::{EvalReport, evaluate};
 use super::net::Critics;
 use super::policy::ResidualPolicy;
-use crate::base::{BaseActor, ChunkExecutor, mix_seed, seeded_init};
+use crate::base::{BaseActor, mix_seed, seeded_init};
 use crate::checkpoint::latest;
-use crate::env::{Environment, StepResult};
-use crate::net::{normal_tensor, param_count, rows_tensor, sorted_vars, to_vec};
+use crate::env::Environment;
+use crate::episode::{EpisodeSpec, RunnerConfig, run_episodes};
+use crate::net::{normal_tensor, param_count, sorted_vars};
 use crate::normalize::Normalizers;
 use crate::optim::AdamW;
-use crate::replay::{ReplayBuffer, Transition};
+use crate::replay::ReplayBuffer;
 use crate::{Error, Result, dim_check};
 
 /// Training counters; all persisted in checkpoints.
@@ -73,61 +75,6 @@ pub struct ResidualTrainer {
     pub(super) checkpoint_root: Option<PathBuf>,
     /// The published checkpoint the replay buffer's clean segments match.
     pub(super) last_checkpoint: Option<PathBuf>,
-}
-
-struct EnvSlot {
-    obs: Vec<f32>,
-    obs_n: Vec<f32>,
-    base_n: Vec<f32>,
-    base_raw: Vec<f32>,
-    exec: ChunkExecutor,
-    ret: f32,
-    steps: usize,
-    active: bool,
-}
-
-/// Steps every env that has an action, in parallel threads when more than one does.
-pub(super) fn step_envs(
-    envs: &mut [Box<dyn Environment + Send>],
-    actions: &[Option<Vec<f32>>],
-) -> Result<Vec<Option<StepResult>>> {
-    let busy = actions.iter().filter(|a| a.is_some()).count();
-    let results: Vec<Option<std::thread::Result<StepResult>>> = if busy <= 1 {
-        envs.iter_mut()
-            .zip(actions)
-            .map(|(e, a)| a.as_ref().map(|a| Ok(e.step(a))))
-            .collect()
-    } else {
-        std::thread::scope(|s| {
-            let handles: Vec<_> = envs
-                .iter_mut()
-                .zip(actions)
-                .map(|(e, a)| a.as_ref().map(|a| s.spawn(move || e.step(a))))
-                .collect();
-            handles.into_iter().map(|h| h.map(|h| h.join())).collect()
-        })
-    };
-    results
-        .into_iter()
-        .enumerate()
-        .map(|(index, r)| match r {
-            None => Ok(None),
-            Some(Ok(r)) => {
-                if r.reward.is_finite() && r.obs.iter().all(|x| x.is_finite()) {
-                    Ok(Some(r))
-                } else {
-                    Err(Error::Env {
-                        index,
-                        reason: "non-finite observation or reward".into(),
-                    })
-                }
-            }
-            Some(Err(_)) => Err(Error::Env {
-                index,
-                reason: "step panicked".into(),
-            }),
-        })
-        .collect()
 }
 
 pub(super) fn check_envs(
@@ -257,124 +204,48 @@ impl ResidualTrainer {
         check_envs(envs, o, a)?;
         let cfg = self.policy.cfg.clone();
         let stop_at = stop_at.min(cfg.total_steps);
-        let device = self.policy.vs.device();
         let start = Instant::now();
         let steps_at_start = self.counters.env_steps;
         let mut next_log =
             (self.counters.env_steps / cfg.log_every_steps + 1) * cfg.log_every_steps;
+        let rc = RunnerConfig {
+            max_steps: cfg.max_episode_steps,
+            n_action_steps: cfg.n_action_steps,
+            plan_after_time_limit: true,
+        };
         while self.counters.env_steps < stop_at {
             let round = self.counters.rounds;
             let n_envs = envs.len() as u64;
-            let mut slots = Vec::with_capacity(envs.len());
-            for (i, env) in envs.iter_mut().enumerate() {
-                let seed = mix_seed(cfg.seed, round * n_envs + i as u64);
-                let obs = env.reset(seed);
-                dim_check("reset observation", o, obs.len())?;
-                let mut exec = ChunkExecutor::new(cfg.n_action_steps, mix_seed(seed, 7));
-                let base_raw = exec.next_action(base, &obs)?;
-                dim_check("base action", a, base_raw.len())?;
-                slots.push(EnvSlot {
-                    obs_n: self.policy.normalize_obs(&obs)?,
-                    obs,
-                    base_n: self.policy.norm.action.normalize(&base_raw)?,
-                    base_raw,
-                    exec,
-                    ret: 0.0,
-                    steps: 0,
-                    active: true,
+            let specs: Vec<EpisodeSpec> = (0..n_envs)
+                .map(|i| {
+                    let seed = mix_seed(cfg.seed, round * n_envs + i);
+                    EpisodeSpec {
+                        env_seed: seed,
+                        chunk_seed: mix_seed(seed, 7),
+                    }
+                })
+                .collect();
+            let mut collect = Collect {
+                returns: vec![0.0; envs.len()],
+                combined_n: vec![Vec::new(); envs.len()],
+                trainer: self,
+                next_log,
+                start,
+                steps_at_start,
+                progress,
+            };
+            let played = run_episodes(envs, &specs, Some(base), &mut collect, &rc)?;
+            next_log = collect.next_log;
+            // A world that cannot even be built is a broken scenario, not an episode outcome.
+            if let Some((index, e)) = played
+                .iter()
+                .enumerate()
+                .find_map(|(i, p)| p.error.as_ref().filter(|_| p.steps == 0).map(|e| (i, e)))
+            {
+                return Err(Error::Env {
+                    index,
+                    reason: e.to_string(),
                 });
-            }
-            while slots.iter().any(|s| s.active) {
-                let eps = exploration_probability(
-                    self.counters.env_steps,
-                    cfg.exploration_start,
-                    cfg.exploration_full,
-                );
-                let active: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].active).collect();
-                let mut residuals: Vec<Vec<f32>> = vec![vec![0.0; a]; slots.len()];
-                if eps > 0.0 {
-                    let rows: Vec<&[f32]> =
-                        active.iter().map(|&i| slots[i].obs_n.as_slice()).collect();
-                    let obs_t = rows_tensor(&rows, o, device);
-                    let noise =
-                        normal_tensor(&mut self.rng, &[rows.len() as i64, a as i64], device);
-                    let da = to_vec(&tch::no_grad(|| self.policy.actor.sample(&obs_t, &noise).0))?;
-                    for (k, &i) in active.iter().enumerate() {
-                        if self.rng.random::<f64>() < eps {
-                            residuals[i] = da[k * a..(k + 1) * a].to_vec();
-                        }
-                    }
-                }
-                let mut actions: Vec<Option<Vec<f32>>> = vec![None; slots.len()];
-                let mut combined_n: Vec<Vec<f32>> = vec![Vec::new(); slots.len()];
-                for &i in &active {
-                    let c: Vec<f32> = slots[i]
-                        .base_n
-                        .iter()
-                        .zip(&residuals[i])
-                        .map(|(b, d)| b + cfg.residual_scale * d)
-                        .collect();
-                    actions[i] = Some(self.policy.norm.action.denormalize(&c)?);
-                    combined_n[i] = c;
-                }
-                let results = step_envs(envs, &actions)?;
-                for (i, r) in results.into_iter().enumerate() {
-                    let Some(r) = r else { continue };
-                    dim_check("step observation", o, r.obs.len())?;
-                    let slot = &mut slots[i];
-                    slot.steps += 1;
-                    slot.ret += r.reward;
-                    let done = r.done || slot.steps >= cfg.max_episode_steps;
-                    let terminal = done && r.success;
-                    let next_obs_n = self.policy.normalize_obs(&r.obs)?;
-                    // A terminal's next base action is never used (mask 0): skip planning it.
-                    let next_raw = if terminal {
-                        slot.base_raw.clone()
-                    } else {
-                        slot.exec.next_action(base, &r.obs)?
-                    };
-                    dim_check("base action", a, next_raw.len())?;
-                    let next_base_n = self.policy.norm.action.normalize(&next_raw)?;
-                    self.buffer.push(&Transition {
-                        obs: &slot.obs_n,
-                        base: &slot.base_n,
-                        action: &combined_n[i],
-                        reward: if terminal {
-                            r.reward + cfg.success_bonus as f32
-                        } else {
-                            r.reward
-                        },
-                        mask: if terminal { 0.0 } else { 1.0 },
-                        next_obs: &next_obs_n,
-                        next_base: &next_base_n,
-                    })?;
-                    self.counters.env_steps += 1;
-                    self.counters.since_train += 1;
-                    slot.obs = r.obs;
-                    slot.obs_n = next_obs_n;
-                    slot.base_raw = next_raw;
-                    slot.base_n = next_base_n;
-                    if done {
-                        slot.active = false;
-                        self.counters.episodes += 1;
-                        self.recent.push_back((r.success, slot.ret));
-                        if self.recent.len() > 100 {
-                            self.recent.pop_front();
-                        }
-                    }
-                }
-                while self.counters.since_train >= cfg.train_freq {
-                    self.counters.since_train -= cfg.train_freq;
-                    if self.counters.env_steps >= cfg.learning_starts {
-                        for _ in 0..cfg.updates_per_round() {
-                            self.last_losses = self.update()?;
-                        }
-                    }
-                }
-                if self.counters.env_steps >= next_log {
-                    next_log += cfg.log_every_steps;
-                    progress(&self.progress_point(start, steps_at_start));
-                }
             }
             self.counters.rounds += 1;
             let finished = self.counters.env_steps >= cfg.total_steps;
@@ -390,7 +261,7 @@ impl ResidualTrainer {
         Ok(())
     }
 
-    fn progress_point(&self, start: Instant, steps_at_start: u64) -> ResidualProgress {
+    pub(super) fn progress_point(&self, start: Instant, steps_at_start: u64) -> ResidualProgress {
         let cfg = &self.policy.cfg;
         let n = self.recent.len().max(1) as f64;
         ResidualProgress {
