@@ -56,7 +56,8 @@ pub(super) fn copy_into(dst: &nn::VarStore, src: &nn::VarStore) -> Result<()> {
 }
 
 impl BasePolicy {
-    /// An untrained policy; `normalizers` usually come from [`BaseDataset::fit_normalizers`].
+    /// An untrained policy; `normalizers` usually come from
+    /// [`BaseDataset::fit_normalizers`](crate::BaseDataset::fit_normalizers).
     pub fn new(
         obs_dim: usize,
         action_dim: usize,
