@@ -3,7 +3,6 @@
 //! per attempt like augment): the pipeline's stage markers make a retried job resume from the last
 //! finished stage instead of starting over. The run's last dataset `D_i` becomes the job's dataset.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -130,7 +129,6 @@ fn dataset_rows(
     d: &dexfly_flywheel::DatasetOut,
 ) -> Result<dexfly_store::DatasetArtifacts> {
     let mut trajectories = Vec::with_capacity(d.files.len());
-    let mut per_scenario: BTreeMap<(String, u32, u32), NewScenario> = BTreeMap::new();
     for f in &d.files {
         let meta = dexfly_dataset::read_meta(out.join(&f.path))
             .with_context(|| format!("reading back {rel}/{}", f.path))?;
@@ -154,20 +152,21 @@ fn dataset_rows(
             size_bytes: f.size_bytes as i64,
             sha256: f.sha256.clone(),
         });
-        let n = per_scenario.len() as i64;
-        let s = per_scenario
-            .entry((f.object_id.clone(), f.env_id, f.pose_id))
-            .or_insert_with(|| NewScenario {
-                scenario_index: n,
-                object_id: f.object_id.clone(),
-                env_id: i64::from(f.env_id),
-                pose_id: i64::from(f.pose_id),
-                attempts: 0,
-                successes: 0,
-            });
-        s.attempts += 1;
-        s.successes += i64::from(f.success);
     }
+    // Each scenario's real attempts and successes, from the generating stages' records (not
+    // from the kept files, which are all successes).
+    let scenarios: Vec<NewScenario> = dexfly_flywheel::dataset_scenarios(out, d)?
+        .into_iter()
+        .enumerate()
+        .map(|(k, s)| NewScenario {
+            scenario_index: k as i64,
+            object_id: s.object_id,
+            env_id: i64::from(s.env_id),
+            pose_id: i64::from(s.pose_id),
+            attempts: s.attempts as i64,
+            successes: s.successes as i64,
+        })
+        .collect();
     let dataset = NewDataset {
         task: cfg.task.as_str().into(),
         source: if cfg.kind == RunKind::Flywheel {
@@ -184,7 +183,7 @@ fn dataset_rows(
         attempts: d.attempts as i64,
         successes: d.successes as i64,
     };
-    Ok((dataset, per_scenario.into_values().collect(), trajectories))
+    Ok((dataset, scenarios, trajectories))
 }
 
 pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {

@@ -36,6 +36,7 @@ pub use pipeline::{DatasetOut, Hooks, Manifest, Progress, Stage, reevaluate, run
 pub use plan::{AepObjects, FlywheelConfig, Plan, Preset, RunKind};
 pub use report::{IterationReport, RunReport};
 pub use rundir::{RunDir, StageKey};
+pub use stages::{ScenarioTally, dataset_scenarios};
 
 pub use env::{
     Demonstrations, SimEnv, episode_from_trajectory, find_trajectories, load_demonstrations,

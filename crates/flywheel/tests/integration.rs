@@ -247,6 +247,7 @@ mod pipeline {
                 assert_eq!(t.meta.task, cfg.task);
             }
         }
+        check_scenario_tallies(root);
         assert!(root.join("run.json").is_file() && root.join("report.json").is_file());
         let html = std::fs::read_to_string(root.join("report.html")).unwrap();
         assert!(html.contains("<svg") && html.contains("Table 1") && !html.contains("http://cdn"));
@@ -260,6 +261,51 @@ mod pipeline {
         for (a, b) in back.iterations.iter().zip(&rep.iterations) {
             assert_eq!((a.o, a.e, a.p, a.configs), (b.o, b.e, b.p, b.configs));
             assert_eq!(a.dataset, b.dataset);
+        }
+    }
+
+    /// Every dataset's scenario rows (what the service registers and the dashboard shows) count
+    /// the generating stages' attempts, failures included, not the kept files.
+    fn check_scenario_tallies(root: &Path) {
+        let dir = dexfly_flywheel::RunDir::new(root);
+        let mut producers = std::collections::BTreeMap::new();
+        for name in dir.done_stages() {
+            let p = root.join("stages").join(format!("{name}.json"));
+            if let Ok(out) = serde_json::from_slice::<dexfly_flywheel::stages::DataOut>(
+                &std::fs::read(&p).unwrap(),
+            ) {
+                producers.insert(out.dir.clone(), out);
+            }
+        }
+        for d in dexfly_flywheel::run_datasets(root).unwrap() {
+            let tallies = dexfly_flywheel::dataset_scenarios(root, &d).unwrap();
+            let mut dirs: Vec<&str> = d
+                .files
+                .iter()
+                .map(|f| f.path.split_once("/trajectories/").unwrap().0)
+                .collect();
+            dirs.sort_unstable();
+            dirs.dedup();
+            let expected = dirs.iter().fold((0, 0), |(a, s), dir| {
+                let g = &producers[*dir];
+                (a + g.attempts, s + g.successes)
+            });
+            let got = tallies
+                .iter()
+                .fold((0, 0), |(a, s), t| (a + t.attempts, s + t.successes));
+            assert_eq!(got, expected, "D_{}: {tallies:?}", d.iteration);
+            for f in &d.files {
+                assert!(
+                    tallies
+                        .iter()
+                        .any(|t| (t.object_id.as_str(), t.env_id, t.pose_id)
+                            == (f.object_id.as_str(), f.env_id, f.pose_id)),
+                    "D_{}: the scenario of {} is not listed",
+                    d.iteration,
+                    f.path
+                );
+            }
+            assert!(tallies.iter().all(|t| t.successes <= t.attempts));
         }
     }
 

@@ -57,3 +57,78 @@ pub(crate) fn dataset_stats(
         })
     })
 }
+
+/// One scenario of a dataset with the attempts and successes of the stages that generated it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScenarioTally {
+    pub object_id: String,
+    pub env_id: u32,
+    pub pose_id: u32,
+    pub attempts: usize,
+    pub successes: usize,
+}
+
+/// The scenarios of `D_i` with their real generation counts, read from the record of every
+/// stage folder that holds one of its files: an A_EP folder's `attempts.jsonl` (every attempt,
+/// kept or not, so a scenario that never succeeded is listed with 0 successes), a rollout
+/// folder's `manifest.json` (per object, environment 0, pose 0). A folder with neither record
+/// (the copy of a seed) counts each of its files as one successful attempt.
+pub fn dataset_scenarios(run_dir: &std::path::Path, d: &DatasetOut) -> Result<Vec<ScenarioTally>> {
+    use std::collections::BTreeMap;
+    let mut order: Vec<(String, u32, u32)> = Vec::new();
+    let mut tally: BTreeMap<(String, u32, u32), (usize, usize)> = BTreeMap::new();
+    let mut count = |key: (String, u32, u32), attempts: usize, successes: usize| {
+        if !tally.contains_key(&key) {
+            order.push(key.clone());
+        }
+        let t = tally.entry(key).or_default();
+        t.0 += attempts;
+        t.1 += successes;
+    };
+    let mut dirs: Vec<&str> = Vec::new();
+    for f in &d.files {
+        let dir = f
+            .path
+            .split_once("/trajectories/")
+            .map_or("", |(dir, _)| dir);
+        if !dirs.contains(&dir) {
+            dirs.push(dir);
+        }
+    }
+    for dir in dirs {
+        let root = run_dir.join(dir);
+        let attempts = root.join(dexfly_augment::ATTEMPTS_FILE);
+        let rollout = root.join("manifest.json");
+        if attempts.is_file() {
+            let text =
+                std::fs::read_to_string(&attempts).map_err(crate::rundir::io_err(&attempts))?;
+            for line in text.lines().filter(|l| !l.trim().is_empty()) {
+                let a: dexfly_augment::AttemptRecord =
+                    serde_json::from_str(line).map_err(|e| crate::corrupt(&attempts, e))?;
+                let key = (a.object_id.to_string(), a.env_id.0, a.pose_id.0);
+                count(key, 1, usize::from(a.success));
+            }
+        } else if let Ok(out) = crate::rundir::read_json::<DataOut>(&rollout) {
+            for (object, (attempts, successes)) in out.per_object {
+                count((object, 0, 0), attempts, successes);
+            }
+        } else {
+            for f in d.files.iter().filter(|f| f.path.starts_with(dir)) {
+                count((f.object_id.clone(), f.env_id, f.pose_id), 1, 1);
+            }
+        }
+    }
+    Ok(order
+        .into_iter()
+        .map(|key| {
+            let (attempts, successes) = tally[&key];
+            ScenarioTally {
+                object_id: key.0,
+                env_id: key.1,
+                pose_id: key.2,
+                attempts,
+                successes,
+            }
+        })
+        .collect())
+}

@@ -20,7 +20,7 @@ pub(crate) mod rollout;
 pub(crate) mod source;
 pub(crate) mod train;
 
-pub use dataset::DatasetOut;
+pub use dataset::{DatasetOut, ScenarioTally, dataset_scenarios};
 pub use eval::{EvalObjectsOut, EvalOepOut, reevaluate};
 pub use train::{BaseOut, ResidualOut};
 
