@@ -30,6 +30,14 @@ if ! "$VPY" -c "import pytest, mcap, mcap_protobuf" 2>/dev/null; then
   "$VPY" -m pip install --quiet --disable-pip-version-check "${PY_TEST_PKGS[@]}"
 fi
 
+# OpenAPI conformance (tests/python/test_openapi_conformance.py): schemathesis generates requests
+# from the served document. Pinned: its checks and generation change between releases.
+SCHEMATHESIS_VERSION="4.32.5"
+if ! "$VPY" -c "import importlib.metadata as m, sys; sys.exit(m.version('schemathesis') != '$SCHEMATHESIS_VERSION')" 2>/dev/null; then
+  log "installing schemathesis==$SCHEMATHESIS_VERSION (OpenAPI conformance test)"
+  "$VPY" -m pip install --quiet --disable-pip-version-check "schemathesis==$SCHEMATHESIS_VERSION"
+fi
+
 # Dataset exports (dexfly-export): the hdf5-metno crate links Debian's libhdf5.
 if ! dpkg -s libhdf5-dev >/dev/null 2>&1; then
   log "installing libhdf5-dev (HDF5 export)"

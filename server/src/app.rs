@@ -14,12 +14,11 @@ use tokio::sync::watch;
 use tower_http::services::ServeDir;
 use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
-use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
-use crate::error::{ApiError, ErrorBody};
-use crate::{auth, datasets, jobs, replay, seeds};
+use crate::error::ApiError;
+use crate::{auth, datasets, jobs, openapi, replay, seeds};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -62,30 +61,8 @@ impl AppState {
     }
 }
 
-#[derive(OpenApi)]
-#[openapi(
-    info(
-        title = "DexFlyWheel API",
-        description = "Upload seeds, run augment/flywheel jobs, follow them, download datasets."
-    ),
-    modifiers(&BearerAuth),
-    components(schemas(ErrorBody))
-)]
-struct ApiDoc;
-
-struct BearerAuth;
-
-impl utoipa::Modify for BearerAuth {
-    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
-        let components = openapi.components.get_or_insert_with(Default::default);
-        components.add_security_scheme(
-            "bearer",
-            SecurityScheme::Http(Http::new(HttpAuthScheme::Bearer)),
-        );
-    }
-}
-
-/// The `/api/v1` routes and their OpenAPI document (paths prefixed with `/api/v1`).
+/// The `/api/v1` routes and their OpenAPI document (paths prefixed with `/api/v1`), completed by
+/// [`openapi::complete`].
 pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
     let api = OpenApiRouter::<AppState>::new()
         .merge(seeds::router())
@@ -105,9 +82,10 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
             state.clone(),
             request_timeout,
         ));
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
+    let (router, doc) = OpenApiRouter::with_openapi(openapi::ApiDoc::openapi())
         .nest("/api/v1", api)
-        .split_for_parts()
+        .split_for_parts();
+    (router, openapi::complete(doc, state.settings.auth_reads))
 }
 
 /// The whole service.
@@ -142,10 +120,7 @@ async fn request_timeout(
         Ok(resp) => resp,
         Err(_) => {
             tracing::warn!(%method, path = %uri, limit_s = limit.as_secs_f64(), "request timed out");
-            ApiError::RequestTimeout {
-                secs: limit.as_secs_f64(),
-            }
-            .into_response()
+            ApiError::request_timeout(limit.as_secs_f64()).into_response()
         }
     }
 }
@@ -170,7 +145,7 @@ async fn confine_to_web_dir(
 }
 
 async fn api_not_found(uri: axum::http::Uri) -> ApiError {
-    ApiError::NotFound(format!("route {}", uri.path()))
+    ApiError::not_found(format!("route {}", uri.path()))
 }
 
 async fn healthz(State(st): State<AppState>) -> Result<impl IntoResponse, ApiError> {

@@ -26,9 +26,9 @@ pub async fn require_token(
         .and_then(|v| v.strip_prefix("Bearer "))
         .map(str::trim)
         .filter(|t| !t.is_empty())
-        .ok_or(ApiError::Unauthorized)?;
+        .ok_or(ApiError::unauthorized())?;
     let Some(tok) = st.store.tokens().verify(token).await? else {
-        return Err(ApiError::Unauthorized);
+        return Err(ApiError::unauthorized());
     };
     let _slot = Slot::take(&st, tok.id)?;
     Ok(next.run(req).await)
@@ -46,7 +46,7 @@ impl<'a> Slot<'a> {
         let mut map = st.inflight.lock().unwrap_or_else(|e| e.into_inner());
         let n = map.entry(token).or_insert(0);
         if *n >= limit {
-            return Err(ApiError::TooManyRequests { limit });
+            return Err(ApiError::too_many_requests(limit));
         }
         *n += 1;
         Ok(Slot { st, token })

@@ -12,7 +12,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use crate::app::AppState;
-use crate::error::{ApiError, ApiResult, ErrorBody};
+use crate::error::{ApiError, ApiResult, Code, ErrorBody};
 use crate::extract::{ApiPath, ApiQuery};
 use crate::files::{self, TarMember};
 use crate::seeds::Page;
@@ -50,10 +50,11 @@ async fn get_dataset(
         .summary(id)
         .await?
         .map(Json)
-        .ok_or_else(|| ApiError::NotFound(format!("dataset {id}")))
+        .ok_or_else(|| ApiError::not_found(format!("dataset {id}")))
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct TrajectoryQuery {
     /// Object id.
     object: Option<String>,
@@ -74,7 +75,7 @@ async fn list_trajectories(
     ApiQuery(q): ApiQuery<TrajectoryQuery>,
 ) -> ApiResult<Json<Vec<TrajectoryRecord>>> {
     if st.store.datasets().get(id).await?.is_none() {
-        return Err(ApiError::NotFound(format!("dataset {id}")));
+        return Err(ApiError::not_found(format!("dataset {id}")));
     }
     let f = TrajectoryFilter {
         object: q.object,
@@ -91,7 +92,7 @@ async fn load_trajectory(st: &AppState, id: i64) -> ApiResult<TrajectoryRecord> 
         .datasets()
         .trajectory(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("trajectory {id}")))
+        .ok_or_else(|| ApiError::not_found(format!("trajectory {id}")))
 }
 
 /// One trajectory's metadata.
@@ -107,7 +108,10 @@ async fn get_trajectory(
 /// The trajectory's MCAP file; `Range` gives 206, the ETag is its SHA-256.
 #[utoipa::path(get, path = "/trajectories/{id}/file", tag = "datasets", params(("id" = i64, Path)),
     responses((status = 200, content_type = "application/octet-stream", body = Vec<u8>),
-              (status = 206), (status = 304), (status = 416), (status = 404, body = ErrorBody)))]
+              (status = 206, description = "The `Range` asked for"),
+              (status = 304, description = "`If-None-Match` names the file's ETag (its SHA-256)"),
+              (status = 404, description = "`not_found`", body = ErrorBody),
+              (status = 416, description = "A `Range` outside the file")))]
 async fn trajectory_file(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
@@ -119,6 +123,7 @@ async fn trajectory_file(
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct ArchiveQuery {
     /// mcap (default: the trajectory files plus dataset.json), lerobot (a LeRobot v3.0 dataset
     /// folder) or hdf5 (a robomimic HDF5 file).
@@ -131,7 +136,7 @@ pub struct ArchiveQuery {
 #[utoipa::path(get, path = "/datasets/{id}/archive", tag = "datasets",
     params(("id" = i64, Path), ArchiveQuery),
     responses((status = 200, content_type = "application/x-tar", body = Vec<u8>), (status = 404, body = ErrorBody),
-              (status = 422, description = "unsupported_format", body = ErrorBody)))]
+              (status = 422, description = "`unsupported_format`, `empty_dataset` (an export of a dataset without trajectories)", body = ErrorBody)))]
 async fn dataset_archive(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
@@ -140,8 +145,8 @@ async fn dataset_archive(
     let format = match q.format.as_deref().unwrap_or("mcap") {
         "mcap" => None,
         f => Some(f.parse::<dexfly_export::Format>().map_err(|_| {
-            ApiError::unprocessable(
-                "unsupported_format",
+            ApiError::new(
+                Code::UnsupportedFormat,
                 format!("unknown format `{f}` (mcap, lerobot or hdf5)"),
             )
         })?),
@@ -151,7 +156,7 @@ async fn dataset_archive(
         .datasets()
         .summary(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("dataset {id}")))?;
+        .ok_or_else(|| ApiError::not_found(format!("dataset {id}")))?;
     let all = TrajectoryFilter {
         limit: i64::MAX,
         ..Default::default()
@@ -203,8 +208,8 @@ async fn export_archive(
     trajectories: &[TrajectoryRecord],
 ) -> ApiResult<Response<Body>> {
     if trajectories.is_empty() {
-        return Err(ApiError::unprocessable(
-            "empty_dataset",
+        return Err(ApiError::new(
+            Code::EmptyDataset,
             format!("dataset {id} has no trajectories to export"),
         ));
     }

@@ -1,59 +1,194 @@
-//! The HTTP layer's one error type. Each variant maps to a stable snake_case `code` and a status;
-//! the body is always `{ "code", "message" }`. 5xx errors are logged here, once, and their
-//! details never reach the client.
+//! The HTTP layer's one error type. Every error a client can see carries a [`Code`], and
+//! [`Code::status`] is the one table from code to HTTP status; the body is always
+//! `{ "code", "message" }` ([`ErrorBody`], whose schema in the OpenAPI document lists every code).
+//! 5xx errors are logged here, once, and their details never reach the client.
 
 use axum::Json;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
+/// The stable `code` of an error response. The variant fixes the HTTP status ([`Code::status`]);
+/// it serialises as its snake_case name (`Code::NotMcap` is `"not_mcap"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Code {
+    /// 400: the request does not parse (JSON, query, path id, multipart form).
+    BadRequest,
+    /// 401: no `Authorization: Bearer <token>` naming a live token.
+    Unauthorized,
+    /// 404: no such record or route.
+    NotFound,
+    /// 408: the request was not answered within the server's request timeout.
+    RequestTimeout,
+    /// 409: the job has already ended (cancel).
+    JobFinished,
+    /// 409: the run an evaluate job names has not succeeded (yet).
+    RunNotFinished,
+    /// 413: the upload is larger than the server's cap.
+    PayloadTooLarge,
+    /// 415: a JSON body sent without `Content-Type: application/json`.
+    UnsupportedMediaType,
+    /// 422: the upload ends before the MCAP file does.
+    TruncatedFile,
+    /// 422: the upload is empty or not an MCAP file.
+    NotMcap,
+    /// 422: an MCAP file that is not a valid trajectory.
+    InvalidTrajectory,
+    /// 422: a seed (or run) of another task than the one asked for.
+    TaskMismatch,
+    /// 422: not one of the tasks (grasp, pour, lift, handover).
+    UnknownTask,
+    /// 422: a job kind that requests may not queue (replay_seed).
+    UnsupportedKind,
+    /// 422: not one of the presets.
+    UnknownPreset,
+    /// 422: no seed with that id, or no seed named where one is needed.
+    UnknownSeed,
+    /// 422: an evaluate job's `run_job` is not a flywheel or baseline job.
+    UnknownJob,
+    /// 422: the kind's overrides (or its number of seeds) do not validate.
+    InvalidOverrides,
+    /// 422: not one of the archive formats.
+    UnsupportedFormat,
+    /// 422: an export of a dataset without trajectories.
+    EmptyDataset,
+    /// 429: the token already has its maximum of requests in flight.
+    TooManyRequests,
+    /// 500: anything else; the details are in the server log only.
+    Internal,
+    /// 507: out of disk space; nothing was stored.
+    InsufficientStorage,
+}
+
+impl Code {
+    /// Every code, for the tests and the document's checks.
+    pub const ALL: [Code; 23] = [
+        Code::BadRequest,
+        Code::Unauthorized,
+        Code::NotFound,
+        Code::RequestTimeout,
+        Code::JobFinished,
+        Code::RunNotFinished,
+        Code::PayloadTooLarge,
+        Code::UnsupportedMediaType,
+        Code::TruncatedFile,
+        Code::NotMcap,
+        Code::InvalidTrajectory,
+        Code::TaskMismatch,
+        Code::UnknownTask,
+        Code::UnsupportedKind,
+        Code::UnknownPreset,
+        Code::UnknownSeed,
+        Code::UnknownJob,
+        Code::InvalidOverrides,
+        Code::UnsupportedFormat,
+        Code::EmptyDataset,
+        Code::TooManyRequests,
+        Code::Internal,
+        Code::InsufficientStorage,
+    ];
+
+    /// The code table: the HTTP status of each code.
+    pub const fn status(self) -> StatusCode {
+        use Code::*;
+        match self {
+            BadRequest => StatusCode::BAD_REQUEST,
+            Unauthorized => StatusCode::UNAUTHORIZED,
+            NotFound => StatusCode::NOT_FOUND,
+            RequestTimeout => StatusCode::REQUEST_TIMEOUT,
+            JobFinished | RunNotFinished => StatusCode::CONFLICT,
+            PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+            UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask
+            | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | InvalidOverrides
+            | UnsupportedFormat | EmptyDataset => StatusCode::UNPROCESSABLE_ENTITY,
+            TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
+            Internal => StatusCode::INTERNAL_SERVER_ERROR,
+            InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,
+        }
+    }
+
+    /// The snake_case name (what the body's `code` holds).
+    pub fn name(self) -> String {
+        match serde_json::to_value(self) {
+            Ok(serde_json::Value::String(s)) => s,
+            _ => format!("{self:?}"),
+        }
+    }
+}
+
 /// The JSON body of every error response.
 #[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct ErrorBody {
-    /// Stable snake_case code: bad_request, unauthorized, not_found, payload_too_large,
-    /// truncated_file, not_mcap, invalid_trajectory, task_mismatch, unknown_task, unsupported_kind,
-    /// unknown_preset, unknown_seed, invalid_overrides, job_finished, unsupported_format, internal.
-    pub code: String,
+    pub code: Code,
     pub message: String,
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
-    #[error("{0}")]
-    BadRequest(String),
-    #[error("this request needs `Authorization: Bearer <token>` with a live token")]
-    Unauthorized,
-    #[error("{0} not found")]
-    NotFound(String),
-    #[error("{1}")]
-    Conflict(&'static str, String),
-    #[error("the upload is larger than the cap of {max} bytes")]
-    PayloadTooLarge { max: u64 },
-    #[error("this token already has {limit} requests in flight; retry when one has finished")]
-    TooManyRequests { limit: usize },
-    /// Well-formed request, unacceptable content (422).
+    /// An error the client is told about: its code fixes the status, the message is sent as is.
     #[error("{message}")]
-    Unprocessable { code: &'static str, message: String },
-    /// The disk (or the process's file size limit) is full: the write was undone (507).
-    #[error("{0}: the server is out of disk space; nothing was stored, retry once space is freed")]
-    InsufficientStorage(String),
-    /// The request was not answered within the server's request timeout (408).
-    #[error(
-        "the request took longer than the server's timeout of {secs} s and was abandoned; nothing was stored"
-    )]
-    RequestTimeout { secs: f64 },
+    Client { code: Code, message: String },
     #[error(transparent)]
     Store(#[from] dexfly_store::StoreError),
+    /// A 500 whose text goes to the log only.
     #[error("{0}")]
     Internal(String),
 }
 
 impl ApiError {
-    pub fn unprocessable(code: &'static str, message: impl Into<String>) -> Self {
-        ApiError::Unprocessable {
-            code,
-            message: message.into(),
+    /// An error with `code` and a message for the client. `Code::Internal` is logged, not sent.
+    pub fn new(code: Code, message: impl Into<String>) -> Self {
+        match code {
+            Code::Internal => ApiError::Internal(message.into()),
+            code => ApiError::Client {
+                code,
+                message: message.into(),
+            },
         }
+    }
+
+    pub fn bad_request(message: impl Into<String>) -> Self {
+        Self::new(Code::BadRequest, message)
+    }
+
+    pub fn unauthorized() -> Self {
+        Self::new(
+            Code::Unauthorized,
+            "this request needs `Authorization: Bearer <token>` with a live token",
+        )
+    }
+
+    /// `what` not found (`"seed 3"`).
+    pub fn not_found(what: impl std::fmt::Display) -> Self {
+        Self::new(Code::NotFound, format!("{what} not found"))
+    }
+
+    pub fn payload_too_large(max: u64) -> Self {
+        Self::new(
+            Code::PayloadTooLarge,
+            format!("the upload is larger than the cap of {max} bytes"),
+        )
+    }
+
+    pub fn too_many_requests(limit: usize) -> Self {
+        Self::new(
+            Code::TooManyRequests,
+            format!(
+                "this token already has {limit} requests in flight; retry when one has finished"
+            ),
+        )
+    }
+
+    pub fn request_timeout(secs: f64) -> Self {
+        Self::new(
+            Code::RequestTimeout,
+            format!(
+                "the request took longer than the server's timeout of {secs} s and was \
+                 abandoned; nothing was stored"
+            ),
+        )
     }
 
     pub fn internal(context: &str, e: impl std::fmt::Display) -> Self {
@@ -67,54 +202,37 @@ impl ApiError {
         match e.kind() {
             StorageFull | QuotaExceeded | FileTooLarge => {
                 tracing::warn!(error = %e, "{context}: out of space");
-                ApiError::InsufficientStorage(context.to_string())
+                Self::new(
+                    Code::InsufficientStorage,
+                    format!(
+                        "{context}: the server is out of disk space; nothing was stored, retry \
+                         once space is freed"
+                    ),
+                )
             }
             _ => ApiError::internal(context, e),
         }
     }
 
-    /// The code table.
-    fn code(&self) -> (StatusCode, &'static str) {
+    pub fn code(&self) -> Code {
         match self {
-            ApiError::BadRequest(_) => (StatusCode::BAD_REQUEST, "bad_request"),
-            ApiError::Unauthorized => (StatusCode::UNAUTHORIZED, "unauthorized"),
-            ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "not_found"),
-            ApiError::Conflict(code, _) => (StatusCode::CONFLICT, code),
-            ApiError::TooManyRequests { .. } => {
-                (StatusCode::TOO_MANY_REQUESTS, "too_many_requests")
-            }
-            ApiError::PayloadTooLarge { .. } => {
-                (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large")
-            }
-            ApiError::Unprocessable { code, .. } => (StatusCode::UNPROCESSABLE_ENTITY, code),
-            ApiError::InsufficientStorage(_) => {
-                (StatusCode::INSUFFICIENT_STORAGE, "insufficient_storage")
-            }
-            ApiError::RequestTimeout { .. } => (StatusCode::REQUEST_TIMEOUT, "request_timeout"),
-            ApiError::Store(_) | ApiError::Internal(_) => {
-                (StatusCode::INTERNAL_SERVER_ERROR, "internal")
-            }
+            ApiError::Client { code, .. } => *code,
+            ApiError::Store(_) | ApiError::Internal(_) => Code::Internal,
         }
     }
 }
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let (status, code) = self.code();
-        let message = if status.is_server_error() && status != StatusCode::INSUFFICIENT_STORAGE {
+        let code = self.code();
+        let status = code.status();
+        let message = if code == Code::Internal {
             tracing::error!(error = %self, "request failed");
             "internal server error (details are in the server log)".to_string()
         } else {
             self.to_string()
         };
-        let mut resp = (
-            status,
-            Json(ErrorBody {
-                code: code.to_string(),
-                message,
-            }),
-        )
-            .into_response();
+        let mut resp = (status, Json(ErrorBody { code, message })).into_response();
         if status == StatusCode::UNAUTHORIZED {
             resp.headers_mut().insert(
                 axum::http::header::WWW_AUTHENTICATE,
@@ -126,3 +244,42 @@ impl IntoResponse for ApiError {
 }
 
 pub type ApiResult<T> = Result<T, ApiError>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_code_has_its_name_and_a_status_of_its_class() {
+        let mut names = std::collections::HashSet::new();
+        for code in Code::ALL {
+            let name = code.name();
+            assert!(
+                name.chars().all(|c| c.is_ascii_lowercase() || c == '_'),
+                "{name}"
+            );
+            assert!(names.insert(name.clone()), "{name} twice");
+            let s = code.status();
+            assert!(s.is_client_error() || s.is_server_error(), "{name}: {s}");
+        }
+        assert_eq!(Code::NotMcap.name(), "not_mcap");
+        assert_eq!(Code::InsufficientStorage.status().as_u16(), 507);
+    }
+
+    #[tokio::test]
+    async fn a_500_sends_no_details() {
+        for e in [
+            ApiError::internal("opening /secret/path", "EACCES"),
+            ApiError::new(Code::Internal, "/secret/path"),
+        ] {
+            let resp = e.into_response();
+            assert_eq!(resp.status(), StatusCode::INTERNAL_SERVER_ERROR);
+            let body = axum::body::to_bytes(resp.into_body(), usize::MAX)
+                .await
+                .unwrap();
+            let body: serde_json::Value = serde_json::from_slice(&body).unwrap();
+            assert_eq!(body["code"], "internal");
+            assert!(!body["message"].as_str().unwrap().contains("secret"));
+        }
+    }
+}

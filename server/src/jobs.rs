@@ -26,7 +26,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use crate::app::AppState;
-use crate::error::{ApiError, ApiResult, ErrorBody};
+use crate::error::{ApiError, ApiResult, Code, ErrorBody};
 use crate::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::files;
 
@@ -49,52 +49,79 @@ pub struct JobRequest {
     /// grasp, pour, lift or handover.
     task: String,
     /// Seeds to start from (`/seeds/{id}`).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "int64_list")]
     seed_ids: Vec<i64>,
     /// smoke or paper (default smoke).
     preset: Option<String>,
     /// Kind-specific overrides; for augment the fields of `AugmentOverrides`.
     #[schema(value_type = Option<Object>)]
     overrides: Option<serde_json::Value>,
-    /// Claims allowed before a job whose worker keeps dying is failed (default 3).
+    /// Claims allowed before a job whose worker keeps dying is failed (default 3, kept within
+    /// 1..=20).
+    #[serde(default, deserialize_with = "int64_opt")]
     max_attempts: Option<i64>,
+}
+
+/// JSON has one number type, and JSON Schema's `integer` includes `3.0`: an id or count written
+/// with a zero fraction is that integer; anything else outside int64 is refused.
+fn int64(n: &serde_json::Number) -> Option<i64> {
+    const LIMIT: f64 = 9_223_372_036_854_775_808.0; // 2^63
+    n.as_i64().or_else(|| {
+        n.as_f64()
+            .filter(|f| f.fract() == 0.0 && (-LIMIT..LIMIT).contains(f))
+            .map(|f| f as i64)
+    })
+}
+
+fn int64_list<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<i64>, D::Error> {
+    Vec::<serde_json::Number>::deserialize(d)?
+        .iter()
+        .map(|n| int64(n).ok_or_else(|| serde::de::Error::custom(format!("{n} is not an int64"))))
+        .collect()
+}
+
+fn int64_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<i64>, D::Error> {
+    Option::<serde_json::Number>::deserialize(d)?
+        .map(|n| int64(&n).ok_or_else(|| serde::de::Error::custom(format!("{n} is not an int64"))))
+        .transpose()
 }
 
 /// Queue a job.
 #[utoipa::path(post, path = "/jobs", tag = "jobs", request_body = JobRequest,
-    responses((status = 202, body = Job), (status = 400, body = ErrorBody), (status = 401, body = ErrorBody),
-              (status = 422, description = "unsupported_kind, unknown_task, unknown_preset, unknown_seed, task_mismatch, invalid_overrides", body = ErrorBody)),
+    responses((status = 202, body = Job),
+              (status = 409, description = "`run_not_finished`: an evaluate job's `run_job` has not succeeded", body = ErrorBody),
+              (status = 422, description = "`unsupported_kind`, `unknown_task`, `unknown_preset`, `unknown_seed`, `unknown_job`, `task_mismatch`, `invalid_overrides`", body = ErrorBody)),
     security(("bearer" = [])))]
 async fn create_job(
     State(st): State<AppState>,
     ApiJson(req): ApiJson<JobRequest>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
     if req.kind == JobKind::ReplaySeed {
-        return Err(ApiError::unprocessable(
-            "unsupported_kind",
+        return Err(ApiError::new(
+            Code::UnsupportedKind,
             "replay_seed jobs are queued by seed uploads, not by requests",
         ));
     }
-    let task = Task::from_str(&req.task)
-        .map_err(|e| ApiError::unprocessable("unknown_task", e.to_string()))?;
+    let task =
+        Task::from_str(&req.task).map_err(|e| ApiError::new(Code::UnknownTask, e.to_string()))?;
     let preset = req.preset.unwrap_or_else(|| "smoke".into());
     if !PRESETS.contains(&preset.as_str()) {
-        return Err(ApiError::unprocessable(
-            "unknown_preset",
+        return Err(ApiError::new(
+            Code::UnknownPreset,
             format!("preset `{preset}` is not one of {PRESETS:?}"),
         ));
     }
     match req.kind {
         JobKind::Evaluate => {}
         _ if req.seed_ids.is_empty() => {
-            return Err(ApiError::unprocessable(
-                "unknown_seed",
+            return Err(ApiError::new(
+                Code::UnknownSeed,
                 "seed_ids must name at least one seed",
             ));
         }
         JobKind::Flywheel | JobKind::Baseline if req.seed_ids.len() > 1 => {
-            return Err(ApiError::unprocessable(
-                "invalid_overrides",
+            return Err(ApiError::new(
+                Code::InvalidOverrides,
                 format!("a {} job starts from exactly one seed", req.kind),
             ));
         }
@@ -106,16 +133,16 @@ async fn create_job(
             .seeds()
             .get(id)
             .await?
-            .ok_or_else(|| ApiError::unprocessable("unknown_seed", format!("no seed {id}")))?;
+            .ok_or_else(|| ApiError::new(Code::UnknownSeed, format!("no seed {id}")))?;
         if seed.task != task.as_str() {
-            return Err(ApiError::unprocessable(
-                "task_mismatch",
+            return Err(ApiError::new(
+                Code::TaskMismatch,
                 format!("seed {id} is a {} demonstration, not {task}", seed.task),
             ));
         }
     }
     let overrides = req.overrides.unwrap_or(serde_json::Value::Null);
-    let invalid = |e: String| ApiError::unprocessable("invalid_overrides", e);
+    let invalid = |e: String| ApiError::new(Code::InvalidOverrides, e);
     match req.kind {
         JobKind::Augment => {
             AugmentOverrides::parse(&overrides).map_err(invalid)?;
@@ -128,12 +155,13 @@ async fn create_job(
         }
         JobKind::Evaluate => {
             let o = EvaluateOverrides::parse(&overrides).map_err(invalid)?;
-            let run = st.store.jobs().get(o.run_job).await?.ok_or_else(|| {
-                ApiError::unprocessable("unknown_job", format!("no job {}", o.run_job))
-            })?;
+            let run =
+                st.store.jobs().get(o.run_job).await?.ok_or_else(|| {
+                    ApiError::new(Code::UnknownJob, format!("no job {}", o.run_job))
+                })?;
             if !matches!(run.kind, JobKind::Flywheel | JobKind::Baseline) {
-                return Err(ApiError::unprocessable(
-                    "unknown_job",
+                return Err(ApiError::new(
+                    Code::UnknownJob,
                     format!(
                         "job {} is a {} job, not a flywheel or baseline run",
                         run.id, run.kind
@@ -141,14 +169,14 @@ async fn create_job(
                 ));
             }
             if run.task.as_deref() != Some(task.as_str()) {
-                return Err(ApiError::unprocessable(
-                    "task_mismatch",
+                return Err(ApiError::new(
+                    Code::TaskMismatch,
                     format!("job {} is not a {task} run", run.id),
                 ));
             }
             if run.status != JobStatus::Succeeded {
-                return Err(ApiError::Conflict(
-                    "run_not_finished",
+                return Err(ApiError::new(
+                    Code::RunNotFinished,
                     format!("job {} is {}, not succeeded", run.id, run.status),
                 ));
             }
@@ -180,6 +208,7 @@ async fn create_job(
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct JobListQuery {
     /// queued, running, succeeded, failed or canceled.
     status: Option<String>,
@@ -199,7 +228,7 @@ async fn list_jobs(
         .as_deref()
         .map(JobStatus::from_str)
         .transpose()
-        .map_err(ApiError::BadRequest)?;
+        .map_err(ApiError::bad_request)?;
     let limit = q.limit.unwrap_or(100).clamp(1, 1000);
     let offset = q.offset.unwrap_or(0).max(0);
     Ok(Json(st.store.jobs().list(status, limit, offset).await?))
@@ -210,7 +239,7 @@ async fn load(st: &AppState, id: i64) -> ApiResult<Job> {
         .jobs()
         .get(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("job {id}")))
+        .ok_or_else(|| ApiError::not_found(format!("job {id}")))
 }
 
 /// One job: status, stage, iteration, progress, error, result.
@@ -223,7 +252,7 @@ async fn get_job(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiRe
 /// Cancel: a queued job ends at once (200); a running one stops within one heartbeat (202).
 #[utoipa::path(post, path = "/jobs/{id}/cancel", tag = "jobs", params(("id" = i64, Path)),
     responses((status = 200, body = Job), (status = 202, body = Job), (status = 404, body = ErrorBody),
-              (status = 409, description = "job_finished", body = ErrorBody)),
+              (status = 409, description = "`job_finished`: the job has already ended", body = ErrorBody)),
     security(("bearer" = [])))]
 async fn cancel_job(
     State(st): State<AppState>,
@@ -232,11 +261,11 @@ async fn cancel_job(
     match st.store.jobs().cancel(id, now_ms()).await? {
         CancelOutcome::Canceled(j) => Ok((StatusCode::OK, Json(*j))),
         CancelOutcome::Requested(j) => Ok((StatusCode::ACCEPTED, Json(*j))),
-        CancelOutcome::AlreadyFinished(j) => Err(ApiError::Conflict(
-            "job_finished",
+        CancelOutcome::AlreadyFinished(j) => Err(ApiError::new(
+            Code::JobFinished,
             format!("job {id} already ended ({})", j.status),
         )),
-        CancelOutcome::NotFound => Err(ApiError::NotFound(format!("job {id}"))),
+        CancelOutcome::NotFound => Err(ApiError::not_found(format!("job {id}"))),
     }
 }
 
@@ -329,7 +358,7 @@ async fn report_file(st: &AppState, id: i64, key: &str) -> ApiResult<Response<Bo
         .as_ref()
         .and_then(|r| r.get(key))
         .and_then(|v| v.as_str())
-        .ok_or_else(|| ApiError::NotFound(format!("report of job {id}")))?;
+        .ok_or_else(|| ApiError::not_found(format!("report of job {id}")))?;
     files::serve_inline(st.data_path(rel)?).await
 }
 

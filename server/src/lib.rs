@@ -13,6 +13,7 @@ mod files;
 #[cfg(test)]
 mod hostile_tests;
 mod jobs;
+pub mod openapi;
 mod replay;
 mod seeds;
 #[cfg(any(test, feature = "fuzzing"))]

@@ -177,7 +177,7 @@ async fn trajectory_replay(
         .datasets()
         .trajectory(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("trajectory {id}")))?;
+        .ok_or_else(|| ApiError::not_found(format!("trajectory {id}")))?;
     load(&st, &t.path).await
 }
 
@@ -193,7 +193,7 @@ async fn seed_replay(
         .seeds()
         .get(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("seed {id}")))?;
+        .ok_or_else(|| ApiError::not_found(format!("seed {id}")))?;
     load(&st, &s.path).await
 }
 

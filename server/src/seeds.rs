@@ -19,13 +19,13 @@ use futures_util::{Stream, StreamExt};
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 use tokio::io::AsyncWriteExt;
-use utoipa::IntoParams;
+use utoipa::{IntoParams, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use crate::app::AppState;
-use crate::error::{ApiError, ApiResult, ErrorBody};
-use crate::extract::{ApiPath, ApiQuery};
+use crate::error::{ApiError, ApiResult, Code, ErrorBody};
+use crate::extract::{ApiPath, ApiQuery, rejection};
 use crate::files;
 
 pub fn router() -> OpenApiRouter<AppState> {
@@ -35,13 +35,24 @@ pub fn router() -> OpenApiRouter<AppState> {
         .routes(routes!(seed_file))
 }
 
+/// The multipart form of an upload (the schema only: the handler reads the form as a stream).
+#[derive(Debug, ToSchema)]
+#[allow(dead_code)]
+pub struct UploadForm {
+    /// The MCAP file.
+    #[schema(value_type = String, format = Binary)]
+    file: Vec<u8>,
+}
+
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct UploadQuery {
     /// The task the seed must demonstrate (grasp, pour, lift, handover).
     task: Option<String>,
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct Page {
     #[param(default = 100)]
     limit: Option<i64>,
@@ -67,12 +78,19 @@ const DRAIN_BYTES: u64 = 64 * 1024 * 1024;
     path = "/seeds",
     tag = "seeds",
     params(UploadQuery),
-    request_body(content = Vec<u8>, content_type = "application/octet-stream",
-                 description = "The MCAP file (raw body, or the first file field of multipart/form-data)"),
+    request_body(
+        description = "The MCAP file: the raw body, or the first file field of a multipart form",
+        content(
+            (Vec<u8> = "application/octet-stream"),
+            (UploadForm = "multipart/form-data"),
+        )
+    ),
     responses(
         (status = 201, description = "Stored; its replay job is queued", body = Seed),
-        (status = 401, body = ErrorBody), (status = 413, body = ErrorBody),
-        (status = 422, description = "truncated_file, not_mcap, invalid_trajectory, task_mismatch, unknown_task", body = ErrorBody),
+        (status = 400, description = "`bad_request`: a malformed multipart form, or one without a file field", body = ErrorBody),
+        (status = 413, description = "`payload_too_large`: larger than `--max-upload-bytes`", body = ErrorBody),
+        (status = 422, description = "`truncated_file`, `not_mcap`, `invalid_trajectory`, `task_mismatch`, `unknown_task`", body = ErrorBody),
+        (status = 507, description = "`insufficient_storage`: the disk is full; nothing was stored", body = ErrorBody),
     ),
     security(("bearer" = []))
 )]
@@ -84,9 +102,7 @@ async fn upload_seed(
     let task = q
         .task
         .as_deref()
-        .map(|t| {
-            Task::from_str(t).map_err(|e| ApiError::unprocessable("unknown_task", e.to_string()))
-        })
+        .map(|t| Task::from_str(t).map_err(|e| ApiError::new(Code::UnknownTask, e.to_string())))
         .transpose()?;
     let cap = st.settings.max_upload_bytes;
     let tmp_dir = st.settings.data_dir.join("tmp");
@@ -103,21 +119,28 @@ async fn upload_seed(
     let (size, sha256) = if is_multipart(req.headers()) {
         let mut mp = Multipart::from_request(req, &st)
             .await
-            .map_err(|e| ApiError::BadRequest(e.body_text()))?;
+            .map_err(|e| rejection(e.status(), e.body_text()))?;
         let field = loop {
             match mp
                 .next_field()
                 .await
-                .map_err(|e| ApiError::BadRequest(e.body_text()))?
+                .map_err(|e| rejection(e.status(), e.body_text()))?
             {
                 Some(f) if f.file_name().is_some() || f.name() == Some("file") => break f,
                 Some(_) => continue,
-                None => return Err(ApiError::BadRequest("the form has no file field".into())),
+                None => return Err(ApiError::bad_request("the form has no file field")),
             }
         };
+        let field = field.map(|r| {
+            r.map_err(|e| rejection(e.status(), format!("reading the upload: {}", e.body_text())))
+        });
         spool(field, &mut file, cap).await?
     } else {
-        spool(req.into_body().into_data_stream(), &mut file, cap).await?
+        let body = req
+            .into_body()
+            .into_data_stream()
+            .map(|r| r.map_err(|e| ApiError::bad_request(format!("reading the upload: {e}"))));
+        spool(body, &mut file, cap).await?
     };
     file.sync_all()
         .await
@@ -134,8 +157,8 @@ async fn upload_seed(
     if let Some(t) = task
         && t != meta.task
     {
-        return Err(ApiError::unprocessable(
-            "task_mismatch",
+        return Err(ApiError::new(
+            Code::TaskMismatch,
             format!("the file is a {} demonstration, not {t}", meta.task),
         ));
     }
@@ -172,16 +195,15 @@ fn is_multipart(h: &HeaderMap) -> bool {
 }
 
 /// Writes the body to `file`, hashing it; 413 once past `cap`.
-async fn spool<S, E>(body: S, file: &mut tokio::fs::File, cap: u64) -> ApiResult<(u64, String)>
+async fn spool<S>(body: S, file: &mut tokio::fs::File, cap: u64) -> ApiResult<(u64, String)>
 where
-    S: Stream<Item = Result<Bytes, E>>,
-    E: std::fmt::Display,
+    S: Stream<Item = ApiResult<Bytes>>,
 {
     let mut body = std::pin::pin!(body);
     let mut hasher = Sha256::new();
     let mut size = 0u64;
     while let Some(chunk) = body.next().await {
-        let chunk = chunk.map_err(|e| ApiError::BadRequest(format!("reading the upload: {e}")))?;
+        let chunk = chunk?;
         size += chunk.len() as u64;
         if size > cap {
             while size <= cap + DRAIN_BYTES {
@@ -190,7 +212,7 @@ where
                     _ => break,
                 }
             }
-            return Err(ApiError::PayloadTooLarge { max: cap });
+            return Err(ApiError::payload_too_large(cap));
         }
         hasher.update(&chunk);
         file.write_all(&chunk)
@@ -198,7 +220,7 @@ where
             .map_err(|e| ApiError::io("writing the upload", e))?;
     }
     if size == 0 {
-        return Err(ApiError::unprocessable("not_mcap", "the upload is empty"));
+        return Err(ApiError::new(Code::NotMcap, "the upload is empty"));
     }
     Ok((size, hex::encode(hasher.finalize())))
 }
@@ -206,10 +228,10 @@ where
 fn dataset_error(e: DatasetError) -> ApiError {
     match e {
         DatasetError::Io { .. } => ApiError::internal("reading the upload", e),
-        DatasetError::FileTooLarge { max, .. } => ApiError::PayloadTooLarge { max },
-        DatasetError::Truncated => ApiError::unprocessable("truncated_file", e.to_string()),
-        DatasetError::BadMagic => ApiError::unprocessable("not_mcap", e.to_string()),
-        e => ApiError::unprocessable("invalid_trajectory", e.to_string()),
+        DatasetError::FileTooLarge { max, .. } => ApiError::payload_too_large(max),
+        DatasetError::Truncated => ApiError::new(Code::TruncatedFile, e.to_string()),
+        DatasetError::BadMagic => ApiError::new(Code::NotMcap, e.to_string()),
+        e => ApiError::new(Code::InvalidTrajectory, e.to_string()),
     }
 }
 
@@ -226,20 +248,23 @@ async fn list_seeds(
 
 /// One seed, with its replay result once its replay job has finished.
 #[utoipa::path(get, path = "/seeds/{id}", tag = "seeds", params(("id" = i64, Path)),
-    responses((status = 200, body = Seed), (status = 404, body = ErrorBody)))]
+    responses((status = 200, body = Seed), (status = 404, description = "`not_found`", body = ErrorBody)))]
 async fn get_seed(State(st): State<AppState>, ApiPath(id): ApiPath<i64>) -> ApiResult<Json<Seed>> {
     st.store
         .seeds()
         .get(id)
         .await?
         .map(Json)
-        .ok_or_else(|| ApiError::NotFound(format!("seed {id}")))
+        .ok_or_else(|| ApiError::not_found(format!("seed {id}")))
 }
 
 /// The seed's MCAP file (Range and ETag supported).
 #[utoipa::path(get, path = "/seeds/{id}/file", tag = "seeds", params(("id" = i64, Path)),
     responses((status = 200, content_type = "application/octet-stream", body = Vec<u8>),
-              (status = 206), (status = 304), (status = 404, body = ErrorBody)))]
+              (status = 206, description = "The `Range` asked for"),
+              (status = 304, description = "`If-None-Match` names the file's ETag (its SHA-256)"),
+              (status = 404, description = "`not_found`", body = ErrorBody),
+              (status = 416, description = "A `Range` outside the file")))]
 async fn seed_file(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
@@ -250,7 +275,7 @@ async fn seed_file(
         .seeds()
         .get(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("seed {id}")))?;
+        .ok_or_else(|| ApiError::not_found(format!("seed {id}")))?;
     let path: PathBuf = st.data_path(&seed.path)?;
     files::serve(
         path,
