@@ -1,13 +1,7 @@
 //! `dexfly-worker`: claims jobs from the store and runs them through the same library code as the
 //! offline `dexfly` CLI, with heartbeats and persisted progress. Any number of workers may share
-//! one database and data directory.
-
-mod augment;
-mod fault;
-mod flywheel;
-mod jobs;
-mod replay;
-mod runner;
+//! one database and data directory. The loop's step and the job kinds are the library
+//! (`src/lib.rs`); this file parses the command line and loops.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -17,7 +11,7 @@ use clap::Parser;
 use dexfly_store::{Store, StoreOptions};
 use tracing_subscriber::EnvFilter;
 
-use crate::runner::{Outcome, Worker};
+use dexfly_worker::{Outcome, Worker};
 
 #[derive(Parser, Debug)]
 #[command(

@@ -1,0 +1,12 @@
+//! `dexfly-worker` as a library: the job loop's step ([`runner::Worker::step`]) and the code each
+//! job kind runs. The binary (`src/main.rs`) only parses the command line and loops over `step`;
+//! the end-to-end helper in `tests/e2e` drives the same `Worker` in-process.
+
+mod augment;
+mod fault;
+mod flywheel;
+pub mod jobs;
+mod replay;
+pub mod runner;
+
+pub use runner::{Outcome, Worker};
