@@ -5,7 +5,7 @@
 //! tightens the request schemas to what the handlers validate. `tests/python/test_openapi_conformance.py`
 //! keeps the document honest with generated requests.
 
-use dexfly_store::spec::{Ablation, AepObjects, BaselineKind, Preset, SourceSelect, names};
+use dexfly_store::spec::{Preset, names};
 use serde_json::{Value, json};
 use utoipa::OpenApi;
 use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
@@ -312,24 +312,6 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
     );
     patch(
         schemas,
-        "FlywheelOverrides/properties/ablation",
-        json!({ "enum": nullable(names::<Ablation>()) }),
-        true,
-    );
-    patch(
-        schemas,
-        "FlywheelOverrides/properties/aep_objects",
-        json!({ "enum": nullable(names::<AepObjects>()) }),
-        true,
-    );
-    patch(
-        schemas,
-        "BaselineOverrides/properties/kind",
-        json!({ "enum": names::<BaselineKind>() }),
-        true,
-    );
-    patch(
-        schemas,
         "BaselineOverrides/properties/iterations",
         iterations,
         true,
@@ -362,12 +344,6 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
         schemas,
         "AugmentOverrides/properties/scenarios",
         json!({ "minimum": 1 }),
-        true,
-    );
-    patch(
-        schemas,
-        "AugmentOverrides/properties/select",
-        json!({ "enum": nullable(names::<SourceSelect>()) }),
         true,
     );
 }
@@ -492,19 +468,38 @@ mod tests {
                 .len(),
             5
         );
+        // Vocabulary fields are `$ref`s to the enum schemas dexfly-spec derives (through
+        // `oneOf` with null where optional): resolve them to their names.
+        let names_of = |prop: &Value| -> Vec<Value> {
+            if let Some(e) = prop["enum"].as_array() {
+                return e.clone();
+            }
+            let refs: Vec<&Value> = std::iter::once(prop)
+                .chain(prop["oneOf"].as_array().into_iter().flatten())
+                .collect();
+            let r = refs
+                .iter()
+                .find_map(|p| p["$ref"].as_str())
+                .expect("an enum or a $ref to one");
+            let name = r.rsplit('/').next().unwrap();
+            s[name]["enum"]
+                .as_array()
+                .expect("the referenced schema is an enum")
+                .clone()
+        };
         let fly = &s["FlywheelOverrides"]["properties"];
         assert_eq!(fly["iterations"]["minimum"], 1);
         assert_eq!(fly["iterations"]["maximum"], 10);
-        for a in fly["ablation"]["enum"].as_array().unwrap() {
+        assert_eq!(names_of(&fly["ablation"]).len(), 3);
+        for a in &names_of(&fly["ablation"]) {
             assert!(dexfly_store::FlywheelOverrides::parse(&json!({ "ablation": a })).is_ok());
         }
-        for a in fly["aep_objects"]["enum"].as_array().unwrap() {
+        for a in &names_of(&fly["aep_objects"]) {
             assert!(dexfly_store::FlywheelOverrides::parse(&json!({ "aep_objects": a })).is_ok());
         }
-        for k in s["BaselineOverrides"]["properties"]["kind"]["enum"]
-            .as_array()
-            .unwrap()
-        {
+        let kinds = names_of(&s["BaselineOverrides"]["properties"]["kind"]);
+        assert_eq!(kinds.len(), 7);
+        for k in &kinds {
             assert!(dexfly_store::BaselineOverrides::parse(&json!({ "kind": k })).is_ok());
         }
         let eval = &s["EvaluateOverrides"]["properties"];
@@ -516,7 +511,7 @@ mod tests {
         }
         let aug = &s["AugmentOverrides"]["properties"];
         assert_eq!(aug["scenarios"]["minimum"], 1);
-        for sel in aug["select"]["enum"].as_array().unwrap() {
+        for sel in &names_of(&aug["select"]) {
             assert!(dexfly_store::AugmentOverrides::parse(&json!({ "select": sel })).is_ok());
         }
         // The query parameters with a fixed set of values.
