@@ -18,12 +18,7 @@ pub fn similar_objects(
     seed: &ObjectId,
     k: usize,
 ) -> Result<Vec<ObjectId>> {
-    Ok(catalog
-        .objects_by_similarity(task, seed)?
-        .into_iter()
-        .take(k)
-        .map(|o| o.id.clone())
-        .collect())
+    ranked(catalog, task, seed, k, false)
 }
 
 /// The `k` objects most similar to `seed`, excluding `seed`: the next objects to bring in.
@@ -33,10 +28,21 @@ pub fn new_objects(
     seed: &ObjectId,
     k: usize,
 ) -> Result<Vec<ObjectId>> {
+    ranked(catalog, task, seed, k, true)
+}
+
+/// The first `k` objects by similarity to `seed`, with or without the seed itself.
+fn ranked(
+    catalog: &Catalog,
+    task: Task,
+    seed: &ObjectId,
+    k: usize,
+    skip_seed: bool,
+) -> Result<Vec<ObjectId>> {
     Ok(catalog
         .objects_by_similarity(task, seed)?
         .into_iter()
-        .filter(|o| &o.id != seed)
+        .filter(|o| !skip_seed || &o.id != seed)
         .take(k)
         .map(|o| o.id.clone())
         .collect())

@@ -10,10 +10,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use serde::{Deserialize, Serialize};
+
 use crate::{Error, Result};
 
-/// The finite mode's two numbers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The finite mode's two numbers; also the flywheel's rollout knobs (`run.json`'s `rollout`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FiniteMode {
     /// Attempts per scenario at most ("try time", paper: 10).
     pub max_tries: u32,

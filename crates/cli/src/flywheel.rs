@@ -150,6 +150,21 @@ impl Bars {
 }
 
 /// The `--json` figures of a run: the report's own figures plus where it is and the wall time.
+/// Runs `f` with progress bars and no cancellation check: there is no signal-handling crate, so
+/// a kill is the cancellation and the stage markers make the next invocation resume. (The
+/// service worker passes a real cancellation check.)
+fn with_bars<T>(f: impl FnOnce(&Hooks) -> Result<T>) -> Result<T> {
+    let bars = Bars::new();
+    let progress = |p: &Progress| bars.update(p);
+    let hooks = Hooks {
+        progress: &progress,
+        cancel: &|| false,
+    };
+    let out = f(&hooks)?;
+    bars.finish();
+    Ok(out)
+}
+
 fn figures(rep: &RunReport, out: &Path, wall_s: f64) -> serde_json::Value {
     let mut f = rep.figures();
     f["out"] = json!(out.display().to_string());
@@ -191,17 +206,10 @@ fn run_kind(cfg: FlywheelConfig, seed: &Path, out: &Path, json: bool) -> Result<
     dexfly_policy::set_torch_threads(1);
     let t0 = Instant::now();
     let cat = Arc::new(crate::catalog()?);
-    let bars = Bars::new();
-    let progress = |p: &Progress| bars.update(p);
-    // No signal-handling crate: a kill is the cancellation, and the stage markers make the next
-    // invocation resume. (The service worker passes a real cancellation check.)
-    let hooks = Hooks {
-        progress: &progress,
-        cancel: &|| false,
-    };
-    let rep = dexfly_flywheel::run(cat, &cfg, seed, out, &hooks)
-        .with_context(|| format!("{} run in {}", cfg.kind, out.display()))?;
-    bars.finish();
+    let rep = with_bars(|hooks| {
+        dexfly_flywheel::run(cat, &cfg, seed, out, hooks)
+            .with_context(|| format!("{} run in {}", cfg.kind, out.display()))
+    })?;
     let wall = t0.elapsed().as_secs_f64();
     if !json {
         print!("{}", table(&rep));
@@ -281,15 +289,16 @@ pub fn eval(a: EvalArgs) -> Result<()> {
         bail!("{} is not a run directory (no run.json)", a.run.display());
     }
     let cat = Arc::new(crate::catalog()?);
-    let bars = Bars::new();
-    let progress = |p: &Progress| bars.update(p);
-    let hooks = Hooks {
-        progress: &progress,
-        cancel: &|| false,
-    };
-    let (i, base, combined) =
-        dexfly_flywheel::reevaluate(cat, &a.run, set, a.runs, a.iteration, &hooks)?;
-    bars.finish();
+    let (i, base, combined) = with_bars(|hooks| {
+        Ok(dexfly_flywheel::reevaluate(
+            cat,
+            &a.run,
+            set,
+            a.runs,
+            a.iteration,
+            hooks,
+        )?)
+    })?;
     let mut figures = dexfly_flywheel::eval_figures(set, i, &base, combined.as_ref());
     figures["run"] = json!(a.run.display().to_string());
     figures["wall_s"] = json!(t0.elapsed().as_secs_f64());

@@ -2,7 +2,7 @@
 //! sizes, and the curriculum plan — which objects, environments and poses each iteration covers —
 //! resolved against the catalog before anything runs, so the evaluation sets are fixed up front.
 
-use dexfly_augment::{ActionNoise, AugmentConfig, PoseJitter};
+use dexfly_augment::{ActionNoise, AugmentConfig, FiniteMode, PoseJitter};
 use dexfly_core::{EnvId, ObjectId, PoseId, Task};
 use dexfly_policy::{BaseConfig, ResidualConfig};
 use dexfly_sim::catalog::Catalog;
@@ -35,13 +35,6 @@ pub struct EvalConfig {
     pub threads: usize,
 }
 
-/// Finite-mode policy rollouts on new objects (`D_O^i`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct RolloutCollectConfig {
-    pub max_tries: u32,
-    pub successes_per_scenario: u32,
-}
-
 /// Every knob of a run. Serialised into `run.json`; a resumed run must have the same config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlywheelConfig {
@@ -59,7 +52,8 @@ pub struct FlywheelConfig {
     pub residual: ResidualConfig,
     /// Residual training episodes are cut here.
     pub residual_max_steps: u32,
-    pub rollout: RolloutCollectConfig,
+    /// Finite-mode policy rollouts on new objects (`D_O^i`).
+    pub rollout: FiniteMode,
     pub eval: EvalConfig,
     /// Seed of `T_OEP`, fixed per task (recorded in the report).
     pub oep_seed: u64,
@@ -79,6 +73,20 @@ pub fn task_success_bonus(task: Task, gamma: f64) -> f64 {
         f64::from(dexfly_sim::tasks::max_step_reward(task)),
         gamma,
     )
+}
+
+/// `augment` with its action noise `(pos_sigma_m, rot_sigma_rad)` and pose jitter
+/// `(xy_m, yaw_rad)` set: without them the tries of one scenario are identical simulations.
+fn perturbed(mut augment: AugmentConfig, noise: (f32, f32), jitter: (f32, f32)) -> AugmentConfig {
+    augment.noise = ActionNoise {
+        pos_sigma_m: noise.0,
+        rot_sigma_rad: noise.1,
+    };
+    augment.jitter = PoseJitter {
+        xy_m: jitter.0,
+        yaw_rad: jitter.1,
+    };
+    augment
 }
 
 impl FlywheelConfig {
@@ -104,16 +112,7 @@ impl FlywheelConfig {
         let oep_seed = 0x0E9_0000 + task as u64;
         match preset {
             Preset::Paper => {
-                let mut augment = AugmentConfig::paper();
-                // Without noise or jitter the tries of one scenario are identical simulations.
-                augment.noise = ActionNoise {
-                    pos_sigma_m: 0.002,
-                    rot_sigma_rad: 0.01,
-                };
-                augment.jitter = PoseJitter {
-                    xy_m: 0.01,
-                    yaw_rad: 0.1,
-                };
+                let augment = perturbed(AugmentConfig::paper(), (0.002, 0.01), (0.01, 0.1));
                 // The full 20 000 steps: cut to 6 000 the base reached 0 % on T_O(1)'s ten
                 // objects (100 episodes, every one to the horizon), at 20 000 it reaches 31 %
                 // (RESULTS.md), and D_O^1 is only as diverse as that base is successful.
@@ -158,7 +157,7 @@ impl FlywheelConfig {
                     // The combined policy's successes end in ≈ 60–120 steps: cutting training
                     // episodes at 300 turns 6 000 transitions into ≥ 20 episodes instead of 10.
                     residual_max_steps: 300.min(task.max_steps()),
-                    rollout: RolloutCollectConfig {
+                    rollout: FiniteMode {
                         max_tries: 10,
                         successes_per_scenario: 4,
                     },
@@ -173,15 +172,7 @@ impl FlywheelConfig {
                 }
             }
             Preset::Smoke => {
-                let mut augment = AugmentConfig::smoke();
-                augment.jitter = PoseJitter {
-                    xy_m: 0.005,
-                    yaw_rad: 0.05,
-                };
-                augment.noise = ActionNoise {
-                    pos_sigma_m: 0.001,
-                    rot_sigma_rad: 0.0,
-                };
+                let augment = perturbed(AugmentConfig::smoke(), (0.001, 0.0), (0.005, 0.05));
                 let residual = ResidualConfig {
                     total_steps: 120,
                     learning_starts: 40,
@@ -220,7 +211,7 @@ impl FlywheelConfig {
                     },
                     residual,
                     residual_max_steps: 40,
-                    rollout: RolloutCollectConfig {
+                    rollout: FiniteMode {
                         max_tries: 1,
                         successes_per_scenario: 1,
                     },
