@@ -39,6 +39,13 @@ def decoder_factory():
     return DecoderFactory()
 
 
+def decoded(path, topic):
+    """Every message on `topic`, decoded from the schemas the file embeds."""
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[decoder_factory()])
+        return list(reader.iter_decoded_messages(topics=[topic]))
+
+
 def test_channels_schemas_and_counts(fixture):
     path, expected = fixture
     with open(path, "rb") as f:
@@ -91,9 +98,7 @@ def test_metadata_record(fixture):
 def test_step_values_decode_from_embedded_descriptor(fixture):
     path, expected = fixture
     probe = expected["probe"]
-    with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[decoder_factory()])
-        steps = list(reader.iter_decoded_messages(topics=["/dexfly/step"]))
+    steps = decoded(path, "/dexfly/step")
     assert len(steps) == expected["steps"]
     assert [d.decoded_message.index for d in steps] == list(range(expected["steps"]))
     times = [d.message.log_time for d in steps]
@@ -113,12 +118,8 @@ def test_step_values_decode_from_embedded_descriptor(fixture):
 def test_foxglove_views_decode(fixture):
     path, expected = fixture
     probe = expected["probe"]
-    with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[decoder_factory()])
-        tf = list(reader.iter_decoded_messages(topics=["/tf"]))
-    with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[decoder_factory()])
-        scene = list(reader.iter_decoded_messages(topics=["/scene"]))
+    tf = decoded(path, "/tf")
+    scene = decoded(path, "/scene")
 
     transforms = tf[probe["index"]].decoded_message.transforms
     assert [t.child_frame_id for t in transforms] == expected["frame_names"]
