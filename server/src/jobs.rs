@@ -64,12 +64,16 @@ pub struct JobRequest {
 
 /// JSON has one number type, and JSON Schema's `integer` includes `3.0`: an id or count written
 /// with a zero fraction is that integer; anything else outside int64 is refused.
+///
+/// serde_json's default float parser may land one ulp off the literal (`2251799813685247.0`
+/// reads as `…247.25`), so a value within two ulps of an integer counts as that integer.
 fn int64(n: &serde_json::Number) -> Option<i64> {
     const LIMIT: f64 = 9_223_372_036_854_775_808.0; // 2^63
     n.as_i64().or_else(|| {
-        n.as_f64()
-            .filter(|f| f.fract() == 0.0 && (-LIMIT..LIMIT).contains(f))
-            .map(|f| f as i64)
+        let f = n.as_f64()?;
+        let r = f.round();
+        ((f - r).abs() <= 2.0 * f64::EPSILON * f.abs() && (-LIMIT..LIMIT).contains(&r))
+            .then_some(r as i64)
     })
 }
 
@@ -379,4 +383,28 @@ async fn job_report_html(
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<Response<Body>> {
     report_file(&st, id, "report_html").await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::int64;
+
+    fn num(s: &str) -> serde_json::Number {
+        serde_json::from_str(s).unwrap()
+    }
+
+    #[test]
+    fn integral_numbers_are_int64_and_fractions_are_not() {
+        assert_eq!(int64(&num("3")), Some(3));
+        assert_eq!(int64(&num("3.0")), Some(3));
+        assert_eq!(int64(&num("-7.0")), Some(-7));
+        // Parsed one ulp off by serde_json's default float parser (schemathesis found it).
+        assert_eq!(
+            int64(&num("2251799813685247.0")),
+            Some(2_251_799_813_685_247)
+        );
+        assert_eq!(int64(&num("3.5")), None);
+        assert_eq!(int64(&num("0.5")), None);
+        assert_eq!(int64(&num("1e300")), None);
+    }
 }
