@@ -5,7 +5,8 @@ use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
 use axum::http::{HeaderMap, Response};
-use dexfly_store::{Dataset, DatasetSummary, TrajectoryFilter, TrajectoryRecord};
+use dexfly_store::spec::ExportFormat;
+use dexfly_store::{Dataset, DatasetSummary, Job, TrajectoryFilter, TrajectoryRecord};
 use serde::Deserialize;
 use utoipa::IntoParams;
 use utoipa_axum::router::OpenApiRouter;
@@ -131,11 +132,17 @@ pub struct ArchiveQuery {
 }
 
 /// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`;
-/// or, with `format=lerobot|hdf5`, its export (built once on first request, then kept under
-/// `data/exports/`: a stored dataset never changes).
+/// or, with `format=lerobot|hdf5`, its export. An export is built once by an `export` job of
+/// the worker and kept under `data/exports/` (a stored dataset never changes): until it exists
+/// the answer is 202 with that job (queued by the first request, joined by later ones); ask
+/// again when it has succeeded.
 #[utoipa::path(get, path = "/datasets/{id}/archive", tag = "datasets",
     params(("id" = i64, Path), ArchiveQuery),
-    responses((status = 200, content_type = "application/x-tar", body = Vec<u8>), (status = 404, body = ErrorBody),
+    responses((status = 200, content_type = "application/x-tar", body = Vec<u8>),
+              (status = 202, description = "The export is being built: the `export` job building it", body = Job,
+               headers(("Location" = String, description = "The job's URL"),
+                       ("Retry-After" = u32, description = "Seconds to wait before asking again"))),
+              (status = 404, body = ErrorBody),
               (status = 422, description = "`unsupported_format`, `empty_dataset` (an export of a dataset without trajectories)", body = ErrorBody)))]
 async fn dataset_archive(
     State(st): State<AppState>,
@@ -144,7 +151,7 @@ async fn dataset_archive(
 ) -> ApiResult<Response<Body>> {
     let format = match q.format.as_deref().unwrap_or("mcap") {
         "mcap" => None,
-        f => Some(f.parse::<dexfly_export::Format>().map_err(|_| {
+        f => Some(f.parse::<ExportFormat>().map_err(|_| {
             ApiError::new(
                 Code::UnsupportedFormat,
                 format!("unknown format `{f}` (mcap, lerobot or hdf5)"),
@@ -161,10 +168,10 @@ async fn dataset_archive(
         limit: i64::MAX,
         ..Default::default()
     };
-    let trajectories = st.store.datasets().trajectories(id, &all).await?;
     if let Some(format) = format {
-        return export_archive(&st, id, format, &trajectories).await;
+        return crate::exports::archive(&st, &ds, format).await;
     }
+    let trajectories = st.store.datasets().trajectories(id, &all).await?;
     let root = format!("dataset-{id}");
     let manifest = serde_json::to_vec_pretty(&serde_json::json!({
         "dataset": ds,
@@ -194,87 +201,4 @@ async fn dataset_archive(
         });
     }
     Ok(files::tar_response(members, &root))
-}
-
-/// Serialises export builds: two first requests for one export must not both build it.
-static EXPORT_LOCK: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
-
-/// The `format` export of dataset `id` (whose `trajectories` the caller listed) as a streamed
-/// tar of its folder.
-async fn export_archive(
-    st: &AppState,
-    id: i64,
-    format: dexfly_export::Format,
-    trajectories: &[TrajectoryRecord],
-) -> ApiResult<Response<Body>> {
-    if trajectories.is_empty() {
-        return Err(ApiError::new(
-            Code::EmptyDataset,
-            format!("dataset {id} has no trajectories to export"),
-        ));
-    }
-    let name = format!("dataset-{id}-{}", format.as_str());
-    let dir = st.data_path(&format!("exports/{name}"))?;
-    {
-        let _guard = EXPORT_LOCK.lock().await;
-        if !dir.is_dir() {
-            let files = trajectories
-                .iter()
-                .map(|t| st.data_path(&t.path))
-                .collect::<ApiResult<Vec<_>>>()?;
-            let root = st.settings.data_dir.clone();
-            let out = dir.clone();
-            let report = tokio::task::spawn_blocking(move || {
-                let options = dexfly_export::ExportOptions {
-                    // Leave a core to the server's other requests.
-                    threads: 1,
-                    ..Default::default()
-                };
-                dexfly_export::export_files(&root, files, format, &out, &options, &|_, _| {})
-            })
-            .await
-            .map_err(|e| ApiError::internal("export task", e))?
-            .map_err(|e| ApiError::internal("exporting the dataset", e))?;
-            tracing::info!(
-                dataset = id,
-                format = format.as_str(),
-                episodes = report.episodes,
-                frames = report.frames,
-                wall_s = report.wall_s,
-                "export built"
-            );
-        }
-    }
-    let mut members = Vec::new();
-    let mut stack = vec![dir.clone()];
-    while let Some(d) = stack.pop() {
-        let mut entries = tokio::fs::read_dir(&d)
-            .await
-            .map_err(|e| ApiError::internal("listing an export", e))?;
-        while let Some(e) = entries
-            .next_entry()
-            .await
-            .map_err(|e| ApiError::internal("listing an export", e))?
-        {
-            let path = e.path();
-            let meta = e
-                .metadata()
-                .await
-                .map_err(|e| ApiError::internal("stat in an export", e))?;
-            if meta.is_dir() {
-                stack.push(path);
-            } else if meta.is_file() {
-                let rel = path
-                    .strip_prefix(&dir)
-                    .map_err(|e| ApiError::internal("export path", e))?;
-                members.push(TarMember::File {
-                    name: format!("{name}/{}", rel.to_string_lossy()),
-                    path,
-                    size: meta.len(),
-                });
-            }
-        }
-    }
-    members.sort_by(|a, b| a.name().cmp(b.name()));
-    Ok(files::tar_response(members, &name))
 }

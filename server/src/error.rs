@@ -47,6 +47,8 @@ pub enum Code {
     UnknownSeed,
     /// 422: an evaluate job's `run_job` is not a flywheel or baseline job.
     UnknownJob,
+    /// 422: an export job's `dataset_id` names no dataset.
+    UnknownDataset,
     /// 422: the kind's overrides (or its number of seeds) do not validate.
     InvalidOverrides,
     /// 422: not one of the archive formats.
@@ -63,7 +65,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 23] = [
+    pub const ALL: [Code; 24] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -81,6 +83,7 @@ impl Code {
         Code::UnknownPreset,
         Code::UnknownSeed,
         Code::UnknownJob,
+        Code::UnknownDataset,
         Code::InvalidOverrides,
         Code::UnsupportedFormat,
         Code::EmptyDataset,
@@ -101,8 +104,10 @@ impl Code {
             PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask
-            | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | InvalidOverrides
-            | UnsupportedFormat | EmptyDataset => StatusCode::UNPROCESSABLE_ENTITY,
+            | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | UnknownDataset
+            | InvalidOverrides | UnsupportedFormat | EmptyDataset => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,

@@ -16,8 +16,8 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use dexfly_core::Task;
 use dexfly_store::spec::Preset;
 use dexfly_store::{
-    AugmentOverrides, BaselineOverrides, CancelOutcome, EvaluateOverrides, FlywheelOverrides, Job,
-    JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
+    AugmentOverrides, BaselineOverrides, CancelOutcome, EvaluateOverrides, ExportOverrides,
+    FlywheelOverrides, Job, JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
 };
 use futures_util::Stream;
 use serde::Deserialize;
@@ -44,7 +44,8 @@ pub fn router() -> OpenApiRouter<AppState> {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JobRequest {
-    /// flywheel, augment, evaluate or baseline.
+    /// flywheel, augment, evaluate, baseline or export (`export` joins a queued or running
+    /// export of the same dataset and format instead of queuing a second one).
     kind: JobKind,
     /// grasp, pour, lift or handover.
     task: String,
@@ -94,7 +95,7 @@ fn int64_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<i64>, D::E
 #[utoipa::path(post, path = "/jobs", tag = "jobs", request_body = JobRequest,
     responses((status = 202, body = Job),
               (status = 409, description = "`run_not_finished`: an evaluate job's `run_job` has not succeeded", body = ErrorBody),
-              (status = 422, description = "`unsupported_kind`, `unknown_task`, `unknown_preset`, `unknown_seed`, `unknown_job`, `task_mismatch`, `invalid_overrides`", body = ErrorBody)),
+              (status = 422, description = "`unsupported_kind`, `unknown_task`, `unknown_preset`, `unknown_seed`, `unknown_job`, `unknown_dataset`, `task_mismatch`, `invalid_overrides`, `empty_dataset`", body = ErrorBody)),
     security(("bearer" = [])))]
 async fn create_job(
     State(st): State<AppState>,
@@ -116,6 +117,13 @@ async fn create_job(
     };
     match req.kind {
         JobKind::Evaluate => {}
+        JobKind::Export if !req.seed_ids.is_empty() => {
+            return Err(ApiError::new(
+                Code::InvalidOverrides,
+                "an export job takes no seeds: overrides.dataset_id names its dataset",
+            ));
+        }
+        JobKind::Export => {}
         _ if req.seed_ids.is_empty() => {
             return Err(ApiError::new(
                 Code::UnknownSeed,
@@ -183,6 +191,31 @@ async fn create_job(
                     format!("job {} is {}, not succeeded", run.id, run.status),
                 ));
             }
+        }
+        JobKind::Export => {
+            // One build per export: a request for an export already queued or running joins
+            // that job, like the archive route does.
+            let o = ExportOverrides::parse(&overrides).map_err(invalid)?;
+            let ds = st
+                .store
+                .datasets()
+                .summary(o.dataset_id)
+                .await?
+                .ok_or_else(|| {
+                    ApiError::new(Code::UnknownDataset, format!("no dataset {}", o.dataset_id))
+                })?;
+            if ds.dataset.task != task.as_str() {
+                return Err(ApiError::new(
+                    Code::TaskMismatch,
+                    format!(
+                        "dataset {} is a {} dataset, not {task}",
+                        o.dataset_id, ds.dataset.task
+                    ),
+                ));
+            }
+            let max_attempts = req.max_attempts.unwrap_or(3).clamp(1, 20);
+            let job = crate::exports::queue(&st, &ds, o.format, max_attempts).await?;
+            return Ok((StatusCode::ACCEPTED, Json(job)));
         }
         JobKind::ReplaySeed => {}
     }

@@ -8,6 +8,7 @@ pub mod app;
 mod auth;
 mod datasets;
 pub mod error;
+mod exports;
 mod extract;
 mod files;
 #[cfg(test)]

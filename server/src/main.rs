@@ -149,16 +149,6 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
             let _ = std::fs::remove_file(e.path());
         }
     }
-    // So do dataset exports: a build stages into a hidden `.<name>.<random>` folder beside its
-    // destination and renames it into place when complete; a staging folder is never served.
-    if let Ok(entries) = std::fs::read_dir(args.data.join("exports")) {
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with('.') {
-                tracing::info!(path = %e.path().display(), "removing an interrupted export");
-                let _ = std::fs::remove_dir_all(e.path());
-            }
-        }
-    }
     let store = open(db).await?;
     let (shutdown_tx, shutdown_rx) = watch::channel(false);
     let state = app::AppState {

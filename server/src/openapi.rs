@@ -27,7 +27,8 @@ use crate::error::{Code, ErrorBody};
         dexfly_store::AugmentOverrides,
         dexfly_store::FlywheelOverrides,
         dexfly_store::BaselineOverrides,
-        dexfly_store::EvaluateOverrides
+        dexfly_store::EvaluateOverrides,
+        dexfly_store::ExportOverrides
     ))
 )]
 pub struct ApiDoc;
@@ -298,9 +299,11 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
             { "$ref": "#/components/schemas/FlywheelOverrides" },
             { "$ref": "#/components/schemas/BaselineOverrides" },
             { "$ref": "#/components/schemas/EvaluateOverrides" },
+            { "$ref": "#/components/schemas/ExportOverrides" },
         ], "description": "The fields of the kind's overrides: AugmentOverrides (augment), \
-                           FlywheelOverrides (flywheel), BaselineOverrides (baseline, required) \
-                           or EvaluateOverrides (evaluate, required)." }),
+                           FlywheelOverrides (flywheel), BaselineOverrides (baseline, required), \
+                           EvaluateOverrides (evaluate, required) or ExportOverrides (export, \
+                           required)." }),
         false,
     );
     let iterations = json!({ "minimum": 1, "maximum": 10 });
@@ -337,6 +340,12 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
     patch(
         schemas,
         "EvaluateOverrides/properties/run_job",
+        int64.clone(),
+        true,
+    );
+    patch(
+        schemas,
+        "ExportOverrides/properties/dataset_id",
         int64.clone(),
         true,
     );
@@ -466,8 +475,13 @@ mod tests {
                 .as_array()
                 .unwrap()
                 .len(),
-            5
+            6,
+            "null and one overrides schema a kind"
         );
+        let export = &s["ExportOverrides"];
+        assert_eq!(export["additionalProperties"], false);
+        assert_eq!(export["required"], json!(["dataset_id", "format"]));
+        assert_eq!(export["properties"]["dataset_id"]["format"], "int64");
         // Vocabulary fields are `$ref`s to the enum schemas dexfly-spec derives (through
         // `oneOf` with null where optional): resolve them to their names.
         let names_of = |prop: &Value| -> Vec<Value> {
@@ -516,7 +530,7 @@ mod tests {
         }
         // The query parameters with a fixed set of values.
         for f in &ARCHIVE_FORMATS[1..] {
-            assert!(f.parse::<dexfly_export::Format>().is_ok(), "{f}");
+            assert!(f.parse::<dexfly_store::spec::ExportFormat>().is_ok(), "{f}");
         }
         let list_jobs = &doc["paths"]["/api/v1/jobs"]["get"]["parameters"];
         let status = list_jobs

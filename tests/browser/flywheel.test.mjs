@@ -156,11 +156,20 @@ test("dashboard: flywheel job from the form, Table 1, SR chart, report.html, arc
   await page.waitForSelector("#evaluate-message .msg.ok");
   const evalId = (await page.textContent("#evaluate-message .msg.ok")).match(/#(\d+)/)[1];
 
-  // The run's dataset: LeRobot and HDF5 archives download as tar files.
+  // The run's dataset: LeRobot and HDF5 archives download as tar files. The first click queues
+  // an export job (after the evaluate job, on the one worker): the page follows it with a
+  // progress bar and a link to the job, then downloads.
   await page.click('#job-links a:has-text("Dataset #")');
   await page.waitForSelector("#dataset-stats");
+  const datasetId = Number(page.url().match(/#\/datasets\/(\d+)/)[1]);
   for (const fmt of ["lerobot", "hdf5"]) {
-    const [download] = await Promise.all([page.waitForEvent("download"), page.click(`#dl-${fmt}`)]);
+    const downloading = page.waitForEvent("download", { timeout: 240_000 });
+    await page.click(`#dl-${fmt}`);
+    if (fmt === "lerobot") {
+      const status = await page.waitForSelector(".export-progress a", { timeout: 30_000 });
+      assert.match(await status.textContent(), /^job #\d+$/);
+    }
+    const download = await downloading;
     const saved = path.join(ARTIFACTS, download.suggestedFilename() || `dataset-${fmt}.tar`);
     await download.saveAs(saved);
     const file = fs.readFileSync(saved);
@@ -169,11 +178,16 @@ test("dashboard: flywheel job from the form, Table 1, SR chart, report.html, arc
     const head = await page.evaluate(async (href) => {
       const r = await fetch(href);
       return { status: r.status, type: r.headers.get("content-type"), size: (await r.arrayBuffer()).byteLength };
-    }, await page.getAttribute(`#dl-${fmt}`, "href"));
+    }, `/api/v1/datasets/${datasetId}/archive?format=${fmt}`);
     assert.equal(head.status, 200);
     assert.equal(head.type, "application/x-tar");
     assert.equal(head.size, file.length);
   }
+  assert.equal(await page.$(".export-status .msg.error"), null, "an export reported an error");
+  const exportJobs = await page.evaluate(async (id) => (await (await fetch("/api/v1/jobs")).json())
+    .filter((j) => j.kind === "export" && j.payload.overrides.dataset_id === id)
+    .map((j) => `${j.payload.overrides.format}:${j.status}`).sort(), datasetId);
+  assert.deepEqual(exportJobs, ["hdf5:succeeded", "lerobot:succeeded"]);
 
   // The evaluate job's page: SR of the base (and base + residual) ± std, per-object table, charts.
   await page.goto(`${base}/#/jobs/${evalId}`);

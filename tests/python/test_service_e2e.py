@@ -58,6 +58,7 @@ class Service:
                 [binary("DEXFLY_WORKER_BIN"), "--db", self.db, "--data", str(self.data), "--id", "e2e-worker",
                  "--poll-ms", "50", "--heartbeat-ms", "300", "--threads", "2"],
                 stdout=subprocess.DEVNULL, stderr=self.worker_log))
+            self.worker = self.procs[-1]
 
     def token(self, name="e2e"):
         p = subprocess.run([self.server_bin, "--db", self.db, "token", "create", "--name", name],
@@ -283,7 +284,7 @@ def test_upload_augment_follow_download(service, tmp_path):
         member = tf.extractfile(f"dataset-{ds_id}/trajectories/{t['name']}.mcap").read()
         assert member == full
         assert len([n for n in names if n.endswith(".mcap")]) == ds["trajectories"]
-    check_export_archives(svc, ds_id, ds["trajectories"], tmp_path)
+    check_export_archives(svc, ds_id, ds["trajectories"], tmp_path, token)
 
     report = svc.json("GET", f"/api/v1/jobs/{job['id']}/report")
     assert report["attempts"] == result["attempts"] and report["task"] == "grasp"
@@ -322,14 +323,34 @@ def test_upload_augment_follow_download(service, tmp_path):
     assert status == 401
 
 
-def check_export_archives(svc, ds_id, episodes, tmp_path):
-    """The LeRobot and HDF5 archives of a dataset: built on first request, identical after."""
+def check_export_archives(svc, ds_id, episodes, tmp_path, token):
+    """The LeRobot and HDF5 archives of a dataset: the first request queues an export job (202,
+    `Location` the job), requests while it runs join that job, then the archive streams; the
+    kept export serves again without a second job."""
     import h5py
 
     status, _, body = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=parquet")
     assert status == 422 and json.loads(body)["code"] == "unsupported_format"
     for fmt in ("lerobot", "hdf5"):
-        status, h, tar_bytes = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format={fmt}")
+        url = f"/api/v1/datasets/{ds_id}/archive?format={fmt}"
+        status, h, body = svc.request("GET", url)
+        assert status == 202 and h["content-type"] == "application/json", (status, body[:300])
+        job = json.loads(body)
+        assert job["kind"] == "export" and h["location"] == f"/api/v1/jobs/{job['id']}"
+        assert int(h["retry-after"]) >= 1
+        assert job["payload"]["overrides"] == {"dataset_id": ds_id, "format": fmt}
+        status, _, body = svc.request("GET", url)
+        if status == 202:
+            assert json.loads(body)["id"] == job["id"], "a second request queued a second build"
+        else:
+            assert status == 200, (status, body[:300])
+        done = wait_job(svc, job["id"])
+        assert done["status"] == "succeeded", done
+        assert done["stage"] == "export" and done["progress_done"] == done["progress_total"] == episodes
+        r = done["result"]
+        assert (r["dataset_id"], r["format"], r["episodes"]) == (ds_id, fmt, episodes), r
+        assert r["path"] == f"exports/dataset-{ds_id}-{fmt}" and r["cached"] is False
+        status, h, tar_bytes = svc.request("GET", url)
         assert status == 200 and h["content-type"] == "application/x-tar", tar_bytes[:300]
         assert int(h["content-length"]) == len(tar_bytes)
         root = tmp_path / f"export-{fmt}"
@@ -345,11 +366,29 @@ def check_export_archives(svc, ds_id, episodes, tmp_path):
             assert len(files) == 1, list(top.iterdir())
             with h5py.File(files[0], "r") as f:
                 assert len([k for k in f["data"].keys() if k.startswith("demo_")]) == episodes
-        # Served from the cache the second time: the same files.
-        status, _, again = svc.request("GET", f"/api/v1/datasets/{ds_id}/archive?format={fmt}")
+        # Served from the kept export the second time: the same files, no new job.
+        status, _, again = svc.request("GET", url)
         assert status == 200
         with tarfile.open(fileobj=io.BytesIO(again)) as a, tarfile.open(fileobj=io.BytesIO(tar_bytes)) as b:
             assert a.getnames() == b.getnames()
+        exports = [j for j in svc.json("GET", "/api/v1/jobs") if j["kind"] == "export"
+                   and j["payload"]["overrides"] == {"dataset_id": ds_id, "format": fmt}]
+        assert [j["id"] for j in exports] == [job["id"]], exports
+
+    # An export job asked for directly: validated like every kind; on a kept export it ends at once.
+    bad = [({"dataset_id": ds_id}, "invalid_overrides"),
+           ({"dataset_id": 99_999, "format": "hdf5"}, "unknown_dataset")]
+    for overrides, code in bad:
+        status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "export", "task": "grasp",
+                                                               "overrides": overrides}, token=token)
+        assert status == 422 and json.loads(body)["code"] == code, (overrides, body)
+    status, _, body = svc.request("POST", "/api/v1/jobs", {"kind": "export", "task": "lift",
+                                                           "overrides": {"dataset_id": ds_id, "format": "hdf5"}}, token=token)
+    assert status == 422 and json.loads(body)["code"] == "task_mismatch", body
+    job = svc.json("POST", "/api/v1/jobs", {"kind": "export", "task": "grasp",
+                                            "overrides": {"dataset_id": ds_id, "format": "hdf5"}}, token=token, expect=202)
+    done = wait_job(svc, job["id"])
+    assert done["status"] == "succeeded" and done["result"]["cached"] is True, done
 
 
 def wait_job(svc, job_id, deadline_s=JOB_DEADLINE_S):
@@ -645,10 +684,11 @@ def test_a_stalled_upload_gets_408_and_leaves_nothing(tmp_path):
 
 
 def test_an_export_cut_off_by_a_crash_is_swept_and_rebuilt(tmp_path):
-    """A server killed while it builds a LeRobot export leaves the build's hidden staging folder
+    """A worker killed while it builds a LeRobot export leaves the build's hidden staging folder
     under data/exports/ and no published export (the build renames the folder into place only
-    when complete). After kill -9 and a restart the staging folder is gone and the archive is
-    built whole on the next request."""
+    when complete), so the archive is never served half-built. The next export job of that
+    dataset and format removes the staging folder and builds the export whole; another
+    export's staging folder is left alone."""
     svc = Service(tmp_path)
     try:
         token, _ = svc.token()
@@ -659,23 +699,32 @@ def test_an_export_cut_off_by_a_crash_is_swept_and_rebuilt(tmp_path):
         done = wait_job(svc, job["id"])
         assert done["status"] == "succeeded", done
         ds_id = done["result"]["dataset_id"]
-        svc.server.send_signal(signal.SIGKILL)
-        svc.server.wait(timeout=30)
+        svc.worker.send_signal(signal.SIGKILL)
+        svc.worker.wait(timeout=30)
     finally:
         svc.close()
     # What the kill leaves mid-build: the staging folder with part of the export in it.
     staging = svc.data / "exports" / f".dataset-{ds_id}-lerobot.k9Xq2a"
     (staging / "meta").mkdir(parents=True)
     (staging / "meta" / "info.json").write_text('{"codebase_version": "v3.0", "total_epis')
-    again = Service(tmp_path, worker=False)
+    other = svc.data / "exports" / f".dataset-{ds_id + 1}-lerobot.Zz81pQ"
+    other.mkdir()
+    again = Service(tmp_path)
     try:
-        assert not staging.exists(), "the interrupted export's staging folder is swept at start"
-        status, h, tar_bytes = again.request("GET", f"/api/v1/datasets/{ds_id}/archive?format=lerobot")
+        url = f"/api/v1/datasets/{ds_id}/archive?format=lerobot"
+        status, _, body = again.request("GET", url)
+        assert status == 202, (status, body[:300])
+        done = wait_job(again, json.loads(body)["id"])
+        assert done["status"] == "succeeded", done
+        assert not staging.exists(), "the interrupted export's staging folder is left"
+        assert other.exists(), "another export's staging folder was removed"
+        status, h, tar_bytes = again.request("GET", url)
         assert status == 200 and h["content-type"] == "application/x-tar", tar_bytes[:300]
         with tarfile.open(fileobj=io.BytesIO(tar_bytes)) as tf:
             info = json.load(tf.extractfile(f"dataset-{ds_id}-lerobot/meta/info.json"))
         ds = again.json("GET", f"/api/v1/datasets/{ds_id}")
         assert info["codebase_version"] == "v3.0" and info["total_episodes"] == ds["trajectories"]
-        assert [p.name for p in (again.data / "exports").iterdir()] == [f"dataset-{ds_id}-lerobot"]
+        names = sorted(p.name for p in (again.data / "exports").iterdir())
+        assert names == [other.name, f"dataset-{ds_id}-lerobot"], names
     finally:
         again.close()

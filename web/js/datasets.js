@@ -2,14 +2,8 @@
 // object, environment, success (server side) and source, with downloads and the 3D viewer.
 
 import { get, url } from "./api.js";
+import { archiveButtons } from "./exports.js";
 import { h, clear, badge, fmtInt, fmtPct, fmtBytes, fmtAgo, table, statCard } from "./ui.js";
-
-function archiveButtons(id) {
-  return h("div.btns",
-    h("a.btn.small#dl-mcap", { href: url(`/datasets/${id}/archive?format=mcap`), download: "" }, "⤓ MCAP (tar)"),
-    h("a.btn.small.ghost#dl-lerobot", { href: url(`/datasets/${id}/archive?format=lerobot`), download: "", title: "LeRobot v3 dataset (tar)" }, "⤓ LeRobot"),
-    h("a.btn.small.ghost#dl-hdf5", { href: url(`/datasets/${id}/archive?format=hdf5`), download: "", title: "robomimic-style HDF5" }, "⤓ HDF5"));
-}
 
 export async function renderList(main) {
   const ds = await get("/datasets");
@@ -67,7 +61,7 @@ export async function renderOne(main, { id }) {
     h("div.page-head",
       h("div", h("h1", `Dataset #${ds.id} · ${ds.task}`),
         h("span.sub", `${ds.source} · config ${ds.config_hash.slice(0, 12)} · `, ds.job_id != null ? h("a", { href: `#/jobs/${ds.job_id}` }, `job #${ds.job_id}`) : "no job")),
-      archiveButtons(ds.id)),
+      archiveButtons(ds.id, { ids: true })),
     h("div.stats#dataset-stats",
       statCard("objects (O)", fmtInt(ds.objects)), statCard("environments (E)", fmtInt(ds.envs)), statCard("poses (P)", fmtInt(ds.poses)),
       statCard("configurations", fmtInt(ds.configs)), statCard("trajectories", fmtInt(ds.trajectories)),

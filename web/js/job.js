@@ -4,6 +4,7 @@
 import { get, post, url } from "./api.js";
 import { h, clear, badge, progressBar, fmtTime, fmtDuration, fmtInt, fmtPct, fmtPm, table, statCard, toast, message } from "./ui.js";
 import { cancelJob, stageText } from "./jobs.js";
+import { archiveButtons } from "./exports.js";
 import { lineChart, barChart } from "./charts.js";
 
 const EVENT_KINDS = ["queued", "started", "progress", "cancel_requested", "lease_expired", "succeeded", "failed", "canceled"];
@@ -77,9 +78,7 @@ function links(job) {
     r.report_json ? h("a.btn.ghost#job-report-json", { href: url(`/jobs/${job.id}/report`), target: "_blank", rel: "noopener" }, "report.json ↗") : null,
     r.dataset_id != null ? [
       h("a.btn", { href: `#/datasets/${r.dataset_id}` }, `Dataset #${r.dataset_id}`),
-      h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=mcap`), download: "" }, "⤓ MCAP tar"),
-      h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=lerobot`), download: "" }, "⤓ LeRobot"),
-      h("a.btn.ghost", { href: url(`/datasets/${r.dataset_id}/archive?format=hdf5`), download: "" }, "⤓ HDF5"),
+      archiveButtons(r.dataset_id, { small: false }),
     ] : null);
 }
 

@@ -14,6 +14,9 @@ pub struct JobCtx {
     pub job: Job,
     pub seeds: Vec<Seed>,
     pub data_dir: PathBuf,
+    /// The stored dataset's trajectory files, relative to `data_dir` (export jobs; empty for
+    /// the other kinds).
+    pub dataset_files: Vec<String>,
     /// Simulation threads (0 = every core).
     pub threads: usize,
     pub progress: watch::Sender<Option<Progress>>,
@@ -53,5 +56,6 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         JobKind::Flywheel => crate::flywheel::run_flywheel(ctx),
         JobKind::Baseline => crate::flywheel::run_baseline(ctx),
         JobKind::Evaluate => crate::flywheel::run_evaluate(ctx),
+        JobKind::Export => crate::export::run(ctx),
     }
 }

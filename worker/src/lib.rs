@@ -3,6 +3,7 @@
 //! the end-to-end helper in `tests/e2e` drives the same `Worker` in-process.
 
 mod augment;
+mod export;
 mod fault;
 mod flywheel;
 pub mod jobs;

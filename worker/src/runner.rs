@@ -8,7 +8,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use dexfly_store::{Claimed, Finish, Heartbeat, Job, JobPayload, Store, now_ms};
+use dexfly_store::{
+    Claimed, ExportOverrides, Finish, Heartbeat, Job, JobKind, JobPayload, Store, TrajectoryFilter,
+    now_ms,
+};
 use tokio::sync::watch;
 
 use crate::jobs::{self, JobCtx, JobOutput};
@@ -140,11 +143,28 @@ impl Worker {
                     .with_context(|| format!("seed {sid} does not exist"))?,
             );
         }
+        let mut dataset_files = Vec::new();
+        if job.kind == JobKind::Export {
+            let o = ExportOverrides::parse(&payload.overrides).map_err(anyhow::Error::msg)?;
+            let all = TrajectoryFilter {
+                limit: i64::MAX,
+                ..Default::default()
+            };
+            dataset_files = self
+                .store
+                .datasets()
+                .trajectories(o.dataset_id, &all)
+                .await?
+                .into_iter()
+                .map(|t| t.path)
+                .collect();
+        }
         let (progress, _) = watch::channel(None);
         Ok(JobCtx {
             job,
             seeds,
             data_dir: self.data_dir.clone(),
+            dataset_files,
             threads: self.threads,
             progress,
             cancel: Arc::new(AtomicBool::new(false)),

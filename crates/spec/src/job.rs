@@ -13,6 +13,8 @@ vocabulary! {
         Evaluate,
         Baseline,
         ReplaySeed,
+        /// A stored dataset in LeRobot or HDF5 form ([`crate::ExportOverrides`]).
+        Export,
     }
 }
 
@@ -30,7 +32,7 @@ pub struct JobPayload {
     pub preset: Preset,
     /// Kind-specific overrides of the preset: [`crate::AugmentOverrides`],
     /// [`crate::FlywheelOverrides`], [`crate::BaselineOverrides`] or
-    /// [`crate::EvaluateOverrides`], parsed with the kind's `parse`.
+    /// [`crate::EvaluateOverrides`] or [`crate::ExportOverrides`], parsed with the kind's `parse`.
     #[serde(default)]
     #[schema(value_type = Object)]
     pub overrides: serde_json::Value,

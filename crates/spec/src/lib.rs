@@ -73,7 +73,7 @@ mod run;
 mod stage;
 
 pub use eval::SetId;
-pub use export::ExportFormat;
+pub use export::{ExportFormat, ExportOverrides};
 pub use job::{JobKind, JobPayload};
 pub use overrides::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, SourceSelect,

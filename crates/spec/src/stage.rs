@@ -17,5 +17,7 @@ vocabulary! {
         Report,
         /// A seed replay job (`replay_seed`).
         Replay,
+        /// An export job (`export`): episodes written of the dataset's trajectories.
+        Export,
     }
 }

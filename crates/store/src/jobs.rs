@@ -297,6 +297,27 @@ impl Jobs<'_> {
         .collect()
     }
 
+    /// The newest queued or running `export` job of `dataset_id` in `format`, if any: the
+    /// archive route joins it instead of queuing a second build of the same folder.
+    pub async fn active_export(
+        &self,
+        dataset_id: i64,
+        format: dexfly_spec::ExportFormat,
+    ) -> Result<Option<Job>> {
+        sqlx::query_as::<_, JobRow>(
+            "SELECT * FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running') \
+             AND json_extract(payload, '$.overrides.dataset_id') = ?2 \
+             AND json_extract(payload, '$.overrides.format') = ?3 ORDER BY id DESC LIMIT 1",
+        )
+        .bind(JobKind::Export.as_str())
+        .bind(dataset_id)
+        .bind(format.as_str())
+        .fetch_optional(self.pool)
+        .await?
+        .map(Job::try_from)
+        .transpose()
+    }
+
     /// Returns running jobs whose lease expired before `now` to the queue (or fails them when
     /// their attempts are used up; cancels them when cancel was asked). Returns the jobs changed.
     pub async fn reap_expired(&self, now: i64) -> Result<Vec<Job>> {

@@ -25,7 +25,8 @@ pub use jobs::{
 };
 pub use seeds::{NewSeed, Seed, Seeds};
 pub use spec::{
-    AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobKind, JobPayload,
+    AugmentOverrides, BaselineOverrides, EvaluateOverrides, ExportOverrides, FlywheelOverrides,
+    JobKind, JobPayload,
 };
 pub use tokens::{ApiToken, Tokens};
 

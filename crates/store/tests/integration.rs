@@ -195,6 +195,47 @@ async fn attempts_are_capped() {
 }
 
 #[tokio::test]
+async fn an_active_export_is_found_by_dataset_and_format_only_while_it_runs() {
+    use dexfly_store::spec::ExportFormat;
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let q = store.jobs();
+    let export = |dataset: i64, format: &str| NewJob {
+        kind: JobKind::Export,
+        task: Some("grasp".into()),
+        payload: json!({ "task": "grasp", "overrides": { "dataset_id": dataset, "format": format } }),
+        max_attempts: 3,
+    };
+    // An augment job whose payload happens to look alike is not an export.
+    let mut lookalike = job(0);
+    lookalike.payload = export(4, "hdf5").payload;
+    q.enqueue(lookalike, 0).await.unwrap();
+    assert_eq!(q.active_export(4, ExportFormat::Hdf5).await.unwrap(), None);
+    let a = q.enqueue(export(4, "hdf5"), 1).await.unwrap();
+    q.enqueue(export(4, "lerobot"), 2).await.unwrap();
+    q.enqueue(export(5, "hdf5"), 3).await.unwrap();
+    let found = q.active_export(4, ExportFormat::Hdf5).await.unwrap();
+    assert_eq!(found.map(|j| j.id), Some(a.id));
+    // Claimed (running) still counts; finished does not.
+    loop {
+        let Claimed::Job(j) = q.claim("w", 10, 60_000).await.unwrap() else {
+            panic!("the queue ran dry before job {}", a.id)
+        };
+        if j.id == a.id {
+            break;
+        }
+    }
+    assert!(
+        q.active_export(4, ExportFormat::Hdf5)
+            .await
+            .unwrap()
+            .is_some()
+    );
+    q.finish(a.id, "w", 20, succeeded()).await.unwrap().unwrap();
+    assert_eq!(q.active_export(4, ExportFormat::Hdf5).await.unwrap(), None);
+}
+
+#[tokio::test]
 async fn cancel_queued_now_and_running_at_the_next_heartbeat() {
     let dir = tempfile::tempdir().unwrap();
     let store = open(&dir).await;

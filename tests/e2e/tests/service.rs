@@ -138,3 +138,63 @@ async fn a_job_request_is_checked_before_it_is_queued() {
     let jobs = app.get("/api/v1/jobs").await.json();
     assert_eq!(jobs.as_array().unwrap().len(), 1, "{jobs}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_export_is_built_by_a_worker_job_and_then_streamed() {
+    let app = spawn_app().await;
+    let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                    "overrides": {"scenarios": 2, "threads": 1}}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let augment = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{augment}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let ds = done["result"]["dataset_id"].as_i64().unwrap();
+    let episodes = app.get(&format!("/api/v1/datasets/{ds}")).await.json()["trajectories"].clone();
+
+    // Nothing is built in the request: 202 with the job, joined by a second request.
+    let url = format!("/api/v1/datasets/{ds}/archive?format=hdf5");
+    let first = app.get(&url).await;
+    assert_eq!(
+        first.status,
+        202,
+        "{}",
+        String::from_utf8_lossy(&first.body)
+    );
+    let job = first.json();
+    assert_eq!(job["kind"], "export");
+    let location = format!("/api/v1/jobs/{}", job["id"]);
+    assert_eq!(first.header("location"), Some(location.as_str()));
+    assert_eq!(app.get(&url).await.json()["id"], job["id"]);
+    assert_eq!(app.files_in("exports"), 0);
+
+    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 1);
+    let done = app.get(&location).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["stage"], "export");
+    assert_eq!(done["result"]["episodes"], episodes);
+    assert_eq!(done["progress_done"], episodes);
+    let tar = app.get(&url).await;
+    assert_eq!(tar.status, 200);
+    assert_eq!(tar.header("content-type"), Some("application/x-tar"));
+    assert_eq!(&tar.body[257..262], b"ustar");
+    let member = format!("dataset-{ds}-hdf5/dataset.hdf5");
+    assert_eq!(&tar.body[..member.len()], member.as_bytes());
+    // An unknown dataset is refused before anything is queued.
+    let r = app.get("/api/v1/datasets/424242/archive?format=hdf5").await;
+    assert_eq!(r.status, 404);
+    let jobs = app.get("/api/v1/jobs").await.json();
+    let exports = jobs
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|j| j["kind"] == "export")
+        .count();
+    assert_eq!(exports, 1, "{jobs}");
+}
