@@ -113,12 +113,32 @@ def test_flywheel_smoke_writes_a_consistent_report_and_resumes(tmp_path):
     ev = last_json(dexfly("eval", "--run", str(out), "--set", "oep", "--runs", "1", "--json"))
     assert ev["runs"] == 1 and 0.0 <= ev["sr_base_mean"] <= 1.0
 
+    # `dexfly tables` over this run and a baseline: the run's own figures, in the paper's layout.
+    base_out = tmp_path / "baselines" / "replay_only_default"
+    dexfly("baseline", "--kind", "replay_only_default", "--task", "grasp", "--seed",
+           str(SEEDS / "grasp.mcap"), "--preset", "smoke", "--out", str(base_out))
+    tables = last_json(dexfly("tables", "--runs", str(tmp_path), "--out", str(tmp_path / "tables"), "--json"))
+    assert tables["preset"] == "smoke" and len(tables["runs"]) == 2, tables["runs"]
+    rows = tables["table1"]
+    assert [r["iteration"] for r in rows] == [1, 2]
+    for row, it in zip(rows, figures["iterations"]):
+        assert row["o"]["mean"] == it["o"] and row["configs"]["mean"] == it["configs"]
+        assert row["sr_oep"]["per_run"] == [it["sr_oep_mean"]] and row["sr_oep"]["runs"] == 1
+        assert row["paper"]["iteration"] == it["iteration"]
+    kinds = {m["kind"]: m for m in tables["methods"]}
+    assert set(kinds) == {"flywheel", "replay_only_default"}
+    assert kinds["replay_only_default"]["paper_sr_oep"] == [0.303, 0.038]
+    md = (tmp_path / "tables" / "tables.md").read_text()
+    assert "| grasp | i=2 |" in md and "DexMimicGen (Default)" in md
+    assert json.loads((tmp_path / "tables" / "tables.json").read_text())["preset"] == "smoke"
+
 
 @pytest.mark.parametrize("args", [
     ["flywheel", "--task", "grasp", "--seed", "/no/such.mcap", "--preset", "smoke", "--out", "/tmp/x"],
     ["eval", "--run", "/no/such/run", "--set", "oep"],
     ["eval", "--run", "/tmp", "--set", "sideways"],
     ["baseline", "--kind", "teleop", "--task", "grasp", "--out", "/tmp/x", "--preset", "smoke"],
+    ["tables", "--runs", "/no/such/runs"],
 ])
 def test_flywheel_commands_reject_bad_input_with_one_line(args):
     proc = dexfly(*args, check=False)

@@ -6,6 +6,7 @@ mod augment;
 mod bench;
 mod export;
 mod flywheel;
+mod tables;
 mod train;
 
 use std::path::{Path, PathBuf};
@@ -96,6 +97,11 @@ enum Cmd {
         #[command(flatten)]
         args: flywheel::BaselineArgs,
     },
+    /// The paper's Tables 1–4 from run directories, ours beside the paper's (Markdown + JSON).
+    Tables {
+        #[command(flatten)]
+        args: tables::Args,
+    },
     /// Benchmarks (wall-clock figures; not tests).
     Bench {
         #[arg(value_enum)]
@@ -184,6 +190,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Eval { args } => flywheel::eval(args),
         Cmd::Baseline { args } => flywheel::baseline(args),
         Cmd::Export { args } => export::run(args),
+        Cmd::Tables { args } => tables::run(args),
         Cmd::Bench { what, json } => bench::run(what, json),
         Cmd::Layout { task } => {
             let l = dexfly_core::Layout::of(task);

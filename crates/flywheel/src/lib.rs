@@ -30,6 +30,7 @@ pub mod rollout;
 pub mod rundir;
 mod seeds;
 pub mod stages;
+pub mod tables;
 
 pub use evalset::{SetId, SetResult, eval_figures};
 pub use pipeline::{DatasetOut, Hooks, Manifest, Progress, Stage, reevaluate, run, run_datasets};
