@@ -1,7 +1,9 @@
 //! The evaluation sets (paper appendix "Evaluation Test Set"): `T_O(i)`, the objects introduced
 //! in iteration i in environment 0 at pose 0, and `T_OEP`, 40 scenario configurations mixing
 //! objects, environments and poses, drawn once per task from a recorded seed. A set's success
-//! rate is the mean ± std over independent runs (different sim and policy seeds).
+//! rate is the mean ± std over independent runs (different sim and policy seeds, and a physical
+//! perturbation of each configuration per run: `dexfly_sim::perturb`), with a 95 % bootstrap
+//! interval over the configurations (`metrics::bootstrap_ci95`).
 
 use std::collections::BTreeMap;
 
@@ -9,9 +11,10 @@ use dexfly_augment::{ScenarioSampler, ScenarioSpec};
 use dexfly_core::{EnvId, ObjectId, PoseId, Scenario, Task};
 use dexfly_policy::{BaseActor, ResidualPolicy};
 use dexfly_sim::catalog::Catalog;
+use dexfly_sim::perturb::Perturbation;
 use serde::{Deserialize, Serialize};
 
-use crate::metrics::{MeanStd, mean_std};
+use crate::metrics::{Interval, MeanStd, mean_std, success_stats};
 use crate::plan::{EvalConfig, Plan};
 use crate::player::{Job, PlayOptions, play};
 use crate::seeds::{Stream, derive};
@@ -59,10 +62,22 @@ pub struct SetResult {
     pub rnr: Option<f64>,
     /// Episodes the simulator ended early (counted as failures).
     pub sim_errors: usize,
+    /// 95 % bootstrap interval of the success rate over configurations; absent in results
+    /// written before it existed.
+    #[serde(default)]
+    pub ci95: Option<Interval>,
+    /// Each run's outcome per configuration (`[run][config]`, configurations in set order).
+    #[serde(default)]
+    pub per_run_success: Vec<Vec<bool>>,
+    /// The physical perturbation each run drew per configuration (`[run][config]`, seed and
+    /// values).
+    #[serde(default)]
+    pub perturbations: Vec<Vec<Perturbation>>,
 }
 
-/// Plays `specs` `cfg.runs` times. Run r of config k gets seeds derived from (`run_seed`, the
-/// set, r, k): base and combined evaluations of one set see the same worlds.
+/// Plays `specs` `cfg.runs` times. Run r of config k gets its sim seed, policy seed and
+/// perturbation seed derived from (`run_seed`, the set, r, k): the runs are different worlds,
+/// and base and combined evaluations of one set see the same ones.
 pub fn evaluate_set(
     catalog: &Catalog,
     task: Task,
@@ -91,6 +106,12 @@ pub fn evaluate_set(
                 scenario: sc.clone(),
                 sim_seed: derive(run_seed, Stream::EvalSim, key, k as u64),
                 policy_seed: derive(run_seed, Stream::EvalPolicy, key, k as u64),
+                perturbation: Perturbation::draw(derive(
+                    run_seed,
+                    Stream::EvalPerturb,
+                    key,
+                    k as u64,
+                )),
             });
         }
     }
@@ -105,10 +126,11 @@ pub fn evaluate_set(
         on_done(d, total)
     })?;
     let n = specs.len();
-    let per_run: Vec<f64> = played
+    let per_run_success: Vec<Vec<bool>> = played
         .chunks(n)
-        .map(|c| c.iter().filter(|p| p.success).count() as f64 / n as f64)
+        .map(|c| c.iter().map(|p| p.success).collect())
         .collect();
+    let stats = success_stats(&per_run_success);
     let mut per_object: BTreeMap<String, (usize, usize)> = BTreeMap::new();
     for (j, p) in played.iter().enumerate() {
         let e = per_object
@@ -125,19 +147,26 @@ pub fn evaluate_set(
         set,
         configs: n,
         runs: cfg.runs,
-        sr: mean_std(&per_run),
-        per_run,
+        sr: stats.sr,
+        per_run: stats.per_run,
         per_object: per_object
             .into_iter()
             .map(|(k, (s, t))| (k, s as f64 / t.max(1) as f64))
             .collect(),
         rnr,
         sim_errors: played.iter().filter(|p| p.error.is_some()).count(),
+        ci95: stats.ci95,
+        per_run_success,
+        perturbations: jobs
+            .chunks(n)
+            .map(|c| c.iter().map(|j| j.perturbation).collect())
+            .collect(),
     })
 }
 
 /// The figures of a (re-)evaluation as JSON (`dexfly eval --json`, an evaluate job's result):
-/// set, iteration, configs, runs, base and combined success rate (mean, std, per run), RNR and
+/// set, iteration, configs, runs, base and combined success rate (mean, std, per run, 95 %
+/// bootstrap interval over configurations, each run's outcome per configuration), RNR and
 /// per-object success rates (of the combined policy when there is one).
 pub fn eval_figures(
     set: SetId,
@@ -153,9 +182,13 @@ pub fn eval_figures(
         "sr_base_mean": base.sr.mean,
         "sr_base_std": base.sr.std,
         "sr_base_per_run": base.per_run,
+        "sr_base_ci95": base.ci95.map(|c| [c.lo, c.hi]),
+        "success_base_per_run": base.per_run_success,
         "sr_combined_mean": combined.map(|c| c.sr.mean),
         "sr_combined_std": combined.map(|c| c.sr.std),
         "sr_combined_per_run": combined.map(|c| c.per_run.clone()),
+        "sr_combined_ci95": combined.and_then(|c| c.ci95).map(|c| [c.lo, c.hi]),
+        "success_combined_per_run": combined.map(|c| c.per_run_success.clone()),
         "rnr": combined.and_then(|c| c.rnr),
         "per_object": combined.unwrap_or(base).per_object,
     })

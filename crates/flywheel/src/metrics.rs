@@ -1,5 +1,5 @@
 //! The paper's figures computed from what a run wrote: dataset diversity (O, E, P, configs),
-//! success rate mean ± std over runs, and JointDiff (mean absolute arm-joint difference from the
+//! success rate mean ± std over runs with a bootstrap interval over configurations, and JointDiff (mean absolute arm-joint difference from the
 //! nominal seed trajectory, over normalised time).
 
 use std::collections::BTreeSet;
@@ -34,6 +34,84 @@ pub fn mean_std(v: &[f64]) -> MeanStd {
     MeanStd {
         mean,
         std: var.sqrt(),
+    }
+}
+
+/// A confidence interval `[lo, hi]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// Resamples of [`bootstrap_ci95`].
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+/// The fixed seed of [`bootstrap_ci95`]'s resampling: the same successes give the same interval.
+pub const BOOTSTRAP_SEED: u64 = 0xB007_57A9;
+
+/// 95 % percentile bootstrap interval of a set's success rate over its configurations:
+/// `per_config[k]` is configuration k's success rate over the runs; [`BOOTSTRAP_RESAMPLES`]
+/// resamples draw as many configurations with replacement (ChaCha8 from [`BOOTSTRAP_SEED`]), and
+/// the interval is the 2.5 % and 97.5 % order statistics of their means. It measures how much the
+/// rate depends on which configurations the set happened to hold (with 40 of them, about ± 15
+/// points at 50 %), which the std over runs does not. `None` for no configurations.
+pub fn bootstrap_ci95(per_config: &[f64]) -> Option<Interval> {
+    use rand::{Rng, SeedableRng};
+    let n = per_config.len();
+    if n == 0 {
+        return None;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+    let mut means: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+        .map(|_| {
+            (0..n)
+                .map(|_| per_config[rng.random_range(0..n)])
+                .sum::<f64>()
+                / n as f64
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let b = BOOTSTRAP_RESAMPLES as f64;
+    let lo = (0.025 * b).floor() as usize;
+    let hi = ((0.975 * b).ceil() as usize).saturating_sub(1);
+    Some(Interval {
+        lo: means[lo],
+        hi: means[hi.min(means.len() - 1)],
+    })
+}
+
+/// A set's figures from its episodes' outcomes, `success[r][k]` = run r, configuration k.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuccessStats {
+    /// Success rate of each run.
+    pub per_run: Vec<f64>,
+    /// Mean ± sample std of `per_run`.
+    pub sr: MeanStd,
+    /// Success rate of each configuration over the runs.
+    pub per_config: Vec<f64>,
+    /// [`bootstrap_ci95`] of `per_config`.
+    pub ci95: Option<Interval>,
+}
+
+/// [`SuccessStats`] of `success` (runs × configurations, every run the same length).
+pub fn success_stats(success: &[Vec<bool>]) -> SuccessStats {
+    let rate = |n: usize, of: usize| n as f64 / of.max(1) as f64;
+    let per_run: Vec<f64> = success
+        .iter()
+        .map(|r| rate(r.iter().filter(|s| **s).count(), r.len()))
+        .collect();
+    let configs = success.first().map_or(0, Vec::len);
+    let per_config: Vec<f64> = (0..configs)
+        .map(|k| {
+            let hits = success.iter().filter(|r| r.get(k) == Some(&true)).count();
+            rate(hits, success.len())
+        })
+        .collect();
+    SuccessStats {
+        sr: mean_std(&per_run),
+        ci95: bootstrap_ci95(&per_config),
+        per_run,
+        per_config,
     }
 }
 
@@ -162,6 +240,50 @@ mod tests {
         assert!((m.std - 0.2).abs() < 1e-12);
         assert_eq!(mean_std(&[1.0]).std, 0.0);
         assert_eq!(mean_std(&[]).mean, 0.0);
+    }
+
+    #[test]
+    fn bootstrap_interval_of_a_known_dataset() {
+        // 40 configurations, half of them always succeed: the bootstrap mean is
+        // Binomial(40, 0.5) / 40, whose 2.5 % and 97.5 % quantiles are 14/40 and 26/40.
+        let v: Vec<f64> = (0..40).map(|k| f64::from(u8::from(k % 2 == 0))).collect();
+        let ci = bootstrap_ci95(&v).unwrap();
+        assert!((ci.lo - 0.35).abs() <= 0.025 + 1e-12, "{ci:?}");
+        assert!((ci.hi - 0.65).abs() <= 0.025 + 1e-12, "{ci:?}");
+        // Deterministic: the same data give the same interval.
+        assert_eq!(bootstrap_ci95(&v), Some(ci));
+        // Certain outcomes have a degenerate interval; one configuration is its own rate.
+        assert_eq!(
+            bootstrap_ci95(&[1.0; 40]),
+            Some(Interval { lo: 1.0, hi: 1.0 })
+        );
+        assert_eq!(
+            bootstrap_ci95(&[0.0; 7]),
+            Some(Interval { lo: 0.0, hi: 0.0 })
+        );
+        assert_eq!(bootstrap_ci95(&[0.6]), Some(Interval { lo: 0.6, hi: 0.6 }));
+        assert_eq!(bootstrap_ci95(&[]), None);
+        // Fewer configurations, wider interval.
+        let few = bootstrap_ci95(&v[..10]).unwrap();
+        assert!(few.hi - few.lo > ci.hi - ci.lo, "{few:?} {ci:?}");
+    }
+
+    #[test]
+    fn success_stats_per_run_and_per_config() {
+        let s = success_stats(&[
+            vec![true, false, false, true],
+            vec![true, true, false, false],
+        ]);
+        assert_eq!(s.per_run, vec![0.5, 0.5]);
+        assert_eq!(s.per_config, vec![1.0, 0.5, 0.0, 0.5]);
+        assert_eq!(s.sr.std, 0.0);
+        let ci = s.ci95.unwrap();
+        assert!(
+            ci.lo < 0.5 && ci.hi > 0.5 && ci.lo >= 0.0 && ci.hi <= 1.0,
+            "{ci:?}"
+        );
+        let all = success_stats(&[vec![true; 3], vec![true; 3]]);
+        assert_eq!(all.ci95, Some(Interval { lo: 1.0, hi: 1.0 }));
     }
 
     #[test]

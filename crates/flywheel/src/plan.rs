@@ -65,6 +65,28 @@ pub struct FlywheelConfig {
     pub aep_objects: AepObjects,
 }
 
+/// The paper's Table 1 row of `task` as dataset targets: O, E and P of `D_1`, `D_2`, `D_3`
+/// (grasp 1/11/22, 3/8/12, 5/10/15; pour 1/4/12, 7/9/12, 3/8/10; lift 1/6/26, 1/5/12, 1/2/5;
+/// handover 1/6/20, 1/5/12, 1/2/5), and 20 / 100 / 500 trajectories for every task (paper §4.1).
+/// Where the catalog has fewer objects, environments or poses, [`Plan::new`] caps the target
+/// and records it in `Plan::schedule_notes`.
+pub fn paper_schedule(task: Task) -> Vec<DatasetTarget> {
+    let (o, e, p): ([usize; 3], [usize; 3], [usize; 3]) = match task {
+        Task::Grasp => ([1, 11, 22], [3, 8, 12], [5, 10, 15]),
+        Task::Pour => ([1, 4, 12], [7, 9, 12], [3, 8, 10]),
+        Task::Lift => ([1, 6, 26], [1, 5, 12], [1, 2, 5]),
+        Task::Handover => ([1, 6, 20], [1, 5, 12], [1, 2, 5]),
+    };
+    (0..3)
+        .map(|k| DatasetTarget {
+            objects: o[k],
+            envs: e[k],
+            poses: p[k],
+            trajectories: [20, 100, 500][k],
+        })
+        .collect()
+}
+
 /// The residual's reward for finishing: `r_max / (1 − γ)` of the task's shaped reward (see
 /// `ResidualConfig::success_bonus`). Without it, grasp's best-paid residual training episode
 /// (return 3 892) held the object near the success height for 300 steps and never finished.
@@ -101,9 +123,9 @@ impl FlywheelConfig {
 
     /// The preset for a task and run kind.
     ///
-    /// `paper`: the paper's counts (20 / 100 / 500 trajectories; O 1 / 11 / 22, E 3 / 8 / 12,
-    /// P 5 / 10 / 15 as in its grasp row; finite mode 10 tries / 4 successes; T_OEP 40 × 5
-    /// runs) with CPU-sized learning: the base's `BaseConfig::paper()` (MLP denoiser, 20 000
+    /// `paper`: the paper's counts (20 / 100 / 500 trajectories; O, E and P per iteration from
+    /// the task's row of its Table 1, [`paper_schedule`]; finite mode 10 tries / 4 successes;
+    /// T_OEP 40 × 5 runs) with CPU-sized learning: the base's `BaseConfig::paper()` (MLP denoiser, 20 000
     /// steps) and a residual of 6 000 transitions (episodes cut at 300 steps) instead of 1.5 M —
     /// see crates/flywheel/README.md for what that costs.
     ///
@@ -131,26 +153,7 @@ impl FlywheelConfig {
                     preset,
                     seed: 0,
                     iterations: 3,
-                    schedule: vec![
-                        DatasetTarget {
-                            objects: 1,
-                            envs: 3,
-                            poses: 5,
-                            trajectories: 20,
-                        },
-                        DatasetTarget {
-                            objects: 11,
-                            envs: 8,
-                            poses: 10,
-                            trajectories: 100,
-                        },
-                        DatasetTarget {
-                            objects: 22,
-                            envs: 12,
-                            poses: 15,
-                            trajectories: 500,
-                        },
-                    ],
+                    schedule: paper_schedule(task),
                     augment,
                     base,
                     residual,
@@ -271,6 +274,11 @@ pub struct Plan {
     pub envs: Vec<EnvId>,
     pub poses: Vec<PoseId>,
     pub iterations: Vec<IterationPlan>,
+    /// Where the catalog could not give what the schedule asks (a target capped to the
+    /// catalog's objects, environments or poses; fewer new objects for `T_O(i)` than the
+    /// schedule's step), one sentence each; the report repeats them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub schedule_notes: Vec<String>,
 }
 
 /// One iteration's part of the plan.
@@ -282,6 +290,57 @@ pub struct IterationPlan {
     /// Objects introduced in this iteration: the residual trains on them, the rollouts collect
     /// them, and they form `T_O(i)`. Iteration 1's are the next ones after the seed's.
     pub new_objects: Vec<ObjectId>,
+}
+
+/// What the resolved `iterations` give up of `cfg`'s schedule, given the catalog's counts of
+/// the task's objects, environments and poses.
+fn schedule_notes(
+    cfg: &FlywheelConfig,
+    iterations: &[IterationPlan],
+    have: [usize; 3],
+) -> Vec<String> {
+    let task = cfg.task;
+    let mut notes = Vec::new();
+    for it in iterations {
+        let (want, got) = (cfg.target(it.iteration), it.target);
+        for (what, w, g, n) in [
+            ("O", want.objects, got.objects, have[0]),
+            ("E", want.envs, got.envs, have[1]),
+            ("P", want.poses, got.poses, have[2]),
+        ] {
+            if g < w {
+                notes.push(format!(
+                    "iteration {}: {what} = {g}, not the schedule's {w}: the catalog has {n} for {task}",
+                    it.iteration
+                ));
+            }
+        }
+        // The schedule's step in objects (uncapped), as `Plan::new` computes it.
+        let next = cfg.target(it.iteration + 1).objects;
+        let step = if next > want.objects {
+            next - want.objects
+        } else if it.iteration > 1 {
+            let prev = cfg.target(it.iteration - 1).objects;
+            (want.objects - prev.min(want.objects)).max(1)
+        } else {
+            want.objects.max(1)
+        };
+        if it.new_objects.len() < step {
+            notes.push(format!(
+                "iteration {}: T_O({}) has {} new objects, not {step}: the catalog's {} {task} objects are used up{}",
+                it.iteration,
+                it.iteration,
+                it.new_objects.len(),
+                have[0],
+                if it.new_objects.is_empty() {
+                    " (no residual is trained and T_O(i) is not evaluated in this iteration)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+    notes
 }
 
 impl Plan {
@@ -329,6 +388,8 @@ impl Plan {
                 new_objects: objects[from..to].to_vec(),
             });
         }
+        let schedule_notes =
+            schedule_notes(cfg, &iterations, [objects.len(), envs.len(), poses.len()]);
         Ok(Plan {
             task,
             seed_object: seed_object.clone(),
@@ -336,6 +397,7 @@ impl Plan {
             envs,
             poses,
             iterations,
+            schedule_notes,
         })
     }
 
@@ -379,6 +441,80 @@ mod tests {
         assert!(RunKind::Flywheel.uses_residual() && RunKind::Flywheel.uses_aep());
         assert!(!RunKind::NoBoth.uses_residual() && !RunKind::NoBoth.uses_aep());
         assert!(!RunKind::ReplayOnlyDefault.is_loop());
+    }
+
+    #[test]
+    fn paper_schedules_follow_each_tasks_table_1_row() {
+        let cat = Catalog::bundled().unwrap();
+        // (O, E, P) of i = 1, 2, 3 in the paper's Table 1.
+        let rows = [
+            (Task::Grasp, [(1, 3, 5), (11, 8, 10), (22, 12, 15)]),
+            (Task::Pour, [(1, 7, 3), (4, 9, 8), (12, 12, 10)]),
+            (Task::Lift, [(1, 1, 1), (6, 5, 2), (26, 12, 5)]),
+            (Task::Handover, [(1, 1, 1), (6, 5, 2), (20, 12, 5)]),
+        ];
+        for (task, row) in rows {
+            let cfg = FlywheelConfig::preset(task, RunKind::Flywheel, Preset::Paper);
+            cfg.validate().unwrap();
+            let got: Vec<_> = cfg
+                .schedule
+                .iter()
+                .map(|t| (t.objects, t.envs, t.poses))
+                .collect();
+            assert_eq!(got, row, "{task}");
+            let traj: Vec<_> = cfg.schedule.iter().map(|t| t.trajectories).collect();
+            assert_eq!(traj, [20, 100, 500], "{task}");
+            let seed = cat.seed_object(task).id.clone();
+            let plan = Plan::new(&cat, &cfg, &seed).unwrap();
+            let n = plan.objects.len();
+            for (it, want) in plan.iterations.iter().zip(row) {
+                let t = it.target;
+                assert_eq!(
+                    (t.objects, t.envs, t.poses),
+                    (want.0.min(n), want.1, want.2)
+                );
+            }
+            let notes = plan.schedule_notes.join("\n");
+            match task {
+                // 78 and 77 objects: the rows fit.
+                Task::Grasp | Task::Handover => assert!(notes.is_empty(), "{task}: {notes}"),
+                // 12 cups: D_3 holds them all, none is left for T_O(3).
+                Task::Pour => {
+                    assert_eq!(n, 12);
+                    assert!(plan.iteration(3).new_objects.is_empty());
+                    assert_eq!(plan.schedule_notes.len(), 1, "{notes}");
+                    assert!(notes.contains("T_O(3) has 0 new objects, not 8"), "{notes}");
+                }
+                // 19 lift objects against the row's 26.
+                Task::Lift => {
+                    assert_eq!(n, 19);
+                    assert_eq!(plan.iteration(2).new_objects.len(), 13);
+                    assert!(
+                        notes.contains("iteration 3: O = 19, not the schedule's 26"),
+                        "{notes}"
+                    );
+                    assert!(
+                        notes.contains("T_O(2) has 13 new objects, not 20"),
+                        "{notes}"
+                    );
+                    assert!(
+                        notes.contains("T_O(3) has 0 new objects, not 20"),
+                        "{notes}"
+                    );
+                }
+            }
+        }
+        // The smoke preset is the same small schedule for every task and fits every catalog.
+        for task in [Task::Grasp, Task::Pour, Task::Lift, Task::Handover] {
+            let cfg = FlywheelConfig::preset(task, RunKind::Flywheel, Preset::Smoke);
+            let seed = cat.seed_object(task).id.clone();
+            assert!(
+                Plan::new(&cat, &cfg, &seed)
+                    .unwrap()
+                    .schedule_notes
+                    .is_empty()
+            );
+        }
     }
 
     #[test]

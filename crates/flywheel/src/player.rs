@@ -11,6 +11,7 @@ use dexfly_policy::{
 };
 use dexfly_sim::catalog::Catalog;
 use dexfly_sim::episode::{Episode, Provenance, to_trajectory};
+use dexfly_sim::perturb::Perturbation;
 use dexfly_sim::world::{SimConfig, SimWorld};
 
 use crate::env::clamp_hands;
@@ -23,6 +24,9 @@ pub struct Job {
     pub sim_seed: u64,
     /// Seeds the base's chunk sampling.
     pub policy_seed: u64,
+    /// How the job's world departs from the scenario's nominal one (`NONE` for rollouts;
+    /// evaluation episodes draw theirs, `evalset.rs`).
+    pub perturbation: Perturbation,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,6 +79,7 @@ pub fn play(
 struct JobEnv<'a> {
     catalog: &'a Catalog,
     scenario: &'a Scenario,
+    perturbation: Perturbation,
     layout: Layout,
     cfg: SimConfig,
     max_steps: u32,
@@ -94,8 +99,14 @@ impl Environment for JobEnv<'_> {
     }
 
     fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
-        let w = SimWorld::new(self.catalog, self.scenario, seed, self.cfg)
-            .map_err(|e| EnvError::Reset(e.to_string()))?;
+        let w = SimWorld::new_perturbed(
+            self.catalog,
+            self.scenario,
+            seed,
+            self.cfg,
+            &self.perturbation,
+        )
+        .map_err(|e| EnvError::Reset(e.to_string()))?;
         let obs = w.observe().to_vec();
         self.world = Some(w);
         Ok(obs)
@@ -150,6 +161,7 @@ fn play_batch(
         .map(|j| JobEnv {
             catalog,
             scenario: &j.scenario,
+            perturbation: j.perturbation,
             layout: Layout::of(task),
             cfg,
             max_steps: opts.max_steps,

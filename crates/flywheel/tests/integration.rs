@@ -231,6 +231,16 @@ mod pipeline {
             assert!(oep.per_run.iter().all(|x| (0.0..=1.0).contains(x)));
             let mean = oep.per_run.iter().sum::<f64>() / oep.per_run.len() as f64;
             assert!((mean - oep.sr.mean).abs() < 1e-12);
+            check_runs_recorded(oep);
+            let fig = &rep.figures()["iterations"][it.iteration - 1];
+            assert_eq!(
+                fig["oep_success_per_run"],
+                serde_json::json!(oep.per_run_success)
+            );
+            assert_eq!(
+                fig["sr_oep_ci95"][0],
+                serde_json::json!(oep.ci95.unwrap().lo)
+            );
             if cfg.kind.is_loop() && !it.new_objects.is_empty() {
                 let to = it.to_base.as_ref().expect("T_O(i) evaluated");
                 assert_eq!(to.configs, it.new_objects.len());
@@ -262,6 +272,34 @@ mod pipeline {
             assert_eq!((a.o, a.e, a.p, a.configs), (b.o, b.e, b.p, b.configs));
             assert_eq!(a.dataset, b.dataset);
         }
+    }
+
+    /// A set's record of its runs: each run's outcome and perturbation per configuration, the
+    /// perturbations re-drawn from their seeds and within the stated ranges, a different world
+    /// per run, and the per-run rates and bootstrap interval consistent with the outcomes.
+    fn check_runs_recorded(s: &dexfly_flywheel::SetResult) {
+        use dexfly_sim::perturb::{POS_JITTER_M, Perturbation};
+        assert_eq!(s.per_run_success.len(), s.runs);
+        assert_eq!(s.perturbations.len(), s.runs);
+        for (r, (ok, p)) in s.per_run_success.iter().zip(&s.perturbations).enumerate() {
+            assert_eq!((ok.len(), p.len()), (s.configs, s.configs));
+            let hits = ok.iter().filter(|x| **x).count() as f64;
+            assert_eq!(s.per_run[r], hits / s.configs as f64);
+            for q in p {
+                assert_eq!(Perturbation::draw(q.seed), *q);
+                assert!(q.dx_m.abs() <= POS_JITTER_M && q.dy_m.abs() <= POS_JITTER_M);
+            }
+        }
+        for k in 0..s.configs {
+            let mut seeds: Vec<u64> = s.perturbations.iter().map(|p| p[k].seed).collect();
+            seeds.dedup();
+            assert_eq!(seeds.len(), s.runs, "config {k}: runs share a world");
+        }
+        let ci = s.ci95.expect("bootstrap interval");
+        assert!(
+            ci.lo <= s.sr.mean + 1e-12 && s.sr.mean <= ci.hi + 1e-12,
+            "{ci:?}"
+        );
     }
 
     /// Every dataset's scenario rows (what the service registers and the dashboard shows) count
@@ -527,6 +565,98 @@ mod pipeline {
         }
     }
 
+    /// The seed's actions replayed open loop, one episode after another (`threads: 1`): a new
+    /// episode is recognised by the arms' start state, which every world of env 0 shares.
+    struct EpisodeReplay {
+        actions: Vec<Vec<f32>>,
+        start_arms: Vec<f32>,
+        arms_from: usize,
+        next: Cell<usize>,
+    }
+
+    impl BaseActor for EpisodeReplay {
+        fn act_chunk(&self, obs: &[f32], _seed: u64) -> dexfly_policy::Result<Vec<Vec<f32>>> {
+            if obs[self.arms_from..] == self.start_arms[..] {
+                self.next.set(0);
+            }
+            let k = self.next.get();
+            self.next.set(k + 8);
+            let last = self.actions.len() - 1;
+            Ok((k..k + 8)
+                .map(|t| self.actions[t.min(last)].clone())
+                .collect())
+        }
+    }
+
+    /// Issue 17: the runs of an evaluation are different worlds. The seed replayed open loop on
+    /// the seed object moved 3 cm succeeds in some perturbed worlds and not in others, so the
+    /// runs' success lists differ; without the perturbation every run would replay one world
+    /// (the replay ignores its sampling seed and the sim seed only jitters pour's balls).
+    #[test]
+    fn evaluation_runs_are_different_worlds_on_grasp() {
+        use dexfly_flywheel::evalset::{SetId, evaluate_set};
+        use dexfly_flywheel::plan::EvalConfig;
+
+        let cat = catalog();
+        let traj = dexfly_dataset::read_trajectory(seeds_dir().join("grasp.mcap")).unwrap();
+        let first = traj.steps[0].obs.to_vec();
+        let arms_from =
+            first.len() - traj.steps[0].obs.arms.len() * dexfly_core::layout::ARM_PROPRIO;
+        let actor = EpisodeReplay {
+            actions: traj.steps.iter().map(|s| s.action.to_vec()).collect(),
+            start_arms: first[arms_from..].to_vec(),
+            arms_from,
+            next: Cell::new(0),
+        };
+        let obj = cat.seed_object(Task::Grasp).id.clone();
+        let spec = dexfly_augment::ScenarioSpec {
+            object: obj,
+            env: EnvId(0),
+            pose: PoseId(0),
+        };
+        // Poses 3–5 move the cube 3 cm: the open-loop replay is near the edge of what works
+        // there (pose 0 always succeeds), so a few millimetres and a little friction decide.
+        let specs: Vec<_> = [3u32, 4, 5]
+            .into_iter()
+            .map(|k| dexfly_augment::ScenarioSpec {
+                pose: PoseId(k),
+                ..spec.clone()
+            })
+            .collect();
+        let cfg = EvalConfig {
+            oep_size: specs.len(),
+            runs: 4,
+            max_steps: Task::Grasp.max_steps(),
+            threads: 1,
+        };
+        let eval = |seed| {
+            evaluate_set(
+                &cat,
+                Task::Grasp,
+                SetId::Oep,
+                &specs,
+                &actor,
+                None,
+                8,
+                &cfg,
+                seed,
+                &|| false,
+                &mut |_, _| {},
+            )
+            .unwrap()
+        };
+        let r = eval(0);
+        check_runs_recorded(&r);
+        eprintln!("per-run success: {:?}", r.per_run_success);
+        let all: Vec<bool> = r.per_run_success.concat();
+        assert!(all.contains(&true) && all.contains(&false), "{all:?}");
+        assert!(
+            r.per_run_success.windows(2).any(|w| w[0] != w[1]),
+            "{:?}",
+            r.per_run_success
+        );
+    }
+
     #[test]
     fn recorded_rollouts_are_valid_trajectory_files() {
         let cat = catalog();
@@ -541,6 +671,7 @@ mod pipeline {
             scenario: sc,
             sim_seed: traj.meta.sim_seed,
             policy_seed: 0,
+            perturbation: dexfly_sim::perturb::Perturbation::NONE,
         }];
         let opts = PlayOptions {
             max_steps: Task::Grasp.max_steps(),

@@ -39,6 +39,8 @@ pub enum Stream {
     EvalSim = 16,
     /// The policy sampling of an evaluation episode.
     EvalPolicy = 17,
+    /// The physical perturbation (object start pose, friction, mass) of an evaluation episode.
+    EvalPerturb = 18,
 }
 
 /// SplitMix64 finaliser: a bijective mix with full avalanche, so nearby inputs give unrelated
@@ -94,5 +96,6 @@ mod tests {
         // Computed independently (Python, 64-bit wrapping arithmetic).
         assert_eq!(derive(0, Stream::Sampler, 0, 0), 0xd1c0_2706_8798_4b37);
         assert_eq!(derive(1, Stream::EvalSim, 2, 3), 0x67d7_d3fd_a3ac_92fe);
+        assert_eq!(derive(1, Stream::EvalPerturb, 2, 3), 0xdcea_dd8b_f7e1_9594);
     }
 }

@@ -5,6 +5,7 @@
 pub mod catalog;
 pub mod episode;
 pub mod objects;
+pub mod perturb;
 pub mod robot;
 pub mod seed;
 pub mod tasks;

@@ -14,6 +14,7 @@ use rapier3d::prelude::*;
 
 use crate::catalog::{Catalog, ObjectSpec};
 use crate::objects::{resting_height, spawn_object, spawn_table};
+use crate::perturb::Perturbation;
 use crate::robot::{ARM_DOF, ArmRig, Gains, arm_mounts};
 use crate::tasks::{self, TaskState};
 use crate::{Error, Result};
@@ -75,6 +76,9 @@ pub struct SimWorld {
     /// Control steps taken.
     pub steps: u32,
     pub state: TaskState,
+    /// How this world departs from the scenario's nominal one (`NONE` unless built by
+    /// [`SimWorld::new_perturbed`]).
+    pub perturbation: Perturbation,
 }
 
 fn to_rpose(p: &Pose) -> RPose {
@@ -116,10 +120,30 @@ impl SimWorld {
         sim_seed: u64,
         cfg: SimConfig,
     ) -> Result<Self> {
+        Self::new_perturbed(catalog, scenario, sim_seed, cfg, &Perturbation::NONE)
+    }
+
+    /// [`SimWorld::new`] with the manipulated object (`objects[0]`: pour's cup, the others'
+    /// object) moved, turned and made heavier or lighter and more or less slippery by
+    /// `perturbation`; pour's balls follow the cup. `scenario` stays the nominal one, and
+    /// `perturbation` is kept in the world. `Perturbation::NONE` gives exactly `new`'s world.
+    pub fn new_perturbed(
+        catalog: &Catalog,
+        scenario: &Scenario,
+        sim_seed: u64,
+        cfg: SimConfig,
+        perturbation: &Perturbation,
+    ) -> Result<Self> {
         let task = scenario.task;
         let robot = task.robot();
         let env = catalog.env(scenario.env_id)?;
-        let spec = catalog.object(&scenario.object_id)?.clone();
+        let nominal = catalog.object(&scenario.object_id)?;
+        let spec = if perturbation.is_none() {
+            nominal.clone()
+        } else {
+            nominal.scaled(perturbation.friction_scale, perturbation.mass_scale)
+        };
+        let object_pose = perturbation.apply_to_pose(&scenario.object_pose);
         let mut pw = PhysicsWorld::new();
         pw.gravity = Vector::new(0.0, 0.0, -9.81);
         pw.integration_parameters.dt = 1.0 / cfg.physics_hz;
@@ -146,12 +170,7 @@ impl SimWorld {
             .collect();
 
         let mut objects = Vec::new();
-        let h = spawn_object(
-            &mut pw.bodies,
-            &mut pw.colliders,
-            &spec,
-            &scenario.object_pose,
-        )?;
+        let h = spawn_object(&mut pw.bodies, &mut pw.colliders, &spec, &object_pose)?;
         let name = if task == Task::Pour { "cup" } else { "object" };
         objects.push(SimObject {
             name: name.into(),
@@ -173,7 +192,7 @@ impl SimWorld {
                 spec: Some(bowl_spec),
             });
             let mut rng = ChaCha8Rng::seed_from_u64(sim_seed);
-            let cup = &scenario.object_pose;
+            let cup = &object_pose;
             let n_balls = 4;
             for k in 0..n_balls {
                 let jitter: [f32; 2] = [
@@ -225,6 +244,7 @@ impl SimWorld {
             table_z,
             steps: 0,
             state: TaskState::default(),
+            perturbation: *perturbation,
         };
         // Let objects settle on the table with the arms holding still (not recorded).
         for _ in 0..(cfg.physics_hz * 0.25) as usize {

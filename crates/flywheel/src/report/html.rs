@@ -5,6 +5,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use super::{ComparisonRow, RunReport};
+use crate::evalset::SetResult;
+use crate::metrics::Interval;
 use crate::plan::RunKind;
 
 fn pct(v: Option<f64>) -> String {
@@ -15,6 +17,36 @@ fn pm(m: Option<f64>, s: Option<f64>) -> String {
     match (m, s) {
         (Some(m), Some(s)) => format!("{:.1}% ± {:.1}%", 100.0 * m, 100.0 * s),
         _ => "—".into(),
+    }
+}
+
+/// `pm` with the 95 % bootstrap interval over configurations after it.
+fn pm_ci(m: Option<f64>, s: Option<f64>, ci: Option<Interval>) -> String {
+    match ci {
+        Some(c) if m.is_some() => format!(
+            "{} <small>[{:.1}, {:.1}]</small>",
+            pm(m, s),
+            100.0 * c.lo,
+            100.0 * c.hi
+        ),
+        _ => pm(m, s),
+    }
+}
+
+/// One set's runs: each run's SR and its outcomes per configuration (✓ / ·).
+fn runs_row(h: &mut String, iteration: usize, what: &str, s: &SetResult) {
+    for (r, rate) in s.per_run.iter().enumerate() {
+        let outcomes: String = s
+            .per_run_success
+            .get(r)
+            .map(|v| v.iter().map(|ok| if *ok { '✓' } else { '·' }).collect())
+            .unwrap_or_default();
+        let _ = write!(
+            h,
+            "<tr><td>i={iteration}</td><td>{}</td><td>{r}</td><td>{:.1}%</td><td><code>{outcomes}</code></td></tr>",
+            esc(what),
+            100.0 * rate
+        );
     }
 }
 
@@ -183,10 +215,17 @@ pub fn html(rep: &RunReport) -> String {
         let boost = match (it.sr_to_base, it.sr_to_combined) {
             (Some(_), Some(_)) => format!(
                 "{} → <b>{}</b>",
-                pm(it.sr_to_base, it.sr_to_base_std),
-                pm(it.sr_to_combined, it.sr_to_combined_std)
+                pm_ci(it.sr_to_base, it.sr_to_base_std, it.sr_to_base_ci95),
+                pm_ci(
+                    it.sr_to_combined,
+                    it.sr_to_combined_std,
+                    it.sr_to_combined_ci95
+                )
             ),
-            (Some(_), None) => format!("{} (base only)", pm(it.sr_to_base, it.sr_to_base_std)),
+            (Some(_), None) => format!(
+                "{} (base only)",
+                pm_ci(it.sr_to_base, it.sr_to_base_std, it.sr_to_base_ci95)
+            ),
             _ => "—".into(),
         };
         let _ = write!(
@@ -199,10 +238,28 @@ pub fn html(rep: &RunReport) -> String {
             it.configs,
             it.trajectories,
             boost,
-            pm(it.sr_oep_mean, it.sr_oep_std)
+            pm_ci(it.sr_oep_mean, it.sr_oep_std, it.sr_oep_ci95)
         );
     }
     h.push_str("</table>");
+    let _ = write!(
+        h,
+        "<p>SR = mean ± std over the runs, <small>[95 % bootstrap interval over configurations, {} resamples]</small>. Each run draws its own perturbation per configuration: object start ±{:.0} mm in x and y, ±{:.0}° yaw, friction × {}–{}, mass × {}–{} (<code>dexfly_sim::perturb</code>), plus its own policy sampling seed.</p>",
+        crate::metrics::BOOTSTRAP_RESAMPLES,
+        1000.0 * dexfly_sim::perturb::POS_JITTER_M,
+        dexfly_sim::perturb::YAW_JITTER_RAD.to_degrees(),
+        dexfly_sim::perturb::FRICTION_SCALE.0,
+        dexfly_sim::perturb::FRICTION_SCALE.1,
+        dexfly_sim::perturb::MASS_SCALE.0,
+        dexfly_sim::perturb::MASS_SCALE.1,
+    );
+    if !rep.schedule_notes.is_empty() {
+        h.push_str("<p><b>Where the schedule differs from the paper's Table 1 row</b> (the catalog has fewer items):</p><ul>");
+        for n in &rep.schedule_notes {
+            let _ = write!(h, "<li>{}</li>", esc(n));
+        }
+        h.push_str("</ul>");
+    }
 
     h.push_str("<h2>Generation and adaptation figures</h2><table><tr><th>Iter.</th><th>Data generation SR</th><th>Rollout SR</th><th>A_EP SR</th><th>s / trajectory</th><th>JointDiff (rad)</th><th>RNR</th><th>Stage time (s)</th></tr>");
     for it in &rep.iterations {
@@ -246,7 +303,7 @@ pub fn html(rep: &RunReport) -> String {
     let table = |h: &mut String, title: &str, rows: &[&ComparisonRow]| {
         let _ = write!(
             h,
-            "<h2>{title}</h2><table><tr><th>Method</th><th>SR on T_OEP ({})</th><th>Data generation SR</th><th>Traj.</th><th>Configs</th><th>Objects</th></tr>",
+            "<h2>{title}</h2><table><tr><th>Method</th><th>SR on T_OEP ({}) [95 % CI]</th><th>Data generation SR</th><th>Traj.</th><th>Configs</th><th>Objects</th></tr>",
             rep.task
         );
         for r in rows {
@@ -254,7 +311,7 @@ pub fn html(rep: &RunReport) -> String {
                 h,
                 "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
                 esc(&r.label),
-                pm(r.sr_oep_mean, r.sr_oep_std),
+                pm_ci(r.sr_oep_mean, r.sr_oep_std, r.sr_oep_ci95),
                 pct(r.gen_success_rate),
                 r.trajectories,
                 r.configs,
@@ -366,6 +423,20 @@ pub fn html(rep: &RunReport) -> String {
         &obj_rows,
     ));
     h.push_str("</div>");
+
+    h.push_str("<h2>Evaluation runs</h2><table><tr><th>Iter.</th><th>set</th><th>run</th><th>SR</th><th>outcome per configuration</th></tr>");
+    for it in &rep.iterations {
+        for (what, s) in [
+            ("T_O(i) base", &it.to_base),
+            ("T_O(i) combined", &it.to_combined),
+            ("T_OEP", &it.oep),
+        ] {
+            if let Some(s) = s {
+                runs_row(&mut h, it.iteration, what, s);
+            }
+        }
+    }
+    h.push_str("</table>");
 
     h.push_str("<h2>T_OEP configurations</h2><table><tr><th>#</th><th>object</th><th>env</th><th>pose</th></tr>");
     for (k, s) in rep.oep.iter().enumerate() {

@@ -11,7 +11,7 @@ use dexfly_augment::ScenarioSpec;
 use serde::{Deserialize, Serialize};
 
 use crate::evalset::SetResult;
-use crate::metrics::FileEntry;
+use crate::metrics::{FileEntry, Interval};
 use crate::plan::{FlywheelConfig, RunKind};
 use crate::rundir::{self, RunDir, StageKey, config_hash, read_json};
 use crate::stages::{BaseOut, DataOut, DatasetOut, EvalObjectsOut, EvalOepOut, ResidualOut};
@@ -35,6 +35,14 @@ pub struct IterationReport {
     /// SR of the combined policy (the base where there is no residual) on `T_OEP`.
     pub sr_oep_mean: Option<f64>,
     pub sr_oep_std: Option<f64>,
+    /// 95 % bootstrap intervals over configurations of the three rates above (`None` where the
+    /// rate is, and in reports written before they existed).
+    #[serde(default)]
+    pub sr_to_base_ci95: Option<Interval>,
+    #[serde(default)]
+    pub sr_to_combined_ci95: Option<Interval>,
+    #[serde(default)]
+    pub sr_oep_ci95: Option<Interval>,
     /// Successes / attempts of the stages that generated D_i (rollouts and A_EP).
     pub gen_success_rate: Option<f64>,
     pub rollout_success_rate: Option<f64>,
@@ -68,6 +76,12 @@ pub struct ComparisonRow {
     pub label: String,
     pub sr_oep_mean: Option<f64>,
     pub sr_oep_std: Option<f64>,
+    /// 95 % bootstrap interval over `T_OEP`'s configurations.
+    #[serde(default)]
+    pub sr_oep_ci95: Option<Interval>,
+    /// Success rate of each run on `T_OEP`.
+    #[serde(default)]
+    pub sr_oep_per_run: Vec<f64>,
     pub gen_success_rate: Option<f64>,
     pub trajectories: usize,
     pub configs: usize,
@@ -102,6 +116,10 @@ pub struct RunReport {
     pub oep: Vec<ScenarioSpec>,
     /// `T_OEP` configurations that also appear in some training dataset of the run.
     pub oep_seen_in_training: usize,
+    /// Where the preset's schedule could not follow the paper's Table 1 row of the task with
+    /// this catalog (the plan's `schedule_notes`); empty when it follows it.
+    #[serde(default)]
+    pub schedule_notes: Vec<String>,
     pub iterations: Vec<IterationReport>,
     pub comparisons: Vec<ComparisonRow>,
     /// Sum of the stages' wall times (a resumed run counts each stage once).
@@ -112,10 +130,16 @@ pub struct RunReport {
 impl RunReport {
     /// The run's figures as JSON (`dexfly flywheel --json`, a service job's result): per
     /// iteration o, e, p, configs, trajectories, the success rates, the generation success rate,
-    /// seconds per trajectory, JointDiff and RNR; the comparison rows; stage wall time.
+    /// seconds per trajectory, JointDiff and RNR; each rate's 95 % bootstrap interval over
+    /// configurations (`[lo, hi]`), per-run rates and each run's outcome per configuration; the
+    /// comparison rows; the schedule notes; stage wall time.
     pub fn figures(&self) -> serde_json::Value {
         use serde_json::json;
         let opt = |v: Option<f64>| v.map_or(serde_json::Value::Null, |x| json!(x));
+        let ci = |v: Option<Interval>| v.map_or(serde_json::Value::Null, |c| json!([c.lo, c.hi]));
+        let runs = |s: Option<&SetResult>, f: &dyn Fn(&SetResult) -> serde_json::Value| {
+            s.map_or(serde_json::Value::Null, f)
+        };
         let iterations: Vec<_> = self
             .iterations
             .iter()
@@ -131,6 +155,13 @@ impl RunReport {
                     "sr_to_combined": opt(i.sr_to_combined),
                     "sr_oep_mean": opt(i.sr_oep_mean),
                     "sr_oep_std": opt(i.sr_oep_std),
+                    "sr_to_base_ci95": ci(i.sr_to_base_ci95),
+                    "sr_to_combined_ci95": ci(i.sr_to_combined_ci95),
+                    "sr_oep_ci95": ci(i.sr_oep_ci95),
+                    "sr_to_base_per_run": runs(i.to_base.as_ref(), &|s| json!(s.per_run)),
+                    "sr_to_combined_per_run": runs(i.to_combined.as_ref(), &|s| json!(s.per_run)),
+                    "sr_oep_per_run": runs(i.oep.as_ref(), &|s| json!(s.per_run)),
+                    "oep_success_per_run": runs(i.oep.as_ref(), &|s| json!(s.per_run_success)),
                     "gen_success_rate": opt(i.gen_success_rate),
                     "seconds_per_trajectory": opt(i.seconds_per_trajectory),
                     "joint_diff_rad": opt(i.joint_diff_rad),
@@ -149,8 +180,11 @@ impl RunReport {
                 "kind": c.kind.as_str(),
                 "sr_oep_mean": opt(c.sr_oep_mean),
                 "sr_oep_std": opt(c.sr_oep_std),
+                "sr_oep_ci95": ci(c.sr_oep_ci95),
+                "sr_oep_per_run": c.sr_oep_per_run,
                 "same_oep": c.same_oep,
             })).collect::<Vec<_>>(),
+            "schedule_notes": self.schedule_notes,
             "stage_wall_s": self.wall_s,
         })
     }
@@ -173,6 +207,10 @@ impl RunReport {
             },
             sr_oep_mean: last.and_then(|i| i.sr_oep_mean),
             sr_oep_std: last.and_then(|i| i.sr_oep_std),
+            sr_oep_ci95: last.and_then(|i| i.sr_oep_ci95),
+            sr_oep_per_run: last
+                .and_then(|i| i.oep.as_ref())
+                .map_or_else(Vec::new, |o| o.per_run.clone()),
             gen_success_rate: last.and_then(|i| i.gen_success_rate),
             trajectories: last.map_or(0, |i| i.trajectories),
             configs: last.map_or(0, |i| i.configs),
@@ -233,6 +271,9 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
             sr_to_combined_std: to_combined.as_ref().map(|c| c.sr.std),
             sr_oep_mean: oep_res.as_ref().map(|o| o.sr.mean),
             sr_oep_std: oep_res.as_ref().map(|o| o.sr.std),
+            sr_to_base_ci95: to.as_ref().and_then(|t| t.base.ci95),
+            sr_to_combined_ci95: to_combined.as_ref().and_then(|c| c.ci95),
+            sr_oep_ci95: oep_res.as_ref().and_then(|o| o.ci95),
             gen_success_rate: (ds.attempts > 0).then(|| ds.successes as f64 / ds.attempts as f64),
             rollout_success_rate: ds.rollout_success_rate,
             augment_success_rate: ds.augment_success_rate,
@@ -289,6 +330,7 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
         oep_seed: cfg.oep_seed,
         oep: m.oep.clone(),
         oep_seen_in_training,
+        schedule_notes: m.plan.schedule_notes.clone(),
         iterations,
         comparisons: comparisons(&dir.root, cfg.task, &m.oep)?,
         wall_s: wall,

@@ -254,6 +254,9 @@ mod tests {
             per_object: BTreeMap::new(),
             rnr: None,
             sim_errors: 0,
+            ci95: None,
+            per_run_success: Vec::new(),
+            perturbations: Vec::new(),
         }
     }
 

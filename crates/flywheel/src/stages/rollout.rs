@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use dexfly_core::{EnvId, ObjectId, PoseId, Trajectory};
 use dexfly_policy::{BasePolicy, ResidualPolicy};
+use dexfly_sim::perturb::Perturbation;
 use sha2::{Digest, Sha256};
 
 use super::DataOut;
@@ -66,6 +67,7 @@ pub(crate) fn rollout(
                         scenario: scenarios[k].clone(),
                         sim_seed: derive(run_seed, Stream::RolloutSim, key, u64::from(t)),
                         policy_seed: derive(run_seed, Stream::RolloutPolicy, key, u64::from(t)),
+                        perturbation: Perturbation::NONE,
                     }
                 })
                 .collect();

@@ -250,6 +250,17 @@ impl ObjectSpec {
         self.given_mass_kg
     }
 
+    /// This object with its friction and its mass (given mass or density, whichever the
+    /// catalog states) scaled: an evaluation episode's perturbed copy (`perturb.rs`).
+    pub fn scaled(&self, friction_scale: f32, mass_scale: f32) -> ObjectSpec {
+        ObjectSpec {
+            friction: self.friction * friction_scale,
+            given_mass_kg: self.given_mass_kg.map(|m| m * mass_scale),
+            given_density_kg_m3: self.given_density_kg_m3.map(|d| d * mass_scale),
+            ..self.clone()
+        }
+    }
+
     pub fn used_for(&self, task: Task) -> bool {
         self.tasks.contains(&task)
     }
