@@ -166,8 +166,9 @@ pub fn evaluate_set(
 
 /// The figures of a (re-)evaluation as JSON (`dexfly eval --json`, an evaluate job's result):
 /// set, iteration, configs, runs, base and combined success rate (mean, std, per run, 95 %
-/// bootstrap interval over configurations, each run's outcome per configuration), RNR and
-/// per-object success rates (of the combined policy when there is one).
+/// bootstrap interval over configurations, each run's outcome per configuration), RNR,
+/// per-object success rates (of the combined policy when there is one) and each run's
+/// perturbation per configuration.
 pub fn eval_figures(
     set: SetId,
     iteration: usize,
@@ -191,5 +192,7 @@ pub fn eval_figures(
         "success_combined_per_run": combined.map(|c| c.per_run_success.clone()),
         "rnr": combined.and_then(|c| c.rnr),
         "per_object": combined.unwrap_or(base).per_object,
+        // Base and combined play the same worlds: one record of their perturbations.
+        "perturbations": base.perturbations,
     })
 }
