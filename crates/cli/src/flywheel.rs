@@ -179,12 +179,12 @@ fn table(rep: &RunReport) -> String {
         _ => "      —     ".into(),
     };
     let mut t = format!(
-        "{} {} ({}):\n iter    O    E    P  configs  traj   T_O base      T_O combined  T_OEP         gen SR\n",
+        "{} {} ({}):\n iter    O    E    P  configs  traj   T_O base      T_O combined  T_OEP         T_OEP 95% CI   gen SR\n",
         rep.kind, rep.task, rep.preset
     );
     for i in &rep.iterations {
         t.push_str(&format!(
-            " {:>4} {:>4} {:>4} {:>4} {:>8} {:>5}   {}  {}  {}  {}\n",
+            " {:>4} {:>4} {:>4} {:>4} {:>8} {:>5}   {}  {}  {}  {:<13}  {}\n",
             i.iteration,
             i.o,
             i.e,
@@ -194,9 +194,17 @@ fn table(rep: &RunReport) -> String {
             pm(i.sr_to_base, i.sr_to_base_std),
             pm(i.sr_to_combined, i.sr_to_combined_std),
             pm(i.sr_oep_mean, i.sr_oep_std),
+            i.sr_oep_ci95.map_or("—".into(), |c| format!(
+                "[{:.1}, {:.1}]%",
+                100.0 * c.lo,
+                100.0 * c.hi
+            )),
             i.gen_success_rate
                 .map_or("—".into(), |g| format!("{:.1}%", 100.0 * g)),
         ));
+    }
+    for n in &rep.schedule_notes {
+        t.push_str(&format!(" schedule: {n}\n"));
     }
     t
 }
@@ -310,8 +318,11 @@ pub fn eval(a: EvalArgs) -> Result<()> {
                 100.0 * c.sr.std
             )
         });
+        let ci = base.ci95.map_or(String::new(), |ci| {
+            format!(" [95 % CI {:.1}, {:.1}]", 100.0 * ci.lo, 100.0 * ci.hi)
+        });
         format!(
-            "{} with iteration {i}'s policies over {} runs: base {:.1}% ± {:.1}%{c}",
+            "{} with iteration {i}'s policies over {} runs: base {:.1}% ± {:.1}%{ci}{c}",
             set.name(),
             base.runs,
             100.0 * base.sr.mean,
