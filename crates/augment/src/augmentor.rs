@@ -1,6 +1,7 @@
 //! The `Augmentor`: A_EP end to end. Resolve the scenario space, sample scenarios, and for each
 //! attempt pick a source, edit its actions for the scenario, simulate them in a fresh world and
-//! keep the successes (finite mode); then downsample and write the dataset.
+//! keep the successes (finite mode); with a target, top up with fresh scenarios in rounds until
+//! it is reached or the attempt cap is; then downsample and write the dataset.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -18,9 +19,9 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::config::{AugmentConfig, PoseJitter};
-use crate::finite::{self, FiniteMode};
+use crate::finite::{self, Fill, FiniteMode, Next, Stopped};
 use crate::output::{self, Manifest, ManifestFile, ManifestSource};
-use crate::sampler::{Sampling, ScenarioSampler};
+use crate::sampler::{Sampling, ScenarioSampler, ScenarioSpec};
 use crate::seeds::{Stream, derive};
 use crate::source::{self, SourceDemo};
 use crate::transform::{add_noise, edit_actions, hold_last, reindexed_subtasks};
@@ -74,7 +75,7 @@ pub struct CategoryTally {
 pub struct AugmentReport {
     pub task: Task,
     pub config_hash: String,
-    /// Scenarios sampled.
+    /// Scenarios sampled (every round of a top-up).
     pub scenarios: usize,
     /// Whether the sample covers every object, env and pose given.
     pub coverage_complete: bool,
@@ -97,6 +98,10 @@ pub struct AugmentReport {
     pub per_object: Vec<ObjectTally>,
     pub per_category: Vec<CategoryTally>,
     pub warnings: Vec<String>,
+    /// With a target: how it was filled (target, reached, attempts, cap, rounds, why the
+    /// draws stopped). Absent without a target.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill: Option<Fill>,
 }
 
 /// A run's report with the per-attempt records and the written files.
@@ -125,6 +130,7 @@ pub struct Augmentor<'a> {
     sources: Vec<SourceDemo>,
     config: AugmentConfig,
     config_hash: String,
+    sampler: ScenarioSampler,
     sampling: Sampling,
     scenarios: Vec<Scenario>,
 }
@@ -179,7 +185,8 @@ impl<'a> Augmentor<'a> {
         for &p in &f.poses {
             catalog.pose(task, p)?;
         }
-        let sampler = ScenarioSampler::new(&f.objects, &f.envs, &f.poses)?;
+        let sampler =
+            ScenarioSampler::new(&f.objects, &f.envs, &f.poses)?.excluding(&config.exclude);
         let sampling =
             sampler.sample(config.scenarios, derive(config.seed, Stream::Sampler, 0, 0))?;
         let scenarios = sampling
@@ -194,6 +201,7 @@ impl<'a> Augmentor<'a> {
             sources,
             config,
             config_hash,
+            sampler,
             sampling,
             scenarios,
         })
@@ -212,7 +220,8 @@ impl<'a> Augmentor<'a> {
         &self.sampling
     }
 
-    /// The sampled scenarios placed on the table, in scenario-index order.
+    /// The first round's scenarios placed on the table, in scenario-index order (a top-up
+    /// appends fresh ones while it runs).
     pub fn scenarios(&self) -> &[Scenario] {
         &self.scenarios
     }
@@ -255,27 +264,66 @@ impl<'a> Augmentor<'a> {
             AtomicUsize::new(0),
             AtomicUsize::new(0),
         );
-        let outcomes = finite::collect(
-            self.scenarios.len(),
-            mode,
-            self.config.resolved_threads(),
-            |s, t| {
-                if cancel() {
-                    return Err(crate::Error::Canceled);
+        let mut scenarios: Vec<Scenario> = self.scenarios.clone();
+        let mut specs: Vec<ScenarioSpec> = self.sampling.scenarios.clone();
+        let mut outcomes = Vec::new();
+        let (mut from, mut rounds, mut fill_stop) = (0, 0, None);
+        // Rounds: the sample, then (with a target) fresh scenarios while it is missed. Every
+        // decision depends on counts only, so the rounds are the same on any thread count.
+        loop {
+            let round = &scenarios[from..];
+            let total = scenarios.len();
+            let got = finite::collect(
+                round.len(),
+                mode,
+                self.config.resolved_threads(),
+                |s, t| {
+                    if cancel() {
+                        return Err(crate::Error::Canceled);
+                    }
+                    self.attempt(from + s, &round[s], t, out)
+                        .map(|a| (a.record.success, a))
+                },
+                |o| {
+                    let n_ok = o.attempts.iter().filter(|a| a.success).count();
+                    progress(&Progress {
+                        scenarios_done: done.fetch_add(1, Ordering::Relaxed) + 1,
+                        scenarios_total: total,
+                        attempts: attempts.fetch_add(o.attempts.len(), Ordering::Relaxed)
+                            + o.attempts.len(),
+                        successes: successes.fetch_add(n_ok, Ordering::Relaxed) + n_ok,
+                    });
+                },
+            )?;
+            outcomes.extend(got);
+            rounds += 1;
+            let Some(target) = self.config.target else {
+                break;
+            };
+            let n_attempts = outcomes.iter().map(|o| o.attempts.len()).sum();
+            let n_ok = outcomes.iter().map(|o| o.successes as usize).sum();
+            let cap = self.config.attempt_cap();
+            let k = match finite::next_round(target, cap, mode, total, n_attempts, n_ok) {
+                Next::Stop(why) => {
+                    fill_stop = Some(why);
+                    break;
                 }
-                self.attempt(s, t, out).map(|a| (a.record.success, a))
-            },
-            |o| {
-                let n_ok = o.attempts.iter().filter(|a| a.success).count();
-                progress(&Progress {
-                    scenarios_done: done.fetch_add(1, Ordering::Relaxed) + 1,
-                    scenarios_total: self.scenarios.len(),
-                    attempts: attempts.fetch_add(o.attempts.len(), Ordering::Relaxed)
-                        + o.attempts.len(),
-                    successes: successes.fetch_add(n_ok, Ordering::Relaxed) + n_ok,
-                });
-            },
-        )?;
+                Next::Draw(k) => k,
+            };
+            let seed = derive(self.config.seed, Stream::Sampler, rounds as u64, 0);
+            let fresh = self.sampler.sample_fresh(k, seed, &specs);
+            if fresh.is_empty() {
+                fill_stop = Some(Stopped::Space);
+                break;
+            }
+            from = scenarios.len();
+            for f in fresh {
+                let sc =
+                    dexfly_sim::tasks::scenario(self.catalog, self.task, &f.object, f.env, f.pose)?;
+                scenarios.push(sc);
+                specs.push(f);
+            }
+        }
         let scenarios_ok = outcomes.iter().filter(|o| o.ok).count();
         let scenarios_failed = outcomes.len() - scenarios_ok;
         let mut all: Vec<AttemptOut> = outcomes
@@ -314,12 +362,38 @@ impl<'a> Augmentor<'a> {
         }
         output::finish(out)?;
         let records: Vec<AttemptRecord> = all.into_iter().map(|a| a.record).collect();
-        let report = self.report(
+        let fill = fill_stop.map(|stopped| Fill {
+            target: self.config.target.unwrap_or(0),
+            reached: records.iter().filter(|r| r.kept).count(),
+            successes: records.iter().filter(|r| r.success).count(),
+            attempts: records.len(),
+            cap: self.config.attempt_cap(),
+            scenarios: scenarios.len(),
+            rounds,
+            stopped,
+        });
+        let mut report = self.report(
             &records,
             scenarios_ok,
             scenarios_failed,
             t0.elapsed().as_secs_f64(),
         );
+        report.scenarios = scenarios.len();
+        if let Some(f) = &fill
+            && f.stopped != Stopped::Target
+        {
+            report.warnings.push(format!(
+                "{} of the target's {} trajectories after {} attempts: stopped by the {}",
+                f.reached,
+                f.target,
+                f.attempts,
+                match f.stopped {
+                    Stopped::Cap => format!("attempt cap ({})", f.cap),
+                    _ => "end of the scenario space".to_string(),
+                }
+            ));
+        }
+        report.fill = fill;
         output::write_jsonl(&out.join(output::ATTEMPTS_FILE), &records)?;
         let manifest = Manifest {
             generator: concat!("dexfly-augment ", env!("CARGO_PKG_VERSION")).to_string(),
@@ -347,13 +421,19 @@ impl<'a> Augmentor<'a> {
     }
 
     /// One attempt: everything random in it derives from (run seed, scenario, try).
-    fn attempt(&self, s: usize, try_index: u32, out: &Path) -> Result<AttemptOut> {
+    fn attempt(
+        &self,
+        s: usize,
+        placed: &Scenario,
+        try_index: u32,
+        out: &Path,
+    ) -> Result<AttemptOut> {
         let t0 = Instant::now();
         let cfg = &self.config;
         let seed_for = |stream| derive(cfg.seed, stream, s as u64, u64::from(try_index));
         let rng = |stream| ChaCha8Rng::seed_from_u64(seed_for(stream));
         let sim_seed = seed_for(Stream::Sim);
-        let mut scenario = self.scenarios[s].clone();
+        let mut scenario = placed.clone();
         jitter(&mut scenario, cfg.jitter, &mut rng(Stream::Jitter));
         let src = &self.sources[source::select(
             &self.sources,
@@ -499,6 +579,7 @@ impl<'a> Augmentor<'a> {
             per_object,
             per_category: cats.into_values().collect(),
             warnings,
+            fill: None,
         }
     }
 }

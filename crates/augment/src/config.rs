@@ -6,6 +6,8 @@ use dexfly_core::{EnvId, ObjectId, PoseId};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
+use crate::sampler::ScenarioSpec;
+
 /// How an attempt picks its source demo when several are given.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -72,8 +74,21 @@ pub struct AugmentConfig {
     /// Finite mode: stop a scenario after this many successes ("success threshold"); a scenario
     /// with fewer after `max_tries` is flagged failed.
     pub successes_per_scenario: u32,
-    /// Downsample the kept trajectories to this many (seeded); `None` keeps all.
+    /// Downsample the kept trajectories to this many (seeded); `None` keeps all. With a target,
+    /// a run that falls short after its `scenarios` keeps drawing fresh ones (top-up, see
+    /// [`AugmentConfig::max_attempts`]).
     pub target: Option<usize>,
+    /// The attempt cap of a top-up: with a `target`, fresh scenarios (same factors, same
+    /// exclusions, none drawn before) are drawn in rounds until the target's successes are in,
+    /// no scenario is left, or another round could pass this many attempts in all. `None`: the
+    /// fixed budget, `scenarios × max_tries`. Absent from the JSON when `None`, so the configs
+    /// and hashes of runs made before it existed are unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_attempts: Option<usize>,
+    /// Configurations never to sample (the flywheel's held-out test sets). Absent from the JSON
+    /// when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exclude: Vec<ScenarioSpec>,
     /// Steps at the start of each object/target segment that blend from the previous target
     /// into the transformed segment (replacing, not inserting, those steps).
     pub blend_steps: u32,
@@ -111,6 +126,8 @@ impl AugmentConfig {
             max_tries: 10,
             successes_per_scenario: 4,
             target: None,
+            max_attempts: None,
+            exclude: Vec::new(),
             blend_steps: 10,
             hold_steps: 20,
             noise: ActionNoise {
@@ -157,6 +174,12 @@ impl AugmentConfig {
         hex::encode(Sha256::digest(&json))
     }
 
+    /// The attempt cap: `max_attempts`, or the fixed budget `scenarios × max_tries`.
+    pub fn attempt_cap(&self) -> usize {
+        self.max_attempts
+            .unwrap_or(self.scenarios * self.max_tries as usize)
+    }
+
     /// Worker threads to use.
     pub fn resolved_threads(&self) -> usize {
         if self.threads > 0 {
@@ -179,6 +202,14 @@ impl AugmentConfig {
                 "successes_per_scenario must be in 1..=max_tries ({}), got {}",
                 self.max_tries, self.successes_per_scenario
             ));
+        }
+        if let Some(cap) = self.max_attempts {
+            let budget = self.scenarios * self.max_tries as usize;
+            if cap < budget {
+                return bad(format!(
+                    "max_attempts {cap} is below the fixed budget scenarios × max_tries = {budget}"
+                ));
+            }
         }
         let finite_nonneg = |v: f32| v.is_finite() && v >= 0.0;
         if !(finite_nonneg(self.noise.pos_sigma_m) && finite_nonneg(self.noise.rot_sigma_rad)) {

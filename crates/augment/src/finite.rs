@@ -3,6 +3,11 @@
 //! then downsample the kept successes to the target count. Scenarios run on worker threads; the
 //! outcome does not depend on how many, because an attempt's result depends only on its
 //! (scenario, try) and results are returned in (scenario, try) order.
+//!
+//! A run with a target tops up: while its successes fall short, [`next_round`] sizes another
+//! round of fresh scenarios from the counts alone (so the rounds, like the attempts, do not
+//! depend on the thread count), until the target is in, the attempt cap leaves no room for a
+//! scenario's `max_tries`, or no fresh scenario is left. [`Fill`] says which.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -21,6 +26,71 @@ pub struct FiniteMode {
     pub max_tries: u32,
     /// Successes after which a scenario stops ("success threshold", paper: 4).
     pub successes_per_scenario: u32,
+}
+
+/// Why a run with a target stopped drawing scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stopped {
+    /// The successes reached the target.
+    Target,
+    /// Another scenario could pass the attempt cap.
+    Cap,
+    /// Every allowed scenario of the factor space had been drawn.
+    Space,
+}
+
+/// How a run with a target filled it: the counts behind [`Stopped`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Fill {
+    pub target: usize,
+    /// Trajectories kept: min(successes, target).
+    pub reached: usize,
+    pub successes: usize,
+    pub attempts: usize,
+    /// The attempt cap (`max_attempts`, or the fixed budget scenarios × max_tries).
+    pub cap: usize,
+    /// Scenarios drawn in all rounds.
+    pub scenarios: usize,
+    /// Rounds run (1: the first sample was enough or nothing more could be drawn).
+    pub rounds: usize,
+    pub stopped: Stopped,
+}
+
+/// What a run with a target does after a round.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Next {
+    Stop(Stopped),
+    /// Draw this many fresh scenarios (if the space has them).
+    Draw(usize),
+}
+
+/// The next step after `scenarios` scenarios made `attempts` attempts and `successes`
+/// successes: stop at the target, or when the cap has no room for one more scenario's
+/// `max_tries`; otherwise as many scenarios as the success rate so far says the target is
+/// missing (as many again as so far without a success), within the cap.
+pub fn next_round(
+    target: usize,
+    cap: usize,
+    mode: FiniteMode,
+    scenarios: usize,
+    attempts: usize,
+    successes: usize,
+) -> Next {
+    if successes >= target {
+        return Next::Stop(Stopped::Target);
+    }
+    let room = cap.saturating_sub(attempts) / mode.max_tries.max(1) as usize;
+    if room == 0 {
+        return Next::Stop(Stopped::Cap);
+    }
+    let missing = target - successes;
+    let want = if successes == 0 {
+        scenarios.max(1)
+    } else {
+        (missing * scenarios.max(1)).div_ceil(successes)
+    };
+    Next::Draw(want.clamp(1, room))
 }
 
 /// One attempt's result with whatever the attempt function returned alongside.
@@ -232,6 +302,59 @@ mod tests {
             |_| {},
         );
         assert!(matches!(r, Err(Error::NoScenarios)));
+    }
+
+    #[test]
+    fn rounds_stop_at_the_target_or_the_cap_and_never_pass_the_cap() {
+        let m = PAPER;
+        assert_eq!(
+            next_round(20, 400, m, 5, 50, 20),
+            Next::Stop(Stopped::Target)
+        );
+        // 5 scenarios gave 10 of 20: 5 more, within the cap's room (350 / 10 = 35).
+        assert_eq!(next_round(20, 400, m, 5, 50, 10), Next::Draw(5));
+        // No success yet: as many again.
+        assert_eq!(next_round(20, 400, m, 5, 50, 0), Next::Draw(5));
+        // The cap has room for 2 scenarios of 10 tries, then none.
+        assert_eq!(next_round(100, 70, m, 5, 50, 1), Next::Draw(2));
+        assert_eq!(next_round(100, 59, m, 5, 50, 1), Next::Stop(Stopped::Cap));
+    }
+
+    /// A top-up loop over a fake attempt function where scenario s succeeds once in 4 tries
+    /// when s is even and never when odd: the fixed budget of 4 scenarios (2 successes) misses
+    /// a target of 5, the rounds reach it without passing the cap, on any thread count.
+    #[test]
+    fn a_top_up_reaches_a_target_the_fixed_budget_misses() {
+        let mode = FiniteMode {
+            max_tries: 4,
+            successes_per_scenario: 1,
+        };
+        let attempt = |s: usize, t: u32| Ok((s.is_multiple_of(2) && t == 3, ()));
+        let run = |threads: usize, cap: usize| {
+            let (mut n, mut attempts, mut successes, mut rounds) = (4usize, 0, 0, 0);
+            let mut from = 0;
+            let stopped = loop {
+                let out =
+                    collect(n - from, mode, threads, |s, t| attempt(from + s, t), |_| {}).unwrap();
+                rounds += 1;
+                attempts += out.iter().map(|o| o.attempts.len()).sum::<usize>();
+                successes += out.iter().map(|o| o.successes as usize).sum::<usize>();
+                match next_round(5, cap, mode, n, attempts, successes) {
+                    Next::Stop(why) => break why,
+                    Next::Draw(k) => {
+                        from = n;
+                        n += k;
+                    }
+                }
+            };
+            (stopped, successes, attempts, rounds)
+        };
+        let fixed = run(2, 16);
+        assert_eq!(fixed, (Stopped::Cap, 2, 16, 1), "the fixed budget misses");
+        let (stopped, successes, attempts, rounds) = run(2, 64);
+        assert_eq!(stopped, Stopped::Target);
+        assert!(successes >= 5 && attempts <= 64 && rounds > 1);
+        assert_eq!(run(1, 64), run(3, 64));
     }
 
     #[test]

@@ -30,7 +30,7 @@ pub use augmentor::{
 };
 pub use config::{ActionNoise, AugmentConfig, Factors, PoseJitter, SourceSelection};
 pub use dexfly_spec::AugmentOverrides;
-pub use finite::FiniteMode;
+pub use finite::{Fill, FiniteMode, Stopped};
 pub use output::{ATTEMPTS_FILE, MANIFEST_FILE, Manifest, ManifestFile, TRAJECTORIES_DIR};
 pub use sampler::{Sampling, ScenarioSampler, ScenarioSpec};
 pub use source::SourceDemo;

@@ -265,6 +265,78 @@ fn tiny_runs_are_identical_on_one_and_two_threads_and_write_a_valid_dataset() {
     ));
 }
 
+/// A target of 3 from one scenario of one success: the fixed budget (cap = 1 × 2 tries) stops
+/// at 1 trajectory; with an attempt cap the run draws fresh scenarios (never the excluded one)
+/// until the 3 are in, the same on one and two threads.
+#[test]
+fn a_top_up_reaches_a_target_the_fixed_budget_misses_and_skips_held_out_configs() {
+    use dexfly_augment::{ScenarioSpec, Stopped};
+    let cat = catalog();
+    let src = source(Task::Grasp);
+    let held = ScenarioSpec {
+        object: src.scenario().object_id.clone(),
+        env: EnvId(3),
+        pose: PoseId(1),
+    };
+    let cfg = |threads: usize, cap: Option<usize>| AugmentConfig {
+        scenarios: 1,
+        successes_per_scenario: 1,
+        target: Some(3),
+        max_attempts: cap,
+        exclude: vec![held.clone()],
+        ..tiny_config(threads)
+    };
+    let run = |c: AugmentConfig| {
+        let dir = tempfile::tempdir().unwrap();
+        let aug = Augmentor::new(cat, Task::Grasp, vec![src.clone()], c).unwrap();
+        let out = aug.run_detailed(dir.path(), &|_| {}).unwrap();
+        (dir, out)
+    };
+    let (_d, fixed) = run(cfg(2, None));
+    let f = fixed.report.fill.clone().expect("a target is reported");
+    assert_eq!((f.target, f.cap, f.rounds), (3, 2, 1), "{f:?}");
+    assert!(f.reached < 3 && f.stopped == Stopped::Cap, "{f:?}");
+    let (dir, topped) = run(cfg(2, Some(8)));
+    let f = topped.report.fill.clone().unwrap();
+    assert_eq!((f.reached, f.stopped), (3, Stopped::Target), "{f:?}");
+    assert!(f.attempts <= 8 && f.rounds > 1 && f.scenarios > 1, "{f:?}");
+    assert_eq!(topped.report.trajectories, 3);
+    assert_eq!(topped.files.len(), 3);
+    assert!(
+        topped
+            .attempts
+            .iter()
+            .all(|a| (a.env_id, a.pose_id) != (held.env, held.pose))
+    );
+    // Every round's attempts are in the record; the scenarios are distinct.
+    let lines = std::fs::read_to_string(dir.path().join("attempts.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), f.attempts);
+    let mut scen: Vec<_> = topped
+        .attempts
+        .iter()
+        .map(|a| (a.scenario_index, a.env_id, a.pose_id))
+        .collect();
+    scen.dedup();
+    let configs: std::collections::BTreeSet<_> = scen.iter().map(|s| (s.1, s.2)).collect();
+    assert_eq!(
+        configs.len(),
+        scen.len(),
+        "a top-up draws fresh scenarios only"
+    );
+    let (_d1, one) = run(cfg(1, Some(8)));
+    assert_eq!(without_timing(one.report), without_timing(topped.report));
+    assert_eq!(without_wall(&one.attempts), without_wall(&topped.attempts));
+    // A cap below the fixed budget is refused.
+    let low = AugmentConfig {
+        max_attempts: Some(1),
+        ..cfg(1, None)
+    };
+    assert!(matches!(
+        Augmentor::new(cat, Task::Grasp, vec![src.clone()], low),
+        Err(Error::BadConfig(_))
+    ));
+}
+
 #[test]
 fn the_identity_edit_of_the_grasp_seed_succeeds() {
     let src = source(Task::Grasp);
