@@ -319,7 +319,7 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
     patch(
         schemas,
         "EvaluateOverrides/properties/set",
-        json!({ "pattern": "^(oep|o:[0-9]*[1-9][0-9]*)$" }),
+        json!({ "pattern": "^(oep|oep_dev|o:[0-9]*[1-9][0-9]*)$" }),
         true,
     );
     patch(
@@ -505,7 +505,7 @@ mod tests {
         let eval = &s["EvaluateOverrides"]["properties"];
         assert_eq!(eval["runs"]["maximum"], 20);
         assert!(eval["set"]["pattern"].is_string());
-        for set in ["oep", "o:1", "o:12"] {
+        for set in ["oep", "oep_dev", "o:1", "o:12"] {
             let o = json!({ "run_job": 1, "set": set });
             assert!(dexfly_store::EvaluateOverrides::parse(&o).is_ok(), "{set}");
         }

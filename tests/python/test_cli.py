@@ -102,9 +102,31 @@ def test_flywheel_smoke_writes_a_consistent_report_and_resumes(tmp_path):
             assert it[k] is None or 0.0 <= it[k] <= 1.0
     assert figures["iterations"][0]["sr_to_combined"] is None  # iteration 1 is IL only
     report = json.loads((out / "report.json").read_text())
-    for it in report["iterations"]:
-        assert len(it["dataset"]) == it["trajectories"]
+    # Two test sets named by their seeds, both held out of every stage's configurations.
+    assert figures["oep_seen_in_training"] == 0 and figures["oep_dev_seen_in_training"] == 0
+    assert figures["oep_seed"] == report["oep_seed"] == report["config"]["oep_seed"]
+    assert figures["oep_dev_seed"] == report["oep_dev_seed"] == report["config"]["oep_dev_seed"]
+    assert figures["oep_seed"] != figures["oep_dev_seed"]
+    final = {(s["object"], s["env"], s["pose"]) for s in report["oep"]}
+    dev = {(s["object"], s["env"], s["pose"]) for s in report["oep_dev"]}
+    assert len(final) == figures["oep_configs"] > 0 and len(dev) == figures["oep_dev_configs"] > 0
+    assert not final & dev
+    # Recounted from what each A_EP stage attempted, failures included (attempts.jsonl).
+    attempted = set()
+    for rec in out.rglob("attempts.jsonl"):
+        for line in rec.read_text().splitlines():
+            a = json.loads(line)
+            attempted.add((a["object_id"], a["env_id"], a["pose_id"]))
+    assert attempted and not attempted & (final | dev)
+    for it, fig in zip(report["iterations"], figures["iterations"]):
         assert all((out / f["path"]).is_file() for f in it["dataset"])
+        # The headline is the final set; the development set is reported beside it.
+        assert fig["sr_oep_mean"] == it["oep"]["sr"]["mean"]
+        assert fig["sr_oep_dev_mean"] == it["oep_dev"]["sr"]["mean"]
+        assert it["oep"]["configs"] == len(final) and it["oep_dev"]["configs"] == len(dev)
+        fill = fig["fill"]
+        assert fill["stopped"] in ("target", "cap", "space") and fill["attempts"] <= fill["cap"]
+        assert (fill["stopped"] == "target") == (fill["reached"] == fill["target"])
     assert "<svg" in (out / "report.html").read_text()
     # A second run finds every stage done.
     again = dexfly(*args)
@@ -114,8 +136,15 @@ def test_flywheel_smoke_writes_a_consistent_report_and_resumes(tmp_path):
     assert ev["runs"] == 1 and 0.0 <= ev["sr_base_mean"] <= 1.0
 
 
+# The development set's seed of the grasp presets (FlywheelConfig::preset): the final set needs
+# another.
+GRASP_DEV_SEED = 0x0E9_0000
+
+
 @pytest.mark.parametrize("args", [
     ["flywheel", "--task", "grasp", "--seed", "/no/such.mcap", "--preset", "smoke", "--out", "/tmp/x"],
+    ["flywheel", "--task", "grasp", "--seed", str(SEEDS / "grasp.mcap"), "--preset", "smoke",
+     "--out", "/tmp/dexfly-same-oep-seeds", "--oep-seed", str(GRASP_DEV_SEED)],
     ["eval", "--run", "/no/such/run", "--set", "oep"],
     ["eval", "--run", "/tmp", "--set", "sideways"],
     ["baseline", "--kind", "teleop", "--task", "grasp", "--out", "/tmp/x", "--preset", "smoke"],

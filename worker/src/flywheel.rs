@@ -65,7 +65,7 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
     let p = payload(ctx)?;
     let ov = FlywheelOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
     let kind = ov.ablation.map_or(RunKind::Flywheel, RunKind::from);
-    let mut cfg = config(&p, kind, ov.iterations, ov.seed);
+    let mut cfg = config(&p, kind, ov.iterations, ov.seed, ov.oep_seed);
     if let Some(a) = ov.aep_objects {
         cfg.aep_objects = a;
     }
@@ -75,19 +75,25 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
 pub fn run_baseline(ctx: &JobCtx) -> Result<JobOutput> {
     let p = payload(ctx)?;
     let ov = BaselineOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
-    run_pipeline(ctx, &config(&p, ov.kind.into(), ov.iterations, ov.seed))
+    let cfg = config(&p, ov.kind.into(), ov.iterations, ov.seed, ov.oep_seed);
+    run_pipeline(ctx, &cfg)
 }
 
-/// The preset of `kind`, then the job's iterations and run seed (as `dexfly flywheel` does).
+/// The preset of `kind`, then the job's iterations, run seed and final T_OEP seed (as `dexfly
+/// flywheel` does).
 fn config(
     p: &JobPayload,
     kind: RunKind,
     iterations: Option<usize>,
     seed: Option<u64>,
+    oep_seed: Option<u64>,
 ) -> FlywheelConfig {
     let mut cfg = FlywheelConfig::preset(p.task, kind, p.preset);
     if let Some(n) = iterations {
         cfg.iterations = n;
+    }
+    if let Some(s) = oep_seed {
+        cfg.oep_seed = s;
     }
     cfg.seed = seed.unwrap_or(0);
     cfg

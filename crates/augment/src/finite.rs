@@ -40,6 +40,17 @@ pub enum Stopped {
     Space,
 }
 
+impl Stopped {
+    /// The name the JSON writes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Stopped::Target => "target",
+            Stopped::Cap => "cap",
+            Stopped::Space => "space",
+        }
+    }
+}
+
 /// How a run with a target filled it: the counts behind [`Stopped`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Fill {

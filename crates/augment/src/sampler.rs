@@ -185,6 +185,9 @@ impl ScenarioSampler {
                 covered[2][t.2] = true;
             }
         }
+        if !self.excluded.is_empty() && n >= widest {
+            self.cover_the_rest(&mut picked, &mut taken, n);
+        }
         if picked.len() < n {
             let rest = self.rest(&taken);
             let idx = rand::seq::index::sample(&mut rng, rest.len(), n - picked.len());
@@ -221,6 +224,69 @@ impl ScenarioSampler {
             complete: warnings.is_empty(),
             warnings,
         })
+    }
+
+    /// After an excluded first pass, brings in each factor value still uncovered: with a tuple
+    /// of its own while `picked` has room for `n`, else by swapping out a picked tuple whose
+    /// values that nothing else covers the newcomer covers too. A value no allowed tuple can
+    /// bring in stays uncovered (the warning says so). Deterministic: no randomness, fixed order.
+    fn cover_the_rest(&self, picked: &mut Vec<Idx>, taken: &mut HashSet<Idx>, n: usize) {
+        let sizes = [self.objects.len(), self.envs.len(), self.poses.len()];
+        let vals = |t: Idx| [t.0, t.1, t.2];
+        let mut gave_up: HashSet<(usize, usize)> = HashSet::new();
+        loop {
+            let mut count = [vec![0usize; sizes[0]], vec![0; sizes[1]], vec![0; sizes[2]]];
+            for &t in picked.iter() {
+                for (f, v) in vals(t).into_iter().enumerate() {
+                    count[f][v] += 1;
+                }
+            }
+            let missing = (0..3)
+                .flat_map(|f| (0..sizes[f]).map(move |v| (f, v)))
+                .find(|&(f, v)| count[f][v] == 0 && !gave_up.contains(&(f, v)));
+            let Some((f, v)) = missing else {
+                return;
+            };
+            let with_v: Vec<Idx> = self
+                .rest(taken)
+                .into_iter()
+                .filter(|&t| vals(t)[f] == v)
+                .collect();
+            let gain = |t: Idx| (0..3).filter(|&g| count[g][vals(t)[g]] == 0).count();
+            let mut placed = false;
+            if picked.len() < n {
+                // The first best by the values it brings in.
+                let mut best: Option<(usize, Idx)> = None;
+                for &t in &with_v {
+                    if best.is_none_or(|(b, _)| gain(t) > b) {
+                        best = Some((gain(t), t));
+                    }
+                }
+                if let Some((_, t)) = best {
+                    picked.push(t);
+                    taken.insert(t);
+                    placed = true;
+                }
+            } else {
+                'swap: for i in 0..picked.len() {
+                    let old = vals(picked[i]);
+                    for &t in &with_v {
+                        let new = vals(t);
+                        // What only the old tuple covers, the new one must cover too.
+                        if (0..3).all(|g| count[g][old[g]] > 1 || new[g] == old[g]) {
+                            taken.remove(&picked[i]);
+                            picked[i] = t;
+                            taken.insert(t);
+                            placed = true;
+                            break 'swap;
+                        }
+                    }
+                }
+            }
+            if !placed {
+                gave_up.insert((f, v));
+            }
+        }
     }
 
     /// A stand-in for the first pass's tuple `w` when it is excluded: the allowed, untaken
@@ -356,6 +422,20 @@ mod tests {
             let got = s.clone().excluding(held).sample(12, seed).unwrap();
             assert!(got.complete, "seed {seed}: {:?}", got.warnings);
             assert!(got.scenarios.iter().all(|x| !held.contains(x)));
+        }
+        // The smoke warm-up's shape: 1 object × 2 envs × 2 poses, n = 2, any one configuration
+        // held out: the two picks still cover both envs and both poses (a swap if need be).
+        let small = sampler(1, 2, 2);
+        for held in small.sample(4, 0).unwrap().scenarios {
+            for seed in 0..20 {
+                let got = small
+                    .clone()
+                    .excluding(std::slice::from_ref(&held))
+                    .sample(2, seed);
+                let got = got.unwrap();
+                assert!(got.complete, "{held:?}, seed {seed}: {:?}", got.scenarios);
+                assert!(!got.scenarios.contains(&held));
+            }
         }
         // Excluding nothing changes nothing.
         assert_eq!(

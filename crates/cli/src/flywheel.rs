@@ -50,6 +50,10 @@ pub struct FlywheelArgs {
     /// other objects' demos onto it).
     #[arg(long)]
     aep_objects: Option<AepObjects>,
+    /// Seed of the final T_OEP, the headline test set (default: the preset's per task; it must
+    /// differ from the development set's). Both sets are held out of every training stage.
+    #[arg(long)]
+    oep_seed: Option<u64>,
     #[arg(long)]
     json: bool,
 }
@@ -90,6 +94,9 @@ pub struct BaselineArgs {
     seed: Option<PathBuf>,
     #[arg(long)]
     iterations: Option<usize>,
+    /// Seed of the final T_OEP: give the flywheel run's, so both are scored on the same set.
+    #[arg(long)]
+    oep_seed: Option<u64>,
     #[arg(long)]
     json: bool,
 }
@@ -179,12 +186,12 @@ fn table(rep: &RunReport) -> String {
         _ => "      —     ".into(),
     };
     let mut t = format!(
-        "{} {} ({}):\n iter    O    E    P  configs  traj   T_O base      T_O combined  T_OEP         gen SR\n",
-        rep.kind, rep.task, rep.preset
+        "{} {} ({}), final T_OEP seed {}, development T_OEP seed {}:\n iter    O    E    P  configs  traj   T_O base      T_O combined  T_OEP         T_OEP dev     gen SR\n",
+        rep.kind, rep.task, rep.preset, rep.oep_seed, rep.oep_dev_seed
     );
     for i in &rep.iterations {
         t.push_str(&format!(
-            " {:>4} {:>4} {:>4} {:>4} {:>8} {:>5}   {}  {}  {}  {}\n",
+            " {:>4} {:>4} {:>4} {:>4} {:>8} {:>5}   {}  {}  {}  {}  {}\n",
             i.iteration,
             i.o,
             i.e,
@@ -194,6 +201,7 @@ fn table(rep: &RunReport) -> String {
             pm(i.sr_to_base, i.sr_to_base_std),
             pm(i.sr_to_combined, i.sr_to_combined_std),
             pm(i.sr_oep_mean, i.sr_oep_std),
+            pm(i.sr_oep_dev_mean, i.sr_oep_dev_std),
             i.gen_success_rate
                 .map_or("—".into(), |g| format!("{:.1}%", 100.0 * g)),
         ));
@@ -239,6 +247,9 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
     if let Some(o) = a.aep_objects {
         cfg.aep_objects = o;
     }
+    if let Some(s) = a.oep_seed {
+        cfg.oep_seed = s;
+    }
     cfg.seed = a.run_seed;
     run_kind(cfg, &a.seed, &a.out, a.json)
 }
@@ -250,6 +261,9 @@ pub fn baseline(a: BaselineArgs) -> Result<()> {
             bail!("--iterations must be at least 1");
         }
         cfg.iterations = n;
+    }
+    if let Some(s) = a.oep_seed {
+        cfg.oep_seed = s;
     }
     let seed = match a.seed {
         Some(s) => {

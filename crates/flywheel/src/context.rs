@@ -14,7 +14,7 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use sha2::{Digest, Sha256};
 
-use crate::evalset::oep_set;
+use crate::heldout::{Config, HeldOut};
 use crate::plan::{FlywheelConfig, Plan};
 use crate::rundir::{self, Manifest, RunDir, StageKey, config_hash};
 use crate::{Error, Result, Stage};
@@ -63,7 +63,7 @@ pub(crate) struct Ctx<'a> {
     dir: RunDir,
     hooks: &'a Hooks<'a>,
     plan: Plan,
-    oep: Vec<ScenarioSpec>,
+    held_out: HeldOut,
     seed: SourceDemo,
     manifest: Manifest,
 }
@@ -96,7 +96,8 @@ impl<'a> Ctx<'a> {
         let seed = SourceDemo::with_id(seed_sha256[..16].to_string(), traj)
             .map_err(|e| crate::corrupt(seed_file, e))?;
         let plan = Plan::new(&catalog, cfg, &seed.scenario().object_id)?;
-        let oep = oep_set(&plan, cfg.eval.oep_size, cfg.oep_seed)?;
+        // The test sets first: every training configuration made later excludes them.
+        let held_out = HeldOut::draw(&plan, cfg.eval.oep_size, cfg.oep_dev_seed, cfg.oep_seed)?;
         let dir = RunDir::new(out);
         std::fs::create_dir_all(out).map_err(rundir::io_err(out))?;
         let hash = config_hash(cfg);
@@ -121,7 +122,8 @@ impl<'a> Ctx<'a> {
             seed_file: seed_file.display().to_string(),
             seed_sha256,
             plan: plan.clone(),
-            oep: oep.clone(),
+            oep: held_out.final_set.clone(),
+            oep_dev: held_out.dev.clone(),
             stages_done: dir.done_stages(),
             artifacts: BTreeMap::new(),
         };
@@ -131,7 +133,7 @@ impl<'a> Ctx<'a> {
             dir,
             hooks,
             plan,
-            oep,
+            held_out,
             seed,
             manifest,
         };
@@ -159,9 +161,28 @@ impl<'a> Ctx<'a> {
         &self.plan
     }
 
-    /// `T_OEP` of the run.
+    /// The final `T_OEP` of the run.
     pub(crate) fn oep(&self) -> &[ScenarioSpec] {
-        &self.oep
+        &self.held_out.final_set
+    }
+
+    /// The development `T_OEP`.
+    pub(crate) fn oep_dev(&self) -> &[ScenarioSpec] {
+        &self.held_out.dev
+    }
+
+    pub(crate) fn held_out(&self) -> &HeldOut {
+        &self.held_out
+    }
+
+    /// Fails with the internal [`Error::HeldOutLeak`] if `stage` would train or collect on a
+    /// test-set configuration.
+    pub(crate) fn check_held_out(
+        &self,
+        stage: &str,
+        configs: impl IntoIterator<Item = Config>,
+    ) -> Result<()> {
+        self.held_out.check(stage, configs)
     }
 
     /// The seed demonstration.

@@ -1,12 +1,13 @@
 //! The evaluation sets (paper appendix "Evaluation Test Set"): `T_O(i)`, the objects introduced
 //! in iteration i in environment 0 at pose 0, and `T_OEP`, 40 scenario configurations mixing
-//! objects, environments and poses, drawn once per task from a recorded seed. A set's success
+//! objects, environments and poses, drawn once per task from a recorded seed (`heldout`: a final
+//! and a development set, both held out of training). A set's success
 //! rate is the mean ± std over independent runs (different sim and policy seeds).
 
 use std::collections::BTreeMap;
 
-use dexfly_augment::{ScenarioSampler, ScenarioSpec};
-use dexfly_core::{EnvId, ObjectId, PoseId, Scenario, Task};
+use dexfly_augment::ScenarioSpec;
+use dexfly_core::{EnvId, PoseId, Scenario, Task};
 use dexfly_policy::{BaseActor, ResidualPolicy};
 use dexfly_sim::catalog::Catalog;
 use serde::{Deserialize, Serialize};
@@ -32,17 +33,8 @@ pub fn objects_set(plan: &Plan, i: usize) -> Vec<ScenarioSpec> {
         .collect()
 }
 
-/// `T_OEP`: `size` configurations from (every object of the run) × (every environment) × (the
-/// widest pose range of the run), sampled by `ScenarioSampler` (every factor represented when
-/// `size` allows) with `seed`. It depends only on the task, the preset's curriculum and the seed,
-/// so every run kind of a task is scored on the same set.
-pub fn oep_set(plan: &Plan, size: usize, seed: u64) -> Result<Vec<ScenarioSpec>> {
-    let objects: Vec<ObjectId> = plan.all_objects();
-    let poses: Vec<PoseId> = plan.poses[..plan.max_target().poses.max(1)].to_vec();
-    let sampler = ScenarioSampler::new(&objects, &plan.envs, &poses)?;
-    let size = size.min(sampler.space_size());
-    Ok(sampler.sample(size, seed)?.scenarios)
-}
+// `T_OEP` (its final and development sets) is drawn in `heldout`, before any training
+// configuration, and held out of all of them.
 
 /// Success rate of one policy on one set.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

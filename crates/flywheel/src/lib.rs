@@ -21,6 +21,7 @@
 mod context;
 pub mod env;
 pub mod evalset;
+pub mod heldout;
 pub mod metrics;
 pub mod pipeline;
 pub mod plan;
@@ -32,6 +33,7 @@ mod seeds;
 pub mod stages;
 
 pub use evalset::{SetId, SetResult, eval_figures};
+pub use heldout::HeldOut;
 pub use pipeline::{DatasetOut, Hooks, Manifest, Progress, Stage, reevaluate, run, run_datasets};
 pub use plan::{AepObjects, FlywheelConfig, Plan, Preset, RunKind};
 pub use report::{IterationReport, RunReport};
@@ -77,6 +79,10 @@ pub enum Error {
     NoData(String),
     #[error("canceled")]
     Canceled,
+    /// A stage was about to train or collect on a configuration of a held-out test set: a bug
+    /// in the run's samplers, never the request's fault.
+    #[error("internal error: {stage} would train on {config}, which is held out for testing")]
+    HeldOutLeak { stage: String, config: String },
 }
 
 /// How a caller should treat a failure (the worker decides with it whether a retry can help).
@@ -103,6 +109,7 @@ impl Error {
             | Error::Augment(_)
             | Error::Corrupt { .. }
             | Error::NoData(_)
+            | Error::HeldOutLeak { .. }
             | Error::Canceled => ErrorClass::Permanent,
         }
     }

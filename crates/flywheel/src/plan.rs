@@ -55,8 +55,14 @@ pub struct FlywheelConfig {
     /// Finite-mode policy rollouts on new objects (`D_O^i`).
     pub rollout: FiniteMode,
     pub eval: EvalConfig,
-    /// Seed of `T_OEP`, fixed per task (recorded in the report).
+    /// Seed of the final `T_OEP`, the set the headline figures come from (`--oep-seed`; the
+    /// preset's is fixed per task). No preset or hyper-parameter was tuned on it.
     pub oep_seed: u64,
+    /// Seed of the development `T_OEP`: the set presets and hyper-parameters are tuned on (the
+    /// presets' is the seed every choice before the two sets existed was tuned on). Both sets
+    /// are drawn before any training configuration and held out of every one.
+    #[serde(default)]
+    pub oep_dev_seed: u64,
     /// Objects of `D_i+1`'s A_EP (`collected`, the paper's loop, in both presets: on grasp,
     /// `introduced` ended iteration 3 at 55.0 % on T_OEP against 67.5 %; RESULTS.md). Absent
     /// from the JSON when `collected`, so the configs and hashes of runs made before the field
@@ -109,7 +115,9 @@ impl FlywheelConfig {
     ///
     /// `smoke`: every stage with tiny counts, seconds each.
     pub fn preset(task: Task, kind: RunKind, preset: Preset) -> Self {
-        let oep_seed = 0x0E9_0000 + task as u64;
+        // The development set keeps the seed that choices were tuned on; the final set's is new.
+        let oep_dev_seed = 0x0E9_0000 + task as u64;
+        let oep_seed = 0xF17A_0000 + task as u64;
         match preset {
             Preset::Paper => {
                 let augment = perturbed(AugmentConfig::paper(), (0.002, 0.01), (0.01, 0.1));
@@ -168,6 +176,7 @@ impl FlywheelConfig {
                         threads: 2,
                     },
                     oep_seed,
+                    oep_dev_seed,
                     aep_objects: AepObjects::Collected,
                 }
             }
@@ -222,6 +231,7 @@ impl FlywheelConfig {
                         threads: 2,
                     },
                     oep_seed,
+                    oep_dev_seed,
                     aep_objects: AepObjects::Collected,
                 }
             }
@@ -249,6 +259,9 @@ impl FlywheelConfig {
         }
         if self.eval.runs == 0 || self.eval.oep_size == 0 || self.eval.max_steps == 0 {
             return bad("evaluation needs runs, a T_OEP size and a step limit");
+        }
+        if self.oep_seed == self.oep_dev_seed {
+            return bad("the final T_OEP needs another seed than the development set's");
         }
         if self.rollout.max_tries == 0
             || self.rollout.successes_per_scenario == 0

@@ -74,7 +74,11 @@ pub struct Manifest {
     pub seed_file: String,
     pub seed_sha256: String,
     pub plan: Plan,
+    /// The final `T_OEP` (the headline).
     pub oep: Vec<ScenarioSpec>,
+    /// The development `T_OEP`; empty in runs made before it existed.
+    #[serde(default)]
+    pub oep_dev: Vec<ScenarioSpec>,
     pub stages_done: Vec<String>,
     /// Per iteration: dataset directory(ies), base and residual models.
     pub artifacts: BTreeMap<String, String>,

@@ -181,12 +181,14 @@ fn smoke_base_on_grasp_seed_rolls_out() {
 
 mod pipeline {
     use std::cell::Cell;
+    use std::collections::BTreeSet;
     use std::path::Path;
     use std::sync::Mutex;
     use std::sync::atomic::{AtomicBool, Ordering};
 
     use dexfly_core::{EnvId, PoseId, Source, Task};
     use dexfly_flywheel::player::{Job, PlayOptions, play};
+    use dexfly_flywheel::stages::Stopped;
     use dexfly_flywheel::{
         FlywheelConfig, Hooks, Manifest, Preset, Progress, RunKind, RunReport, Stage,
     };
@@ -202,35 +204,82 @@ mod pipeline {
             1
         };
         assert_eq!(rep.iterations.len(), n);
-        assert_eq!(rep.oep.len(), cfg.eval.oep_size);
-        let unit = |v: Option<f64>| v.is_none_or(|x| (0.0..=1.0).contains(&x));
+        assert_eq!(
+            (rep.oep.len(), rep.oep_dev.len()),
+            (cfg.eval.oep_size, cfg.eval.oep_size)
+        );
+        assert_eq!(
+            (rep.oep_seed, rep.oep_dev_seed),
+            (cfg.oep_seed, cfg.oep_dev_seed)
+        );
+        // Held out by construction: no test-set triple in what any stage trained or collected
+        // on, recounted here from the trajectory files themselves and every A_EP attempt.
+        assert_eq!(
+            (rep.oep_seen_in_training, rep.oep_dev_seen_in_training),
+            (0, 0)
+        );
+        let held: BTreeSet<(String, u32, u32)> = rep
+            .oep
+            .iter()
+            .chain(&rep.oep_dev)
+            .map(|s| (s.object.to_string(), s.env.0, s.pose.0))
+            .collect();
+        assert_eq!(
+            held.len(),
+            2 * cfg.eval.oep_size,
+            "the two sets are disjoint"
+        );
+        for line in attempt_lines(root) {
+            let a: dexfly_augment::AttemptRecord = serde_json::from_str(&line).unwrap();
+            let c = (a.object_id.to_string(), a.env_id.0, a.pose_id.0);
+            assert!(!held.contains(&c), "A_EP attempted the held-out {c:?}");
+        }
         for it in &rep.iterations {
+            // O, E, P and configs of D_i recounted from the files' own metadata.
+            let mut scen = BTreeSet::new();
+            for f in &it.dataset {
+                let p = root.join(&f.path);
+                dexfly_dataset::verify_file(&p, &f.sha256).unwrap();
+                let t = dexfly_dataset::read_trajectory(&p).unwrap();
+                assert!(t.meta.success);
+                assert_eq!(t.meta.task, cfg.task);
+                let sc = &t.meta.scenario;
+                scen.insert((sc.object_id.to_string(), sc.env_id.0, sc.pose_id.0));
+            }
+            assert!(
+                scen.is_disjoint(&held),
+                "D_{} holds a test-set triple",
+                it.iteration
+            );
+            let count = |k: usize| {
+                scen.iter()
+                    .map(|c| [c.0.clone(), c.1.to_string(), c.2.to_string()][k].clone())
+                    .collect::<BTreeSet<_>>()
+                    .len()
+            };
             assert_eq!(
-                it.trajectories,
-                it.dataset.len(),
+                (it.o, it.e, it.p, it.configs),
+                (count(0), count(1), count(2), scen.len()),
                 "iteration {}",
                 it.iteration
             );
-            assert!(it.trajectories >= 1);
-            assert!(it.o >= 1 && it.e >= 1 && it.p >= 1);
-            assert!(it.configs <= it.o * it.e * it.p && it.configs <= it.trajectories);
-            assert!(it.configs >= it.o.max(it.e).max(it.p));
-            for v in [
-                it.sr_to_base,
-                it.sr_to_combined,
-                it.sr_oep_mean,
-                it.gen_success_rate,
-                it.rollout_success_rate,
-                it.augment_success_rate,
-            ] {
-                assert!(unit(v), "{v:?}");
-            }
             let oep = it.oep.as_ref().expect("T_OEP evaluated");
-            assert_eq!(oep.per_run.len(), cfg.eval.runs);
-            assert_eq!(oep.configs, cfg.eval.oep_size);
-            assert!(oep.per_run.iter().all(|x| (0.0..=1.0).contains(x)));
-            let mean = oep.per_run.iter().sum::<f64>() / oep.per_run.len() as f64;
-            assert!((mean - oep.sr.mean).abs() < 1e-12);
+            let dev = it
+                .oep_dev
+                .as_ref()
+                .expect("the development T_OEP evaluated");
+            assert_eq!(oep.set, dexfly_flywheel::SetId::Oep);
+            assert_eq!(dev.set, dexfly_flywheel::SetId::OepDev);
+            assert_eq!(
+                (oep.per_run.len(), dev.per_run.len()),
+                (cfg.eval.runs, cfg.eval.runs)
+            );
+            assert_eq!(
+                it.sr_oep_mean,
+                Some(oep.sr.mean),
+                "the headline is the final set"
+            );
+            assert_eq!(it.sr_oep_dev_mean, Some(dev.sr.mean));
             if cfg.kind.is_loop() && !it.new_objects.is_empty() {
                 let to = it.to_base.as_ref().expect("T_O(i) evaluated");
                 assert_eq!(to.configs, it.new_objects.len());
@@ -238,13 +287,11 @@ mod pipeline {
             if it.iteration == 1 {
                 assert!(it.sr_to_combined.is_none(), "iteration 1 is IL only");
             }
-            for f in &it.dataset {
-                let p = root.join(&f.path);
-                assert!(p.is_file(), "{} listed but missing", p.display());
-                dexfly_dataset::verify_file(&p, &f.sha256).unwrap();
-                let t = dexfly_dataset::read_trajectory(&p).unwrap();
-                assert!(t.meta.success);
-                assert_eq!(t.meta.task, cfg.task);
+            // An A_EP-made D_i says how it filled its target, and the files agree.
+            if let Some(f) = &it.fill {
+                assert_eq!(f.reached, it.dataset.len(), "iteration {}", it.iteration);
+                assert!(f.attempts <= f.cap && f.reached <= f.target, "{f:?}");
+                assert_eq!(f.stopped == Stopped::Target, f.reached == f.target, "{f:?}");
             }
         }
         check_scenario_tallies(root);
@@ -266,6 +313,23 @@ mod pipeline {
 
     /// Every dataset's scenario rows (what the service registers and the dashboard shows) count
     /// the generating stages' attempts, failures included, not the kept files.
+    fn attempt_lines(root: &Path) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut dirs = vec![root.to_path_buf()];
+        while let Some(d) = dirs.pop() {
+            for e in std::fs::read_dir(&d).unwrap().flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    dirs.push(p);
+                } else if p.file_name().is_some_and(|n| n == "attempts.jsonl") {
+                    let text = std::fs::read_to_string(&p).unwrap();
+                    out.extend(text.lines().map(str::to_owned));
+                }
+            }
+        }
+        out
+    }
+
     fn check_scenario_tallies(root: &Path) {
         let dir = dexfly_flywheel::RunDir::new(root);
         let mut producers = std::collections::BTreeMap::new();
@@ -444,6 +508,21 @@ mod pipeline {
             html.contains("<th>Objects</th>"),
             "the comparison tables count objects"
         );
+        assert!(
+            html.contains("final T_OEP") && html.contains("T_OEP configurations (development)")
+        );
+
+        // The residual's training configurations count: a test set that held iteration 2's
+        // first new object in environment 0 at pose 0 (only the residual trained there; the
+        // rollouts were of iteration 1's objects) would be reported as seen.
+        let res = &rep.iterations[1].new_objects[0];
+        assert!(!rep.iterations[0].new_objects.contains(res));
+        let mut m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+        m["oep"][0] = serde_json::json!({"object": res, "env": 0, "pose": 0});
+        std::fs::write(out.join("run.json"), serde_json::to_vec(&m).unwrap()).unwrap();
+        let planted = dexfly_flywheel::report::build(&dexfly_flywheel::RunDir::new(&out)).unwrap();
+        assert_eq!(planted.oep_seen_in_training, 1);
     }
 
     /// `aep_objects` decides which objects D_2's A_EP tries: `collected` only the objects
@@ -451,8 +530,6 @@ mod pipeline {
     /// Every stage before that A_EP is the same in both runs.
     #[test]
     fn aep_objects_decides_whether_objects_the_rollouts_missed_are_tried() {
-        use std::collections::BTreeSet;
-
         use dexfly_flywheel::AepObjects;
 
         dexfly_policy::set_torch_threads(1);
@@ -507,6 +584,39 @@ mod pipeline {
             c_held.len() < d2_objects.len(),
             "{c_held:?} vs {d2_objects:?}"
         );
+    }
+
+    /// A test-set triple planted into D_1 (as if a sampler had forgotten the exclusion) is
+    /// caught: the report counts it, and the resumed run stops with the internal error before
+    /// the base trains on it.
+    #[test]
+    fn a_planted_test_set_triple_in_the_training_data_is_detected() {
+        dexfly_policy::set_torch_threads(1);
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("run");
+        let seed = seeds_dir().join("grasp.mcap");
+        let cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
+        run_until(&cfg, &seed, &out, Stage::TrainBase, 1);
+        let clean = dexfly_flywheel::report::build(&dexfly_flywheel::RunDir::new(&out)).unwrap();
+        assert_eq!(clean.oep_seen_in_training, 0);
+        let marker = out.join("stages/iter-1-dataset_stats.json");
+        let mut ds: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&marker).unwrap()).unwrap();
+        let planted = &clean.oep[0];
+        let f = &mut ds["files"][0];
+        f["object_id"] = planted.object.as_str().into();
+        f["env_id"] = planted.env.0.into();
+        f["pose_id"] = planted.pose.0.into();
+        std::fs::write(&marker, serde_json::to_vec(&ds).unwrap()).unwrap();
+        let leaky = dexfly_flywheel::report::build(&dexfly_flywheel::RunDir::new(&out)).unwrap();
+        assert_eq!(leaky.oep_seen_in_training, 1);
+        let err = dexfly_flywheel::run(catalog(), &cfg, &seed, &out, &Hooks::none()).unwrap_err();
+        assert!(
+            matches!(err, dexfly_flywheel::Error::HeldOutLeak { .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains("train_base"), "{err}");
+        assert!(!out.join("stages/iter-1-train_base.json").exists());
     }
 
     /// Replays the seed's actions chunk by chunk (a "policy" that succeeds), to check that a

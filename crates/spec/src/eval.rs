@@ -7,15 +7,19 @@ use serde::{Deserialize, Serialize};
 
 use crate::ParseError;
 
-/// Which set: `T_O(i)` (iteration i's new objects) or `T_OEP` (objects × environments × poses).
-/// Written `o:N` and `oep` on the command line and in an evaluate job's overrides.
+/// Which set: `T_O(i)` (iteration i's new objects) or `T_OEP` (objects × environments × poses):
+/// the final set that the headline figures come from, or the development set that presets and
+/// hyper-parameters are tuned on (another seed; both held out of training). Written `o:N`,
+/// `oep` and `oep_dev` on the command line and in an evaluate job's overrides.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "set", content = "iteration")]
 pub enum SetId {
     /// `T_O(i)`.
     Objects(usize),
-    /// `T_OEP`.
+    /// `T_OEP`, the final set.
     Oep,
+    /// `T_OEP(dev)`, the development set.
+    OepDev,
 }
 
 impl SetId {
@@ -24,6 +28,7 @@ impl SetId {
         match self {
             SetId::Objects(i) => format!("T_O({i})"),
             SetId::Oep => "T_OEP".into(),
+            SetId::OepDev => "T_OEP(dev)".into(),
         }
     }
 
@@ -32,6 +37,7 @@ impl SetId {
         match self {
             SetId::Objects(i) => i as u64,
             SetId::Oep => 1 << 32,
+            SetId::OepDev => 1 << 32 | 1,
         }
     }
 }
@@ -41,16 +47,19 @@ impl fmt::Display for SetId {
         match self {
             SetId::Objects(i) => write!(f, "o:{i}"),
             SetId::Oep => f.write_str("oep"),
+            SetId::OepDev => f.write_str("oep_dev"),
         }
     }
 }
 
 impl FromStr for SetId {
     type Err = ParseError;
-    /// `oep` or `o:N` with N ≥ 1.
+    /// `oep`, `oep_dev` or `o:N` with N ≥ 1.
     fn from_str(s: &str) -> Result<Self, ParseError> {
-        if s == "oep" {
-            return Ok(SetId::Oep);
+        match s {
+            "oep" => return Ok(SetId::Oep),
+            "oep_dev" => return Ok(SetId::OepDev),
+            _ => {}
         }
         if let Some(n) = s.strip_prefix("o:")
             && let Ok(i) = n.parse::<usize>()
@@ -61,7 +70,7 @@ impl FromStr for SetId {
         Err(ParseError {
             what: "evaluation set",
             given: s.to_owned(),
-            expected: vec!["oep", "o:N with N >= 1"],
+            expected: vec!["oep", "oep_dev", "o:N with N >= 1"],
         })
     }
 }
@@ -72,7 +81,12 @@ mod tests {
 
     #[test]
     fn sets_round_trip_through_their_names() {
-        for s in [SetId::Oep, SetId::Objects(1), SetId::Objects(12)] {
+        for s in [
+            SetId::Oep,
+            SetId::OepDev,
+            SetId::Objects(1),
+            SetId::Objects(12),
+        ] {
             assert_eq!(s.to_string().parse::<SetId>(), Ok(s));
         }
         for bad in ["o:0", "o:", "o:x", "OEP", ""] {

@@ -105,6 +105,9 @@ pub struct FlywheelOverrides {
     /// presets', the paper's loop: only objects the data holds) or `introduced` (also the
     /// introduced objects the rollouts missed).
     pub aep_objects: Option<AepObjects>,
+    /// Seed of the final `T_OEP` (`dexfly flywheel --oep-seed`; default: the preset's per
+    /// task). It must differ from the development set's seed.
+    pub oep_seed: Option<u64>,
 }
 
 impl FlywheelOverrides {
@@ -126,6 +129,9 @@ pub struct BaselineOverrides {
     pub iterations: Option<usize>,
     /// Run seed (default 0).
     pub seed: Option<u64>,
+    /// Seed of the final `T_OEP` (`dexfly baseline --oep-seed`): give a baseline its flywheel
+    /// run's, so both are scored on the same set.
+    pub oep_seed: Option<u64>,
 }
 
 impl BaselineOverrides {
@@ -149,9 +155,9 @@ impl BaselineOverrides {
 pub struct EvaluateOverrides {
     /// The flywheel or baseline job whose run directory holds the policies.
     pub run_job: i64,
-    /// `oep` (default) or `o:N`.
+    /// `oep` (default, the final T_OEP), `oep_dev` (the development T_OEP) or `o:N`.
     #[serde(default, with = "set_name")]
-    #[schema(value_type = Option<String>, pattern = "^(oep|o:[1-9][0-9]*)$")]
+    #[schema(value_type = Option<String>, pattern = "^(oep|oep_dev|o:[1-9][0-9]*)$")]
     pub set: Option<SetId>,
     /// Independent runs (default 5, at most 20).
     #[schema(minimum = 1, maximum = 20)]
@@ -181,7 +187,7 @@ impl EvaluateOverrides {
     }
 }
 
-/// An optional [`SetId`] written as its command-line name (`oep`, `o:N`).
+/// An optional [`SetId`] written as its command-line name (`oep`, `oep_dev`, `o:N`).
 mod set_name {
     use serde::{Deserialize, Deserializer, Serializer};
 
@@ -239,6 +245,12 @@ mod tests {
         assert!(EvaluateOverrides::parse(&json!({"set": "oep"})).is_err());
         let ev = EvaluateOverrides::parse(&json!({"run_job": 3, "set": "o:2", "runs": 5})).unwrap();
         assert_eq!(ev.set, Some(SetId::Objects(2)));
+        let dev = EvaluateOverrides::parse(&json!({"run_job": 3, "set": "oep_dev"})).unwrap();
+        assert_eq!(dev.set, Some(SetId::OepDev));
+        let fly = FlywheelOverrides::parse(&json!({"oep_seed": 7})).unwrap();
+        assert_eq!(fly.oep_seed, Some(7));
+        let b = json!({"kind": "no_aep", "oep_seed": 7});
+        assert_eq!(BaselineOverrides::parse(&b).unwrap().oep_seed, Some(7));
         assert_eq!(serde_json::to_value(&ev).unwrap()["set"], "o:2");
         assert!(EvaluateOverrides::parse(&json!({"run_job": 3, "set": "o:0"})).is_err());
         assert!(EvaluateOverrides::parse(&json!({"run_job": 3, "set": "x"})).is_err());

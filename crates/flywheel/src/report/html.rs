@@ -163,13 +163,16 @@ pub fn html(rep: &RunReport) -> String {
     );
     let _ = write!(
         h,
-        "<p>Seed object <b>{}</b>, seed file sha256 <code>{}</code>, run seed {}, T_OEP seed {} ({} configurations, {} also seen in training). Total stage time {:.0} s. {}</p>",
+        "<p>Seed object <b>{}</b>, seed file sha256 <code>{}</code>, run seed {}. Test sets, both drawn before any training configuration and held out of all: the <b>final T_OEP</b> (the headline figures), seed {} ({} configurations, {} seen in training), and the development T_OEP (for tuning), seed {} ({} configurations, {} seen in training). Total stage time {:.0} s. {}</p>",
         esc(&rep.seed_object),
         esc(&rep.seed_sha256[..16.min(rep.seed_sha256.len())]),
         rep.run_seed,
         rep.oep_seed,
         rep.oep.len(),
         rep.oep_seen_in_training,
+        rep.oep_dev_seed,
+        rep.oep_dev.len(),
+        rep.oep_dev_seen_in_training,
         rep.wall_s,
         if rep.complete {
             ""
@@ -178,7 +181,7 @@ pub fn html(rep: &RunReport) -> String {
         }
     );
 
-    h.push_str("<h2>Table 1 — data diversity and policy performance</h2><table><tr><th>Iter.</th><th>O</th><th>E</th><th>P</th><th>Configs</th><th>Traj.</th><th>SR on T_O(i): base → combined</th><th>SR of combined on T_OEP</th></tr>");
+    h.push_str("<h2>Table 1 — data diversity and policy performance</h2><table><tr><th>Iter.</th><th>O</th><th>E</th><th>P</th><th>Configs</th><th>Traj.</th><th>SR on T_O(i): base → combined</th><th>SR of combined on T_OEP (final)</th><th>on T_OEP (dev)</th><th>A_EP fill: reached / target (attempts / cap, stopped)</th></tr>");
     for it in &rep.iterations {
         let boost = match (it.sr_to_base, it.sr_to_combined) {
             (Some(_), Some(_)) => format!(
@@ -191,7 +194,7 @@ pub fn html(rep: &RunReport) -> String {
         };
         let _ = write!(
             h,
-            "<tr><td>i={}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>i={}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
             it.iteration,
             it.o,
             it.e,
@@ -199,7 +202,16 @@ pub fn html(rep: &RunReport) -> String {
             it.configs,
             it.trajectories,
             boost,
-            pm(it.sr_oep_mean, it.sr_oep_std)
+            pm(it.sr_oep_mean, it.sr_oep_std),
+            pm(it.sr_oep_dev_mean, it.sr_oep_dev_std),
+            it.fill.as_ref().map_or("—".into(), |f| format!(
+                "{} / {} ({} / {}, {})",
+                f.reached,
+                f.target,
+                f.attempts,
+                f.cap,
+                f.stopped.as_str()
+            ))
         );
     }
     h.push_str("</table>");
@@ -367,17 +379,22 @@ pub fn html(rep: &RunReport) -> String {
     ));
     h.push_str("</div>");
 
-    h.push_str("<h2>T_OEP configurations</h2><table><tr><th>#</th><th>object</th><th>env</th><th>pose</th></tr>");
-    for (k, s) in rep.oep.iter().enumerate() {
+    for (name, set) in [("final", &rep.oep), ("development", &rep.oep_dev)] {
         let _ = write!(
             h,
-            "<tr><td>{k}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(s.object.as_str()),
-            s.env.0,
-            s.pose.0
+            "<h2>T_OEP configurations ({name})</h2><table><tr><th>#</th><th>object</th><th>env</th><th>pose</th></tr>"
         );
+        for (k, s) in set.iter().enumerate() {
+            let _ = write!(
+                h,
+                "<tr><td>{k}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(s.object.as_str()),
+                s.env.0,
+                s.pose.0
+            );
+        }
+        h.push_str("</table>");
     }
-    h.push_str("</table>");
     let cfg = serde_json::to_string_pretty(&rep.config).unwrap_or_default();
     let _ = writeln!(
         h,

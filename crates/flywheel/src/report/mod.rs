@@ -1,5 +1,6 @@
 //! The run's report: `report.json` (per-iteration figures in the paper's Table 1 shape, the
-//! evaluation sets, config and seeds, every trajectory file) and a self-contained `report.html`
+//! evaluation sets — the final `T_OEP`, the headline, and the development one — config and
+//! seeds, how each A_EP stage filled its target, every trajectory file) and a self-contained `report.html`
 //! with the tables and hand-written inline SVG plots. Baseline runs placed under
 //! `<run>/baselines/<kind>/` are picked up as the comparison rows (Tables 2–4).
 
@@ -11,10 +12,11 @@ use dexfly_augment::ScenarioSpec;
 use serde::{Deserialize, Serialize};
 
 use crate::evalset::SetResult;
+use crate::heldout::{Config, anchor, seen_in};
 use crate::metrics::FileEntry;
 use crate::plan::{FlywheelConfig, RunKind};
 use crate::rundir::{self, RunDir, StageKey, config_hash, read_json};
-use crate::stages::{BaseOut, DataOut, DatasetOut, EvalObjectsOut, EvalOepOut, ResidualOut};
+use crate::stages::{BaseOut, DataOut, DatasetOut, EvalObjectsOut, EvalOepOut, Fill, ResidualOut};
 use crate::{Result, Stage};
 
 /// One row of Table 1 plus the paper's appendix figures.
@@ -32,9 +34,14 @@ pub struct IterationReport {
     /// SR of base + residual on `T_O(i)`; `None` without a residual (iteration 1, ablations).
     pub sr_to_combined: Option<f64>,
     pub sr_to_combined_std: Option<f64>,
-    /// SR of the combined policy (the base where there is no residual) on `T_OEP`.
+    /// SR of the combined policy (the base where there is no residual) on the final `T_OEP`.
     pub sr_oep_mean: Option<f64>,
     pub sr_oep_std: Option<f64>,
+    /// The same policy on the development `T_OEP`.
+    #[serde(default)]
+    pub sr_oep_dev_mean: Option<f64>,
+    #[serde(default)]
+    pub sr_oep_dev_std: Option<f64>,
     /// Successes / attempts of the stages that generated D_i (rollouts and A_EP).
     pub gen_success_rate: Option<f64>,
     pub rollout_success_rate: Option<f64>,
@@ -50,7 +57,15 @@ pub struct IterationReport {
     pub new_objects: Vec<String>,
     pub to_base: Option<SetResult>,
     pub to_combined: Option<SetResult>,
+    /// On the final `T_OEP`.
     pub oep: Option<SetResult>,
+    /// On the development `T_OEP`.
+    #[serde(default)]
+    pub oep_dev: Option<SetResult>,
+    /// How the A_EP stage that made D_i filled its target: target, reached, attempts, cap,
+    /// `stopped` (`target`, `cap` or `space`).
+    #[serde(default)]
+    pub fill: Option<Fill>,
     pub base_model: Option<String>,
     pub residual_model: Option<String>,
     pub base_train: Option<BaseOut>,
@@ -68,6 +83,11 @@ pub struct ComparisonRow {
     pub label: String,
     pub sr_oep_mean: Option<f64>,
     pub sr_oep_std: Option<f64>,
+    /// On the development `T_OEP`.
+    #[serde(default)]
+    pub sr_oep_dev_mean: Option<f64>,
+    #[serde(default)]
+    pub sr_oep_dev_std: Option<f64>,
     pub gen_success_rate: Option<f64>,
     pub trajectories: usize,
     pub configs: usize,
@@ -98,10 +118,23 @@ pub struct RunReport {
     pub run_seed: u64,
     pub seed_sha256: String,
     pub seed_object: String,
+    /// Seed of the final `T_OEP`, the headline set.
     pub oep_seed: u64,
+    /// The final `T_OEP`.
     pub oep: Vec<ScenarioSpec>,
-    /// `T_OEP` configurations that also appear in some training dataset of the run.
+    /// Seed of the development `T_OEP`.
+    #[serde(default)]
+    pub oep_dev_seed: u64,
+    /// The development `T_OEP` (disjoint from the final one).
+    #[serde(default)]
+    pub oep_dev: Vec<ScenarioSpec>,
+    /// Final `T_OEP` configurations among every stage's configurations (D_i's files, every
+    /// generating stage's scenarios and files, the residual's and the rollouts'): 0 by
+    /// construction, since the run fails before training on one.
     pub oep_seen_in_training: usize,
+    /// The same count for the development `T_OEP`.
+    #[serde(default)]
+    pub oep_dev_seen_in_training: usize,
     pub iterations: Vec<IterationReport>,
     pub comparisons: Vec<ComparisonRow>,
     /// Sum of the stages' wall times (a resumed run counts each stage once).
@@ -131,6 +164,9 @@ impl RunReport {
                     "sr_to_combined": opt(i.sr_to_combined),
                     "sr_oep_mean": opt(i.sr_oep_mean),
                     "sr_oep_std": opt(i.sr_oep_std),
+                    "sr_oep_dev_mean": opt(i.sr_oep_dev_mean),
+                    "sr_oep_dev_std": opt(i.sr_oep_dev_std),
+                    "fill": i.fill,
                     "gen_success_rate": opt(i.gen_success_rate),
                     "seconds_per_trajectory": opt(i.seconds_per_trajectory),
                     "joint_diff_rad": opt(i.joint_diff_rad),
@@ -144,11 +180,20 @@ impl RunReport {
             "task": self.task.as_str(),
             "preset": self.preset,
             "complete": self.complete,
+            // The headline (sr_oep_*) is the final set; sr_oep_dev_* the development set.
+            "oep_seed": self.oep_seed,
+            "oep_configs": self.oep.len(),
+            "oep_dev_seed": self.oep_dev_seed,
+            "oep_dev_configs": self.oep_dev.len(),
+            "oep_seen_in_training": self.oep_seen_in_training,
+            "oep_dev_seen_in_training": self.oep_dev_seen_in_training,
             "iterations": iterations,
             "comparisons": self.comparisons.iter().map(|c| json!({
                 "kind": c.kind.as_str(),
                 "sr_oep_mean": opt(c.sr_oep_mean),
                 "sr_oep_std": opt(c.sr_oep_std),
+                "sr_oep_dev_mean": opt(c.sr_oep_dev_mean),
+                "sr_oep_dev_std": opt(c.sr_oep_dev_std),
                 "same_oep": c.same_oep,
             })).collect::<Vec<_>>(),
             "stage_wall_s": self.wall_s,
@@ -173,6 +218,8 @@ impl RunReport {
             },
             sr_oep_mean: last.and_then(|i| i.sr_oep_mean),
             sr_oep_std: last.and_then(|i| i.sr_oep_std),
+            sr_oep_dev_mean: last.and_then(|i| i.sr_oep_dev_mean),
+            sr_oep_dev_std: last.and_then(|i| i.sr_oep_dev_std),
             gen_success_rate: last.and_then(|i| i.gen_success_rate),
             trajectories: last.map_or(0, |i| i.trajectories),
             configs: last.map_or(0, |i| i.configs),
@@ -194,14 +241,11 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
     let warm: Option<DataOut> = dir.read_marker(marker(Stage::Warmup, 0));
     wall += warm.as_ref().map_or(0.0, |w| w.wall_s);
     let n_iter = cfg.reported_iterations();
-    let mut training_configs = std::collections::BTreeSet::new();
+    let training_configs = stage_configs(dir, n_iter)?;
     for i in 1..=n_iter {
         let Some(ds) = dir.read_marker::<DatasetOut>(marker(Stage::DatasetStats, i)) else {
             break;
         };
-        for f in &ds.files {
-            training_configs.insert((f.object_id.clone(), f.env_id, f.pose_id));
-        }
         let base: Option<BaseOut> = dir.read_marker(marker(Stage::TrainBase, i));
         let res: Option<ResidualOut> = dir.read_marker(marker(Stage::TrainResidual, i));
         let to: Option<EvalObjectsOut> = dir.read_marker(marker(Stage::EvalObjects, i));
@@ -209,6 +253,7 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
         let d = &ds.diversity;
         let to_combined = to.as_ref().and_then(|t| t.combined.clone());
         let oep_res = oep.as_ref().map(|o| o.result.clone());
+        let oep_dev = oep.as_ref().and_then(|o| o.dev.clone());
         let rnr = to_combined
             .as_ref()
             .and_then(|c| c.rnr)
@@ -233,6 +278,8 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
             sr_to_combined_std: to_combined.as_ref().map(|c| c.sr.std),
             sr_oep_mean: oep_res.as_ref().map(|o| o.sr.mean),
             sr_oep_std: oep_res.as_ref().map(|o| o.sr.std),
+            sr_oep_dev_mean: oep_dev.as_ref().map(|o| o.sr.mean),
+            sr_oep_dev_std: oep_dev.as_ref().map(|o| o.sr.std),
             gen_success_rate: (ds.attempts > 0).then(|| ds.successes as f64 / ds.attempts as f64),
             rollout_success_rate: ds.rollout_success_rate,
             augment_success_rate: ds.augment_success_rate,
@@ -251,6 +298,8 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
             to_base: to.as_ref().map(|t| t.base.clone()),
             to_combined,
             oep: oep_res,
+            oep_dev,
+            fill: ds.fill.clone(),
             base_model: base.as_ref().map(|b| b.model.clone()),
             residual_model: res.as_ref().map(|b| b.model.clone()),
             base_train: base,
@@ -269,11 +318,8 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
             }
         }
     }
-    let oep_seen_in_training = m
-        .oep
-        .iter()
-        .filter(|s| training_configs.contains(&(s.object.to_string(), s.env.0, s.pose.0)))
-        .count();
+    let oep_seen_in_training = seen_in(&m.oep, &training_configs);
+    let oep_dev_seen_in_training = seen_in(&m.oep_dev, &training_configs);
     let complete = iterations.len() == n_iter && iterations.iter().all(|i| i.oep.is_some());
     Ok(RunReport {
         generator: concat!("dexfly-flywheel ", env!("CARGO_PKG_VERSION")).to_string(),
@@ -288,12 +334,69 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
         seed_object: m.plan.seed_object.to_string(),
         oep_seed: cfg.oep_seed,
         oep: m.oep.clone(),
+        oep_dev_seed: cfg.oep_dev_seed,
+        oep_dev: m.oep_dev.clone(),
         oep_seen_in_training,
+        oep_dev_seen_in_training,
         iterations,
         comparisons: comparisons(&dir.root, cfg.task, &m.oep)?,
         wall_s: wall,
         stages_done: dir.done_stages(),
     })
+}
+
+/// Every configuration a stage of the run trained or collected on, from its markers and
+/// records: D_i's files, the files and attempted scenarios of every generating stage (warm-up,
+/// A_EP, rollouts; A_EP's from its `attempts.jsonl`, failures included), the rollouts' and the
+/// residual's objects in their environment and pose.
+fn stage_configs(dir: &RunDir, n_iter: usize) -> Result<std::collections::BTreeSet<Config>> {
+    let mut seen = std::collections::BTreeSet::new();
+    let mut generated: Vec<DataOut> = Vec::new();
+    generated.extend(dir.read_marker::<DataOut>(StageKey::new(Stage::Warmup, 0)));
+    for i in 1..=n_iter {
+        if let Some(ds) = dir.read_marker::<DatasetOut>(StageKey::new(Stage::DatasetStats, i)) {
+            seen.extend(
+                ds.files
+                    .iter()
+                    .map(|f| (f.object_id.clone(), f.env_id, f.pose_id)),
+            );
+        }
+        for s in [Stage::Augment, Stage::Rollout] {
+            generated.extend(dir.read_marker::<DataOut>(StageKey::new(s, i)));
+        }
+        if let Some(r) = dir.read_marker::<ResidualOut>(StageKey::new(Stage::TrainResidual, i)) {
+            for o in &r.objects {
+                let o = dexfly_core::ObjectId::parse(o).map_err(|e| {
+                    crate::corrupt(&dir.marker(StageKey::new(Stage::TrainResidual, i)), e)
+                })?;
+                seen.insert(crate::heldout::key(&anchor(&o)));
+            }
+        }
+    }
+    for g in &generated {
+        seen.extend(
+            g.files
+                .iter()
+                .map(|f| (f.object_id.clone(), f.env_id, f.pose_id)),
+        );
+        let attempts = dir.path(&g.dir).join(dexfly_augment::ATTEMPTS_FILE);
+        if attempts.is_file() {
+            let text = std::fs::read_to_string(&attempts).map_err(rundir::io_err(&attempts))?;
+            for line in text.lines().filter(|l| !l.trim().is_empty()) {
+                let a: dexfly_augment::AttemptRecord =
+                    serde_json::from_str(line).map_err(|e| crate::corrupt(&attempts, e))?;
+                seen.insert((a.object_id.to_string(), a.env_id.0, a.pose_id.0));
+            }
+        } else if g.dir.ends_with("rollout") {
+            // A rollout: its objects in the anchor environment and pose.
+            for o in g.per_object.keys() {
+                if let Ok(o) = dexfly_core::ObjectId::parse(o) {
+                    seen.insert(crate::heldout::key(&anchor(&o)));
+                }
+            }
+        }
+    }
+    Ok(seen)
 }
 
 /// Reports of runs under `<root>/baselines/*/`. A run of another task, or one evaluated on

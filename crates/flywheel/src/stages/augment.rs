@@ -1,6 +1,7 @@
-//! A_EP stages: the configuration of one A_EP run over a slice of the curriculum, the run itself
-//! (into a fresh folder of the run directory), and the stage that makes `D_i+1` from `D_i` and
-//! the rollouts `D_O^i`.
+//! A_EP stages: the configuration of one A_EP run over a slice of the curriculum (the held-out
+//! test sets excluded), the run itself (into a fresh folder of the run directory, topped up to
+//! its target within an attempt cap, its scenarios checked against the test sets), and the stage
+//! that makes `D_i+1` from `D_i` and the rollouts `D_O^i`.
 
 use std::collections::BTreeMap;
 
@@ -9,13 +10,19 @@ use dexfly_core::{EnvId, ObjectId, PoseId};
 
 use super::DataOut;
 use crate::context::{Ctx, Progress};
+use crate::heldout::key;
 use crate::metrics::file_entry;
 use crate::plan::AepObjects;
 use crate::seeds::{Stream, derive};
 use crate::{Error, Result, Stage};
 
+/// An A_EP stage with a target draws fresh scenarios until it is reached or its attempts reach
+/// this many times its fixed budget (scenarios × max_tries): the cap the report states.
+pub(crate) const TOP_UP_BUDGETS: usize = 3;
+
 /// A_EP over the first `envs` environments and `poses` poses of the curriculum and `objects`,
-/// sized to reach `trajectories` (at least one scenario per factor level), seeded per iteration.
+/// less the held-out test sets' configurations, sized to reach `trajectories` (at least one
+/// scenario per factor level), seeded per iteration.
 pub(crate) fn config(
     ctx: &Ctx,
     iteration: usize,
@@ -28,7 +35,8 @@ pub(crate) fn config(
     let mut cfg = ctx.cfg().augment.clone();
     let envs: Vec<EnvId> = plan.envs[..envs.min(plan.envs.len())].to_vec();
     let poses: Vec<PoseId> = plan.poses[..poses.min(plan.poses.len())].to_vec();
-    let space = objects.len() * envs.len() * poses.len();
+    cfg.exclude = ctx.held_out().within(&objects, &envs, &poses);
+    let space = objects.len() * envs.len() * poses.len() - cfg.exclude.len();
     let per = cfg.successes_per_scenario.max(1) as usize;
     let wanted = trajectories
         .div_ceil(per)
@@ -48,20 +56,32 @@ pub(crate) fn config(
     cfg
 }
 
-/// One A_EP run into `rel` (emptied first), reporting progress as `stage` of `iteration`.
+/// Scenarios `cfg` can draw: its factor space less its exclusions (which lie inside it).
+pub(crate) fn space(cfg: &AugmentConfig) -> usize {
+    let f = &cfg.factors;
+    (f.objects.len() * f.envs.len() * f.poses.len()).saturating_sub(cfg.exclude.len())
+}
+
+/// One A_EP run into `rel` (emptied first), reporting progress as `stage` of `iteration`. With a
+/// target it tops up within `TOP_UP_BUDGETS` × its fixed budget of attempts. Every scenario it
+/// samples or tops up with is checked against the held-out test sets.
 pub(crate) fn run(
     ctx: &mut Ctx,
     rel: &str,
     iteration: usize,
     stage: Stage,
     sources: Vec<SourceDemo>,
-    cfg: AugmentConfig,
+    mut cfg: AugmentConfig,
 ) -> Result<DataOut> {
     let out = ctx.dir().fresh_dir(rel)?;
+    if cfg.target.is_some() {
+        cfg.max_attempts = Some(TOP_UP_BUDGETS * cfg.scenarios * cfg.max_tries as usize);
+    }
     let aug = Augmentor::new(ctx.catalog(), ctx.task(), sources, cfg)?;
-    let total = aug.scenarios().len() as u64;
+    let what = format!("{stage} (iteration {iteration})");
+    ctx.check_held_out(&what, aug.sampling().scenarios.iter().map(key))?;
     let hooks = ctx.hooks();
-    let report = aug
+    let outcome = aug
         .run_cancellable(
             &out,
             &|p| {
@@ -69,7 +89,7 @@ pub(crate) fn run(
                     stage,
                     iteration,
                     done: p.scenarios_done as u64,
-                    total,
+                    total: p.scenarios_total as u64,
                     skipped: false,
                 })
             },
@@ -78,8 +98,14 @@ pub(crate) fn run(
         .map_err(|e| match e {
             dexfly_augment::Error::Canceled => Error::Canceled,
             e => e.into(),
-        })?
-        .report;
+        })?;
+    // The top-up's fresh scenarios too: nothing of a test set may reach the data.
+    let attempted = outcome
+        .attempts
+        .iter()
+        .map(|a| (a.object_id.to_string(), a.env_id.0, a.pose_id.0));
+    ctx.check_held_out(&what, attempted)?;
+    let report = outcome.report;
     let mut files = Vec::new();
     for f in crate::find_trajectories(&out)? {
         files.push(file_entry(&ctx.dir().root, &f)?);
@@ -99,6 +125,7 @@ pub(crate) fn run(
         wall_s: report.wall_s,
         per_object,
         warnings: report.warnings,
+        fill: report.fill,
     })
 }
 

@@ -25,6 +25,10 @@ pub struct DatasetOut {
     pub rollout_success_rate: Option<f64>,
     pub augment_success_rate: Option<f64>,
     pub wall_s: f64,
+    /// How the A_EP stage that made it filled its target (absent for D_i ∪ D_O^i and in runs
+    /// made before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill: Option<super::Fill>,
 }
 
 /// The statistics of `D_i` = `files`, made by the `generated` stages (the previous iteration's
@@ -53,6 +57,7 @@ pub(crate) fn dataset_stats(
             gen_wall_s: producers.iter().map(|g| g.wall_s).sum(),
             rollout_success_rate: rollout.and_then(|g| g.success_rate()),
             augment_success_rate: aep.and_then(|g| g.success_rate()),
+            fill: aep.and_then(|g| g.fill.clone()),
             wall_s: t0.elapsed().as_secs_f64(),
         })
     })

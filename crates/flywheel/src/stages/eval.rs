@@ -1,5 +1,5 @@
 //! Evaluation stages: the base (and base + residual) on `T_O(i)`, the iteration's policy on
-//! `T_OEP`, the residual gate between them, and the re-evaluation of a finished run's policies
+//! the final and the development `T_OEP`, the residual gate between them, and the re-evaluation of a finished run's policies
 //! (`dexfly eval`), which measures a set the same way `eval_objects` does.
 
 use std::path::Path;
@@ -27,7 +27,11 @@ pub struct EvalObjectsOut {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalOepOut {
+    /// On the final `T_OEP`.
     pub result: SetResult,
+    /// On the development `T_OEP` (absent in runs made before it existed).
+    #[serde(default)]
+    pub dev: Option<SetResult>,
     pub wall_s: f64,
     /// Why the base alone was evaluated although a residual was trained (`residual_gate_reason`).
     #[serde(default)]
@@ -130,12 +134,18 @@ pub(crate) fn eval_oep(
     ctx.stage(Stage::EvalOep, i, |ctx| {
         let t0 = Instant::now();
         let specs = ctx.oep().to_vec();
-        let total = (specs.len() * ctx.cfg().eval.runs) as u64;
+        let dev_specs = ctx.oep_dev().to_vec();
+        let n = (specs.len() * ctx.cfg().eval.runs) as u64;
+        let total = ((specs.len() + dev_specs.len()) * ctx.cfg().eval.runs) as u64;
         let result = set_run(ctx, SetId::Oep, &specs).one(base, residual, &mut |d, _| {
             ctx.progress(Stage::EvalOep, i, d as u64, total)
         })?;
+        let dev = set_run(ctx, SetId::OepDev, &dev_specs).one(base, residual, &mut |d, _| {
+            ctx.progress(Stage::EvalOep, i, n + d as u64, total)
+        })?;
         Ok(EvalOepOut {
             result,
+            dev: Some(dev),
             wall_s: t0.elapsed().as_secs_f64(),
             residual_gate,
         })
@@ -180,7 +190,7 @@ pub fn reevaluate(
         .ok_or_else(|| Error::Invalid(format!("{} has no trained base yet", run_dir.display())))?;
     let i = iteration.unwrap_or(match set {
         SetId::Objects(i) => i,
-        SetId::Oep => last,
+        SetId::Oep | SetId::OepDev => last,
     });
     let base_rel = m.artifacts.get(&format!("iter-{i}:base")).ok_or_else(|| {
         Error::Invalid(format!(
@@ -196,6 +206,7 @@ pub fn reevaluate(
         .transpose()?;
     let specs = match set {
         SetId::Oep => m.oep.clone(),
+        SetId::OepDev => m.oep_dev.clone(),
         SetId::Objects(k) => {
             if k == 0 || k > m.plan.iterations.len() {
                 return Err(Error::Invalid(format!(

@@ -30,6 +30,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::metrics::FileEntry;
 
+pub use dexfly_augment::{Fill, Stopped};
+
 /// Output of a data-generating stage (A_EP, rollouts, a baseline's generator).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DataOut {
@@ -43,6 +45,10 @@ pub struct DataOut {
     /// Per object: (attempts, successes).
     pub per_object: BTreeMap<String, (usize, usize)>,
     pub warnings: Vec<String>,
+    /// An A_EP stage with a target: target, reached, attempts, cap, and why it stopped
+    /// (`target`, `cap` or `space`). Absent for rollouts and in runs made before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill: Option<Fill>,
 }
 
 impl DataOut {

@@ -5,12 +5,13 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use dexfly_core::{EnvId, ObjectId, PoseId, Trajectory};
+use dexfly_core::{ObjectId, Trajectory};
 use dexfly_policy::{BasePolicy, ResidualPolicy};
 use sha2::{Digest, Sha256};
 
 use super::DataOut;
 use crate::context::Ctx;
+use crate::heldout::{ANCHOR_ENV, ANCHOR_POSE, anchor, key};
 use crate::metrics::file_entry;
 use crate::player::{Job, PlayOptions, play};
 use crate::rundir::{self, write_json};
@@ -28,6 +29,8 @@ pub(crate) fn rollout(
     gate: Option<String>,
 ) -> Result<DataOut> {
     let rel = format!("iter-{i}/rollout");
+    let configs = objects.iter().map(|o| key(&anchor(o)));
+    ctx.check_held_out(&format!("rollout (iteration {i})"), configs)?;
     let out = ctx.stage(Stage::Rollout, i, |ctx| {
         let t0 = Instant::now();
         let dir = ctx.dir().fresh_dir(&rel)?;
@@ -35,7 +38,9 @@ pub(crate) fn rollout(
         std::fs::create_dir_all(&traj_dir).map_err(rundir::io_err(&traj_dir))?;
         let scenarios = objects
             .iter()
-            .map(|o| dexfly_sim::tasks::scenario(ctx.catalog(), ctx.task(), o, EnvId(0), PoseId(0)))
+            .map(|o| {
+                dexfly_sim::tasks::scenario(ctx.catalog(), ctx.task(), o, ANCHOR_ENV, ANCHOR_POSE)
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let run_seed = ctx.cfg().seed;
         let mode = ctx.cfg().rollout;
@@ -127,6 +132,7 @@ pub(crate) fn rollout(
             wall_s: t0.elapsed().as_secs_f64(),
             per_object,
             warnings: gate.into_iter().collect(),
+            fill: None,
         };
         write_json(&dir.join("manifest.json"), &out)?;
         Ok(out)

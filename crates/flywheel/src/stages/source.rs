@@ -69,8 +69,7 @@ impl DataSource {
                 let n = first.trajectories;
                 let mut cfg =
                     augment::config(ctx, 1, objects.clone(), widest.envs, widest.poses, n);
-                let space = objects.len() * cfg.factors.envs.len() * cfg.factors.poses.len();
-                cfg.scenarios = n.min(space);
+                cfg.scenarios = n.min(augment::space(&cfg));
                 cfg.successes_per_scenario = 1;
                 augment::run(ctx, "d1", 1, Stage::Warmup, seed, cfg)
             }),

@@ -5,12 +5,13 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use dexfly_core::{EnvId, ObjectId, PoseId};
+use dexfly_core::ObjectId;
 use dexfly_policy::{BaseDataset, BasePolicy, Environment, ResidualConfig, ResidualPolicy};
 use serde::{Deserialize, Serialize};
 
 use super::DatasetOut;
 use crate::context::Ctx;
+use crate::heldout::{ANCHOR_ENV, ANCHOR_POSE, anchor, key};
 use crate::seeds::{Stream, derive};
 use crate::{Result, SimEnv, Stage, load_demonstrations};
 
@@ -34,6 +35,12 @@ pub struct ResidualOut {
 
 pub(crate) fn train_base(ctx: &mut Ctx, i: usize, ds: &DatasetOut) -> Result<BasePolicy> {
     let rel = format!("iter-{i}/base");
+    // D_i, whichever stages made it, holds no test-set configuration.
+    let configs = ds
+        .files
+        .iter()
+        .map(|f| (f.object_id.clone(), f.env_id, f.pose_id));
+    ctx.check_held_out(&format!("train_base (iteration {i}, D_{i})"), configs)?;
     let out = ctx.stage(Stage::TrainBase, i, |ctx| {
         let t0 = Instant::now();
         let paths: Vec<PathBuf> = ds.files.iter().map(|f| ctx.abs(&f.path)).collect();
@@ -70,6 +77,8 @@ pub(crate) fn train_residual(
     objects: &[ObjectId],
 ) -> Result<ResidualPolicy> {
     let rel = format!("iter-{i}/residual");
+    let configs = objects.iter().map(|o| key(&anchor(o)));
+    ctx.check_held_out(&format!("train_residual (iteration {i})"), configs)?;
     let out = ctx.stage(Stage::TrainResidual, i, |ctx| {
         let t0 = Instant::now();
         let run = ctx.cfg();
@@ -85,8 +94,8 @@ pub(crate) fn train_residual(
                 ctx.catalog().clone(),
                 ctx.task(),
                 objects,
-                EnvId(0),
-                PoseId(0),
+                ANCHOR_ENV,
+                ANCHOR_POSE,
             )?
             .with_max_steps(run.residual_max_steps);
             envs.push(Box::new(env));
