@@ -99,7 +99,8 @@ const RUN_KINDS = new Set(["flywheel", "baseline"]);
 
 /** "Evaluate this run": queues an evaluate job on a finished flywheel/baseline run's policies. */
 function evaluateForm(job, its) {
-  const sets = [["oep", "T_OEP (held-out O × E × P)"],
+  // report.json's sr_oep_* are the final T_OEP (the headline); sr_oep_dev_* the development set.
+  const sets = [["oep", "T_OEP (final held-out O × E × P)"], ["oep_dev", "T_OEP dev (development set)"],
     ...its.filter((i) => i.sr_to_base != null).map((i) => [`o:${i.iteration}`, `T_O(${i.iteration}) (objects of iteration ${i.iteration})`])];
   const set = h("select#evaluate-set", sets.map(([v, l]) => h("option", { value: v }, l)));
   const runs = h("input#evaluate-runs", { type: "number", min: 1, max: 20, value: 5 });
