@@ -127,11 +127,13 @@ pub fn run(args: Args) -> Result<()> {
     }
     let bar = crate::bench::bar(aug.scenarios().len() as u64, "augmenting scenarios");
     let report = aug.run(&args.out, &|p| {
+        // A top-up (with --target) adds scenarios as it goes.
+        bar.set_length(p.scenarios_total as u64);
         bar.set_position(p.scenarios_done as u64);
     })?;
     bar.finish_and_clear();
 
-    let figures = json!({
+    let mut figures = json!({
         "task": report.task.as_str(),
         "out": args.out.display().to_string(),
         "scenarios": report.scenarios,
@@ -152,6 +154,10 @@ pub fn run(args: Args) -> Result<()> {
         "per_category": report.per_category,
         "warnings": report.warnings,
     });
+    // With --target: how it was filled (target, reached, attempts, cap, stopped).
+    if let Some(f) = &report.fill {
+        figures["fill"] = json!(f);
+    }
     if !args.json {
         println!("{:<24} {:<10} attempts successes", "object", "category");
         for o in &report.per_object {
