@@ -17,10 +17,20 @@ fn runs(c: &Cell) -> String {
 fn pct(c: &Option<Cell>) -> String {
     match c {
         None => "—".into(),
-        Some(c) => match c.std {
-            Some(s) => format!("{:.1} ± {:.1} % ({})", 100.0 * c.mean, 100.0 * s, runs(c)),
-            None => format!("{:.1} % ({})", 100.0 * c.mean, runs(c)),
-        },
+        Some(c) => {
+            let ci = c.ci95.map_or(String::new(), |i| {
+                format!(" [{:.1}, {:.1}]", 100.0 * i.lo, 100.0 * i.hi)
+            });
+            match c.std {
+                Some(s) => format!(
+                    "{:.1} ± {:.1} %{ci} ({})",
+                    100.0 * c.mean,
+                    100.0 * s,
+                    runs(c)
+                ),
+                None => format!("{:.1} %{ci} ({})", 100.0 * c.mean, runs(c)),
+            }
+        }
     }
 }
 
@@ -66,13 +76,20 @@ const ABLATIONS: [RunKind; 4] = [
     RunKind::NoBoth,
 ];
 
-/// Whether `a` beats `b` on SR(T_OEP), and how clearly: a difference counts as clear only
-/// beyond twice the two cells' combined std (across runs, or over evaluation runs for a
-/// single run).
-fn verdict(a: &Cell, b: &Cell) -> &'static str {
+/// Whether `a` beats `b` on SR(T_OEP), and how clearly: when both cells are single runs with
+/// bootstrap intervals, clear means the 95 % intervals do not overlap; otherwise a difference
+/// counts as clear only beyond twice the two cells' combined std (across runs, or over
+/// evaluation runs for a single run).
+pub(super) fn verdict(a: &Cell, b: &Cell) -> &'static str {
     let d = a.mean - b.mean;
-    let spread = (a.std.unwrap_or(0.0).powi(2) + b.std.unwrap_or(0.0).powi(2)).sqrt();
-    match (d > 0.0, d.abs() > 2.0 * spread) {
+    let clear = match (a.ci95, b.ci95) {
+        (Some(x), Some(y)) => x.lo > y.hi || y.lo > x.hi,
+        _ => {
+            let spread = (a.std.unwrap_or(0.0).powi(2) + b.std.unwrap_or(0.0).powi(2)).sqrt();
+            d.abs() > 2.0 * spread
+        }
+    };
+    match (d > 0.0, clear) {
         (true, true) => "holds, clearly",
         (true, false) => "holds, within the spread",
         (false, true) => "reversed, clearly",

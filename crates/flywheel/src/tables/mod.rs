@@ -7,7 +7,7 @@
 //! Reports are read loosely (only the fields the tables use, each optional), so reports written
 //! by older or newer code still load; a report that does not parse is an error naming its file.
 
-mod markdown;
+pub(crate) mod markdown;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 pub use markdown::markdown;
 
+use crate::metrics::Interval;
 use crate::plan::RunKind;
 use crate::{Error, Result};
 
@@ -55,6 +56,9 @@ struct IterView {
     sr_to_combined: Option<f64>,
     sr_oep_mean: Option<f64>,
     sr_oep_std: Option<f64>,
+    /// 95 % bootstrap interval over configurations (reports since issue 17).
+    #[serde(default)]
+    sr_oep_ci95: Option<Interval>,
     gen_success_rate: Option<f64>,
     seconds_per_trajectory: Option<f64>,
 }
@@ -140,6 +144,8 @@ pub struct Cell {
     /// Whole runs behind the cell.
     pub runs: usize,
     pub per_run: Vec<f64>,
+    /// One run's 95 % bootstrap interval over configurations (SR on `T_OEP`, when recorded).
+    pub ci95: Option<Interval>,
 }
 
 impl Cell {
@@ -162,7 +168,16 @@ impl Cell {
             std_over,
             runs: n,
             per_run: values.to_vec(),
+            ci95: None,
         })
+    }
+
+    /// With the single run's bootstrap interval (only a one-run cell has one).
+    fn with_ci(mut self, ci: Option<Interval>) -> Cell {
+        if self.runs == 1 {
+            self.ci95 = ci;
+        }
+        self
     }
 }
 
@@ -355,7 +370,8 @@ pub fn build(runs: &[RunEntry], preset: Option<&str>) -> Result<Tables> {
             sr_oep: Cell::over(
                 &vals(|it| it.sr_oep_mean),
                 last.first().and_then(|it| it.sr_oep_std),
-            ),
+            )
+            .map(|c| c.with_ci(last.first().and_then(|it| it.sr_oep_ci95))),
             gen_success_rate: Cell::over(&vals(|it| it.gen_success_rate), None),
             seconds_per_trajectory: Cell::over(&vals(|it| it.seconds_per_trajectory), None),
             objects: Cell::over(&last.iter().map(|it| it.o as f64).collect::<Vec<_>>(), None),

@@ -202,3 +202,34 @@ fn leaks_and_different_test_sets_are_flagged() {
         t.notes
     );
 }
+
+#[test]
+fn an_ordering_is_clear_only_when_the_intervals_or_spreads_separate() {
+    let one = |mean: f64, lo: f64, hi: f64| {
+        Cell::over(&[mean], Some(0.02))
+            .unwrap()
+            .with_ci(Some(Interval { lo, hi }))
+    };
+    assert_eq!(
+        markdown::verdict(&one(0.8, 0.7, 0.9), &one(0.5, 0.4, 0.6)),
+        "holds, clearly"
+    );
+    assert_eq!(
+        markdown::verdict(&one(0.6, 0.5, 0.7), &one(0.55, 0.45, 0.65)),
+        "holds, within the spread"
+    );
+    assert_eq!(
+        markdown::verdict(&one(0.3, 0.2, 0.4), &one(0.6, 0.5, 0.7)),
+        "reversed, clearly"
+    );
+    // Several runs: no interval; the std across runs decides (0.1 apart, spread ≈ 0.014).
+    let runs = |v: &[f64]| Cell::over(v, None).unwrap();
+    assert_eq!(
+        markdown::verdict(&runs(&[0.70, 0.72]), &runs(&[0.60, 0.62])),
+        "holds, clearly"
+    );
+    assert_eq!(
+        markdown::verdict(&runs(&[0.5, 0.9]), &runs(&[0.6, 0.62])),
+        "holds, within the spread"
+    );
+}
