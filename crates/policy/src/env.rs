@@ -41,35 +41,28 @@ pub trait Environment {
     fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError>;
 }
 
-impl<T: Environment + ?Sized> Environment for Box<T> {
-    fn obs_dim(&self) -> usize {
-        (**self).obs_dim()
-    }
-    fn action_dim(&self) -> usize {
-        (**self).action_dim()
-    }
-    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
-        (**self).reset(seed)
-    }
-    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
-        (**self).step(action)
-    }
+/// Boxes and `&mut` borrows of an environment are environments too (the runner takes
+/// `&mut [E]` of either).
+macro_rules! forward_environment {
+    ($($ty:ty),*) => {$(
+        impl<T: Environment + ?Sized> Environment for $ty {
+            fn obs_dim(&self) -> usize {
+                (**self).obs_dim()
+            }
+            fn action_dim(&self) -> usize {
+                (**self).action_dim()
+            }
+            fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+                (**self).reset(seed)
+            }
+            fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+                (**self).step(action)
+            }
+        }
+    )*};
 }
 
-impl<T: Environment + ?Sized> Environment for &mut T {
-    fn obs_dim(&self) -> usize {
-        (**self).obs_dim()
-    }
-    fn action_dim(&self) -> usize {
-        (**self).action_dim()
-    }
-    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
-        (**self).reset(seed)
-    }
-    fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
-        (**self).step(action)
-    }
-}
+forward_environment!(Box<T>, &mut T);
 
 /// A 2-D point-mass reaching task with a hidden per-object grasp offset.
 ///

@@ -163,17 +163,19 @@ pub fn run_episodes<E: Environment + Send>(
     if cfg.max_steps == 0 {
         return Err(Error::Invalid("episodes need at least one step".into()));
     }
+    let mut run = Run { base, driver, cfg };
     let mut out = Vec::with_capacity(specs.len());
     for batch in specs.chunks(envs.len()) {
-        out.extend(run_batch(
-            &mut envs[..batch.len()],
-            batch,
-            base,
-            driver,
-            cfg,
-        )?);
+        out.extend(run.batch(&mut envs[..batch.len()], batch)?);
     }
     Ok(out)
+}
+
+/// What plays every batch of one [`run_episodes`] call.
+struct Run<'a> {
+    base: Option<&'a dyn BaseActor>,
+    driver: &'a mut dyn Driver,
+    cfg: &'a RunnerConfig,
 }
 
 fn plan(
@@ -187,139 +189,141 @@ fn plan(
     Ok(b)
 }
 
-fn run_batch<E: Environment + Send>(
-    envs: &mut [E],
-    specs: &[EpisodeSpec],
-    base: Option<&dyn BaseActor>,
-    driver: &mut dyn Driver,
-    cfg: &RunnerConfig,
-) -> Result<Vec<EpisodeResult>> {
-    let mut slots = Vec::with_capacity(specs.len());
-    for (env, spec) in envs.iter_mut().zip(specs) {
-        let mut exec = ChunkExecutor::new(cfg.n_action_steps, spec.chunk_seed);
-        let mut result = EpisodeResult {
-            spec: *spec,
-            success: false,
-            steps: 0,
-            ret: 0.0,
-            rnr_sum: 0.0,
-            all_actions_finite: true,
-            error: None,
-        };
-        let (obs, base_action) = match env.reset(spec.env_seed) {
-            Ok(obs) => {
-                dim_check("reset observation", env.obs_dim(), obs.len())?;
-                let b = base
-                    .map(|b| plan(&mut exec, b, &obs, env.action_dim()))
-                    .transpose()?;
-                (obs, b)
-            }
-            Err(e) => {
-                result.error = Some(e);
-                (Vec::new(), None)
-            }
-        };
-        slots.push(Slot {
-            live: result.error.is_none(),
-            obs,
-            base: base_action,
-            exec,
-            result,
-        });
-    }
-    loop {
-        let live: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].live).collect();
-        if live.is_empty() {
-            break;
-        }
-        let rows: Vec<Row<'_>> = live
-            .iter()
-            .map(|&i| Row {
-                env: i,
-                obs: &slots[i].obs,
-                base: slots[i].base.as_deref(),
-            })
-            .collect();
-        let chosen = driver.act(&rows)?;
-        if chosen.len() != rows.len() {
-            return Err(Error::Invalid(format!(
-                "the driver returned {} actions for {} environments",
-                chosen.len(),
-                rows.len()
-            )));
-        }
-        let mut actions: Vec<Option<Vec<f32>>> = vec![None; slots.len()];
-        for (&i, a) in live.iter().zip(chosen) {
-            let s = &mut slots[i];
-            if let Some(b) = &s.base {
-                s.result.rnr_sum += rnr(&a, b);
-            }
-            s.result.all_actions_finite &= a.iter().all(|x| x.is_finite());
-            actions[i] = Some(a);
-        }
-        let stepped = step_envs(envs, &actions)?;
-        let mut results: Vec<(usize, StepResult, Option<EnvError>)> = Vec::new();
-        for (i, r) in stepped.into_iter().enumerate() {
-            let Some(r) = r else { continue };
-            match r {
-                Ok(r) => {
-                    dim_check("step observation", envs[i].obs_dim(), r.obs.len())?;
-                    results.push((i, r, None));
+impl Run<'_> {
+    fn batch<E: Environment + Send>(
+        &mut self,
+        envs: &mut [E],
+        specs: &[EpisodeSpec],
+    ) -> Result<Vec<EpisodeResult>> {
+        let (base, cfg) = (self.base, self.cfg);
+        let driver = &mut *self.driver;
+        let mut slots = Vec::with_capacity(specs.len());
+        for (env, spec) in envs.iter_mut().zip(specs) {
+            let mut exec = ChunkExecutor::new(cfg.n_action_steps, spec.chunk_seed);
+            let mut result = EpisodeResult {
+                spec: *spec,
+                success: false,
+                steps: 0,
+                ret: 0.0,
+                rnr_sum: 0.0,
+                all_actions_finite: true,
+                error: None,
+            };
+            let (obs, base_action) = match env.reset(spec.env_seed) {
+                Ok(obs) => {
+                    dim_check("reset observation", env.obs_dim(), obs.len())?;
+                    let b = base
+                        .map(|b| plan(&mut exec, b, &obs, env.action_dim()))
+                        .transpose()?;
+                    (obs, b)
                 }
                 Err(e) => {
-                    let r = StepResult {
-                        obs: slots[i].obs.clone(),
-                        reward: 0.0,
-                        success: false,
-                        done: true,
-                    };
-                    results.push((i, r, Some(e)));
+                    result.error = Some(e);
+                    (Vec::new(), None)
+                }
+            };
+            slots.push(Slot {
+                live: result.error.is_none(),
+                obs,
+                base: base_action,
+                exec,
+                result,
+            });
+        }
+        loop {
+            let live: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].live).collect();
+            if live.is_empty() {
+                break;
+            }
+            let rows: Vec<Row<'_>> = live
+                .iter()
+                .map(|&i| Row {
+                    env: i,
+                    obs: &slots[i].obs,
+                    base: slots[i].base.as_deref(),
+                })
+                .collect();
+            let chosen = driver.act(&rows)?;
+            if chosen.len() != rows.len() {
+                return Err(Error::Invalid(format!(
+                    "the driver returned {} actions for {} environments",
+                    chosen.len(),
+                    rows.len()
+                )));
+            }
+            let mut actions: Vec<Option<Vec<f32>>> = vec![None; slots.len()];
+            for (&i, a) in live.iter().zip(chosen) {
+                let s = &mut slots[i];
+                if let Some(b) = &s.base {
+                    s.result.rnr_sum += rnr(&a, b);
+                }
+                s.result.all_actions_finite &= a.iter().all(|x| x.is_finite());
+                actions[i] = Some(a);
+            }
+            let stepped = step_envs(envs, &actions)?;
+            let mut results: Vec<(usize, StepResult, Option<EnvError>)> = Vec::new();
+            for (i, r) in stepped.into_iter().enumerate() {
+                let Some(r) = r else { continue };
+                match r {
+                    Ok(r) => {
+                        dim_check("step observation", envs[i].obs_dim(), r.obs.len())?;
+                        results.push((i, r, None));
+                    }
+                    Err(e) => {
+                        let r = StepResult {
+                            obs: slots[i].obs.clone(),
+                            reward: 0.0,
+                            success: false,
+                            done: true,
+                        };
+                        results.push((i, r, Some(e)));
+                    }
                 }
             }
-        }
-        let mut ended = Vec::with_capacity(results.len());
-        let mut next_base = Vec::with_capacity(results.len());
-        for (i, r, _) in &results {
-            let s = &mut slots[*i];
-            s.result.steps += 1;
-            s.result.ret += f64::from(r.reward);
-            let end = r.done || s.result.steps >= cfg.max_steps;
-            let wanted = !end || (cfg.plan_after_time_limit && !r.success);
-            next_base.push(match base {
-                Some(b) if wanted => Some(plan(&mut s.exec, b, &r.obs, envs[*i].action_dim())?),
-                _ => None,
-            });
-            ended.push(end);
-        }
-        let views: Vec<Stepped<'_>> = results
-            .iter()
-            .zip(&ended)
-            .zip(&next_base)
-            .map(|(((i, r, e), &end), nb)| Stepped {
-                env: *i,
-                obs: &slots[*i].obs,
-                base: slots[*i].base.as_deref(),
-                action: actions[*i].as_deref().unwrap_or(&[]),
-                result: r,
-                ended: end,
-                next_base: nb.as_deref(),
-                error: e.as_ref(),
-            })
-            .collect();
-        driver.after_step(&views)?;
-        drop(views);
-        for (((i, r, e), end), nb) in results.into_iter().zip(ended).zip(next_base) {
-            let s = &mut slots[i];
-            if end {
-                s.live = false;
-                s.result.success = r.success;
-                s.result.error = e;
+            let mut ended = Vec::with_capacity(results.len());
+            let mut next_base = Vec::with_capacity(results.len());
+            for (i, r, _) in &results {
+                let s = &mut slots[*i];
+                s.result.steps += 1;
+                s.result.ret += f64::from(r.reward);
+                let end = r.done || s.result.steps >= cfg.max_steps;
+                let wanted = !end || (cfg.plan_after_time_limit && !r.success);
+                next_base.push(match base {
+                    Some(b) if wanted => Some(plan(&mut s.exec, b, &r.obs, envs[*i].action_dim())?),
+                    _ => None,
+                });
+                ended.push(end);
             }
-            s.obs = r.obs;
-            s.base = nb;
+            let views: Vec<Stepped<'_>> = results
+                .iter()
+                .zip(&ended)
+                .zip(&next_base)
+                .map(|(((i, r, e), &end), nb)| Stepped {
+                    env: *i,
+                    obs: &slots[*i].obs,
+                    base: slots[*i].base.as_deref(),
+                    action: actions[*i].as_deref().unwrap_or(&[]),
+                    result: r,
+                    ended: end,
+                    next_base: nb.as_deref(),
+                    error: e.as_ref(),
+                })
+                .collect();
+            driver.after_step(&views)?;
+            drop(views);
+            for (((i, r, e), end), nb) in results.into_iter().zip(ended).zip(next_base) {
+                let s = &mut slots[i];
+                if end {
+                    s.live = false;
+                    s.result.success = r.success;
+                    s.result.error = e;
+                }
+                s.obs = r.obs;
+                s.base = nb;
+            }
         }
+        Ok(slots.into_iter().map(|s| s.result).collect())
     }
-    Ok(slots.into_iter().map(|s| s.result).collect())
 }
 
 /// Steps every env that has an action, in parallel threads when more than one does. A panic or

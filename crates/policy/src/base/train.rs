@@ -26,14 +26,19 @@ impl BasePolicy {
         cfg: &BaseConfig,
         progress: &mut dyn FnMut(TrainProgress),
     ) -> Result<(Self, TrainReport)> {
-        let mut p = BasePolicy::new(
+        let mut p = BasePolicy::untrained_for(data, cfg)?;
+        let report = p.train(data, cfg, progress)?;
+        Ok((p, report))
+    }
+
+    /// An untrained policy shaped for `data`, with normalizers fitted on it.
+    fn untrained_for(data: &BaseDataset, cfg: &BaseConfig) -> Result<Self> {
+        BasePolicy::new(
             data.obs_dim(),
             data.action_dim(),
             data.fit_normalizers()?,
             cfg,
-        )?;
-        let report = p.train(data, cfg, progress)?;
-        Ok((p, report))
+        )
     }
 
     /// Trains for `cfg.steps` more gradient steps (AdamW, warm-up + cosine LR, EMA). `cfg` must
@@ -79,12 +84,7 @@ impl BasePolicy {
         let every = every_steps.max(1);
         let fingerprint = data.fingerprint();
         let Some(dir) = latest(root)? else {
-            let mut p = BasePolicy::new(
-                data.obs_dim(),
-                data.action_dim(),
-                data.fit_normalizers()?,
-                cfg,
-            )?;
+            let mut p = BasePolicy::untrained_for(data, cfg)?;
             let trainer = Trainer::new(&p, data, cfg)?;
             let state = LoopState {
                 fingerprint,
