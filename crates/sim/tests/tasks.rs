@@ -13,10 +13,40 @@ fn catalog() -> Catalog {
     Catalog::bundled().expect("bundled catalog loads")
 }
 
-fn run_actions(cat: &Catalog, task: Task, actions: Vec<Action>) -> bool {
+/// The task's seed scenario (seed object, environment 0, pose 0) in a fresh world.
+fn seed_world(cat: &Catalog, task: Task) -> SimWorld {
     let object = cat.seed_object(task).id.clone();
     let sc = dexfly_sim::tasks::scenario(cat, task, &object, EnvId(0), PoseId(0)).unwrap();
-    let mut w = SimWorld::new(cat, &sc, 0, SimConfig::default()).unwrap();
+    SimWorld::new(cat, &sc, 0, SimConfig::default()).unwrap()
+}
+
+/// Every end effector held where it is, every hand open.
+fn hold_open(w: &SimWorld) -> Action {
+    let obs = w.observe();
+    Action {
+        arms: obs
+            .arms
+            .iter()
+            .map(|a| dexfly_core::ArmAction {
+                ee_target: a.ee,
+                hand: [0.0; 6],
+            })
+            .collect(),
+    }
+}
+
+/// Throws the first object up at 3 m/s under `hold`: no step of the next ten may succeed.
+fn assert_thrown_up_is_no_success(w: &mut SimWorld, hold: &Action, what: &str) {
+    let body = w.objects[0].body;
+    w.pw.bodies[body].set_linvel(Vector::new(0.0, 0.0, 3.0), true);
+    for _ in 0..10 {
+        let (_, ok) = w.step(hold).unwrap();
+        assert!(!ok, "{what}");
+    }
+}
+
+fn run_actions(cat: &Catalog, task: Task, actions: Vec<Action>) -> bool {
+    let mut w = seed_world(cat, task);
     let limits = EpisodeLimits {
         max_steps: task.max_steps(),
         stop_on_success: true,
@@ -65,15 +95,8 @@ fn grasp_fails_when_the_hand_stays_open() {
 #[test]
 fn an_object_thrown_or_teleported_up_is_not_a_grasp() {
     let cat = catalog();
-    let object = cat.seed_object(Task::Grasp).id.clone();
-    let sc = dexfly_sim::tasks::scenario(&cat, Task::Grasp, &object, EnvId(0), PoseId(0)).unwrap();
-    let mut w = SimWorld::new(&cat, &sc, 0, SimConfig::default()).unwrap();
-    let hold = Action {
-        arms: vec![dexfly_core::ArmAction {
-            ee_target: w.observe().arms[0].ee,
-            hand: [0.0; 6],
-        }],
-    };
+    let mut w = seed_world(&cat, Task::Grasp);
+    let hold = hold_open(&w);
     // Teleport 0.3 m up, then throw upward: the object is above the threshold but not held.
     let body = w.objects[0].body;
     let mut p = *w.pw.bodies[body].position();
@@ -81,36 +104,15 @@ fn an_object_thrown_or_teleported_up_is_not_a_grasp() {
     w.pw.bodies[body].set_position(p, true);
     let (_, ok) = w.step(&hold).unwrap();
     assert!(!ok, "teleported object counted as grasped");
-    w.pw.bodies[body].set_linvel(Vector::new(0.0, 0.0, 3.0), true);
-    for _ in 0..10 {
-        let (_, ok) = w.step(&hold).unwrap();
-        assert!(!ok, "thrown object counted as grasped");
-    }
+    assert_thrown_up_is_no_success(&mut w, &hold, "thrown object counted as grasped");
 }
 
 #[test]
 fn lift_fails_when_the_box_rises_without_both_palms() {
     let cat = catalog();
-    let object = cat.seed_object(Task::Lift).id.clone();
-    let sc = dexfly_sim::tasks::scenario(&cat, Task::Lift, &object, EnvId(0), PoseId(0)).unwrap();
-    let mut w = SimWorld::new(&cat, &sc, 0, SimConfig::default()).unwrap();
-    let obs = w.observe();
-    let hold = Action {
-        arms: obs
-            .arms
-            .iter()
-            .map(|a| dexfly_core::ArmAction {
-                ee_target: a.ee,
-                hand: [0.0; 6],
-            })
-            .collect(),
-    };
-    let body = w.objects[0].body;
-    w.pw.bodies[body].set_linvel(Vector::new(0.0, 0.0, 3.0), true);
-    for _ in 0..10 {
-        let (_, ok) = w.step(&hold).unwrap();
-        assert!(!ok, "a box thrown up counted as lifted");
-    }
+    let mut w = seed_world(&cat, Task::Lift);
+    let hold = hold_open(&w);
+    assert_thrown_up_is_no_success(&mut w, &hold, "a box thrown up counted as lifted");
 }
 
 #[test]
@@ -143,9 +145,7 @@ fn pour_fails_without_the_tilt_and_handover_fails_without_the_release() {
 #[test]
 fn bad_actions_are_rejected_not_panicked_on() {
     let cat = catalog();
-    let object = cat.seed_object(Task::Grasp).id.clone();
-    let sc = dexfly_sim::tasks::scenario(&cat, Task::Grasp, &object, EnvId(0), PoseId(0)).unwrap();
-    let mut w = SimWorld::new(&cat, &sc, 0, SimConfig::default()).unwrap();
+    let mut w = seed_world(&cat, Task::Grasp);
     assert!(w.step(&Action { arms: vec![] }).is_err());
     let mut a = dexfly_core::ArmAction {
         ee_target: w.observe().arms[0].ee,

@@ -312,6 +312,22 @@ mod tests {
         Catalog::from_json(objects, envs, BUNDLED_POSES)
     }
 
+    /// Each `(from, to, needle)` case edits the first `from` of `text` into `to`: `load` must
+    /// refuse the result with a catalog error that mentions `needle`.
+    pub(crate) fn assert_edits_refused(
+        text: &str,
+        cases: &[(&str, &str, &str)],
+        load: impl Fn(&str) -> Result<Catalog>,
+    ) {
+        for &(from, to, needle) in cases {
+            let edited = text.replacen(from, to, 1);
+            assert_ne!(edited, text, "case {needle} did not change the file");
+            let err = load(&edited).unwrap_err().to_string();
+            assert!(err.contains(needle), "{err:?} does not mention {needle:?}");
+            assert!(err.starts_with("catalog: "), "{err}");
+        }
+    }
+
     #[test]
     fn bundled_catalog_validates() {
         let c = Catalog::bundled().unwrap();
@@ -329,50 +345,38 @@ mod tests {
     #[test]
     fn bad_data_is_a_catalog_error_naming_the_object() {
         let (objects, envs) = bundled_json();
+        // (text to replace, its replacement, what the error must mention)
         let cases = [
+            ("\"friction\": 0.9", "\"friction\": 7.0", "friction 7"),
             (
-                objects.replacen("\"friction\": 0.9", "\"friction\": 7.0", 1),
-                "friction 7",
-            ),
-            (
-                objects.replacen("\"radius\": 0.0335", "\"radius\": -0.0335", 1),
+                "\"radius\": 0.0335",
+                "\"radius\": -0.0335",
                 "radius must be positive",
             ),
             (
-                objects.replacen("\"id\": \"bowling_ball\"", "\"id\": \"tennis_ball\"", 1),
+                "\"id\": \"bowling_ball\"",
+                "\"id\": \"tennis_ball\"",
                 "duplicate object id",
             ),
+            ("\"grasp\": \"cube\"", "\"grasp\": \"cube_9cm\"", "cube_9cm"),
+            ("\"size_m\": 0.067", "\"size_m\": 0.5", "size_m 0.5"),
             (
-                objects.replacen("\"grasp\": \"cube\"", "\"grasp\": \"cube_9cm\"", 1),
-                "cube_9cm",
-            ),
-            (
-                objects.replacen("\"size_m\": 0.067", "\"size_m\": 0.5", 1),
-                "size_m 0.5",
-            ),
-            (
-                objects.replacen(
-                    "\"mass_kg\": 0.058",
-                    "\"mass_kg\": 0.058, \"density_kg_m3\": 3",
-                    1,
-                ),
+                "\"mass_kg\": 0.058",
+                "\"mass_kg\": 0.058, \"density_kg_m3\": 3",
                 "exactly one",
             ),
             (
-                objects.replacen("\"restitution\": 0.1", "\"restitutoin\": 0.1", 1),
+                "\"restitution\": 0.1",
+                "\"restitutoin\": 0.1",
                 "restitutoin",
             ),
             (
-                objects.replacen("\"handover\": \"coke_can\"", "\"handover\": \"bowl\"", 1),
+                "\"handover\": \"coke_can\"",
+                "\"handover\": \"bowl\"",
                 "not an object handover",
             ),
         ];
-        for (text, needle) in cases {
-            assert_ne!(text, objects, "case {needle} did not change the file");
-            let err = from_json(&text, &envs).unwrap_err().to_string();
-            assert!(err.contains(needle), "{err:?} does not mention {needle:?}");
-            assert!(err.starts_with("catalog: "), "{err}");
-        }
+        assert_edits_refused(&objects, &cases, |text| from_json(text, &envs));
         let bad_env = envs.replacen("\"id\": 1,", "\"id\": 5,", 1);
         let err = from_json(&objects, &bad_env).unwrap_err().to_string();
         assert!(err.contains("position 1 has id 5"), "{err}");
