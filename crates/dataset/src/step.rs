@@ -14,28 +14,10 @@ use dexfly_core::{Action, ArmAction, Layout, Observation, Pose, Step};
 /// Fully qualified protobuf name of the step message (the MCAP schema name).
 pub const STEP_SCHEMA_NAME: &str = "dexfly.Step";
 
-/// The step message as a `.proto` file. The descriptor embedded in every file is built from the
-/// same fields (a unit test keeps the two equal).
-pub const STEP_PROTO: &str = r#"syntax = "proto3";
-
-package dexfly;
-
-// One control step of a DexFlyWheel trajectory.
-message Step {
-  // 0-based step index; consecutive in a file.
-  uint32 index = 1;
-  // Seconds since the start of the episode; strictly increasing.
-  float t = 2;
-  // Observation, flat, in Layout::obs_names() order (channel metadata key `obs_names`).
-  repeated float obs = 3;
-  // Action, flat, in Layout::action_names() order (channel metadata key `action_names`).
-  repeated float action = 4;
-  float reward = 5;
-  bool success = 6;
-  // World poses of meta.frame_names, 7 values each (x y z qx qy qz qw); empty if not recorded.
-  repeated float frames = 7;
-}
-"#;
+/// The step message as a `.proto` file (`src/step.proto`, the reviewed text of the wire format:
+/// a format change is a visible diff of that file). The descriptor embedded in every file is
+/// built from `FIELDS`, and a unit test keeps the two equal.
+pub const STEP_PROTO: &str = include_str!("step.proto");
 
 /// Metadata of the step channel.
 pub(crate) fn step_channel_metadata(layout: &Layout) -> BTreeMap<String, String> {

@@ -10,7 +10,9 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
 use prost::Message;
 
-/// An independent definition of the documented `dexfly.Step` wire format.
+/// An independent definition of the documented `dexfly.Step` wire format (`src/step.proto`), on
+/// purpose not the crate's own `StepMsg`: the round-trip test decodes written files with it, so a
+/// field number changed in `StepMsg` alone fails there.
 #[derive(Clone, PartialEq, prost::Message)]
 pub struct WireStep {
     #[prost(uint32, tag = "1")]

@@ -1,11 +1,12 @@
-//! Schema snapshots: the step `.proto`, the channel/schema table of a written file (with a hash of
-//! each embedded schema, so a foxglove upgrade that changes a descriptor shows up) and a sample of
-//! the metadata JSON. A format change is a visible diff in tests/snapshots/.
+//! Schema snapshots: the channel/schema table of a written file (with a hash of each embedded
+//! schema, so a foxglove upgrade that changes a descriptor shows up) and a sample of the metadata
+//! JSON. A format change is a visible diff in tests/snapshots/ (the step `.proto` is no snapshot:
+//! `src/step.proto` is itself the text the descriptor is checked against).
 //! Regenerate with `UPDATE_SNAPSHOTS=1 cargo test -p dexfly-dataset --test integration snapshot`.
 
 use std::path::PathBuf;
 
-use dexfly_dataset::{META_RECORD_NAME, STEP_PROTO};
+use dexfly_dataset::META_RECORD_NAME;
 use sha2::{Digest, Sha256};
 
 use crate::common::{good_bytes, good_trajectory};
@@ -26,11 +27,6 @@ fn check_snapshot(name: &str, actual: &str) {
         "{name} changed: if intended, bump FORMAT_VERSION where needed and rerun with \
          UPDATE_SNAPSHOTS=1.\n--- expected\n{expected}\n--- actual\n{actual}"
     );
-}
-
-#[test]
-fn step_proto_snapshot() {
-    check_snapshot("step.proto", STEP_PROTO);
 }
 
 #[test]
