@@ -10,8 +10,30 @@
 /// Defines a vocabulary: a `Copy` enum whose names (serde, strum `Display`/`IntoStaticStr`,
 /// `FromStr`, the OpenAPI schema) all derive from its variants in `snake_case`, with `as_str`,
 /// and a `FromStr` whose error lists every accepted name. `aliases` adds names that parse but
-/// are never written.
+/// are never written. `into Other` declares the enum a subset of `Other` (same variant names)
+/// and derives `From<Self> for Other`.
 macro_rules! vocabulary {
+    (
+        $(#[$meta:meta])*
+        pub enum $name:ident as $what:literal into $sup:ident {
+            $($(#[$vmeta:meta])* $variant:ident,)*
+        }
+    ) => {
+        vocabulary! {
+            $(#[$meta])*
+            pub enum $name as $what {
+                $($(#[$vmeta])* $variant,)*
+            }
+        }
+
+        impl From<$name> for $sup {
+            fn from(v: $name) -> $sup {
+                match v {
+                    $($name::$variant => $sup::$variant,)*
+                }
+            }
+        }
+    };
     (
         $(#[$meta:meta])*
         pub enum $name:ident as $what:literal {

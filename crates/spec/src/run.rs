@@ -59,7 +59,7 @@ impl RunKind {
 
 vocabulary! {
     /// The run kinds a baseline job may name: every [`RunKind`] but the flywheel itself.
-    pub enum BaselineKind as "baseline kind" {
+    pub enum BaselineKind as "baseline kind" into RunKind {
         HumanDemoDefault,
         HumanDemoEnhanced,
         ReplayOnlyDefault,
@@ -70,36 +70,12 @@ vocabulary! {
     }
 }
 
-impl From<BaselineKind> for RunKind {
-    fn from(k: BaselineKind) -> RunKind {
-        match k {
-            BaselineKind::HumanDemoDefault => RunKind::HumanDemoDefault,
-            BaselineKind::HumanDemoEnhanced => RunKind::HumanDemoEnhanced,
-            BaselineKind::ReplayOnlyDefault => RunKind::ReplayOnlyDefault,
-            BaselineKind::ReplayOnlyEnhanced => RunKind::ReplayOnlyEnhanced,
-            BaselineKind::NoResidual => RunKind::NoResidual,
-            BaselineKind::NoAep => RunKind::NoAep,
-            BaselineKind::NoBoth => RunKind::NoBoth,
-        }
-    }
-}
-
 vocabulary! {
     /// The loop ablations a flywheel job may run instead of the full loop.
-    pub enum Ablation as "ablation" {
+    pub enum Ablation as "ablation" into RunKind {
         NoResidual,
         NoAep,
         NoBoth,
-    }
-}
-
-impl From<Ablation> for RunKind {
-    fn from(a: Ablation) -> RunKind {
-        match a {
-            Ablation::NoResidual => RunKind::NoResidual,
-            Ablation::NoAep => RunKind::NoAep,
-            Ablation::NoBoth => RunKind::NoBoth,
-        }
     }
 }
 

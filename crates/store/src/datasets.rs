@@ -90,15 +90,8 @@ pub struct NewDataset {
     pub successes: i64,
 }
 
-#[derive(Debug, Clone)]
-pub struct NewScenario {
-    pub scenario_index: i64,
-    pub object_id: String,
-    pub env_id: i64,
-    pub pose_id: i64,
-    pub attempts: i64,
-    pub successes: i64,
-}
+/// A scenario row has no ids or times of its own: a producer writes it as it is read.
+pub type NewScenario = ScenarioRow;
 
 #[derive(Debug, Clone)]
 pub struct NewTrajectory {
