@@ -55,6 +55,15 @@ fn column_f32_rows(batch: &RecordBatch, name: &str) -> Vec<Vec<f32>> {
 
 fn no_progress(_: usize, _: usize) {}
 
+/// `export` with the default options and no progress reporting.
+fn export_defaults(
+    src: &Path,
+    format: Format,
+    out: &Path,
+) -> dexfly_export::Result<dexfly_export::ExportReport> {
+    export(src, format, out, &ExportOptions::default(), &no_progress)
+}
+
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
@@ -65,14 +74,7 @@ fn lerobot_export_round_trips_frames_and_metadata() {
     let src = dir.path().join("ds");
     let trajs = dataset(&src, Task::Grasp, &[5, 9, 3]);
     let out = dir.path().join("lerobot");
-    let report = export(
-        &src,
-        Format::LeRobot,
-        &out,
-        &ExportOptions::default(),
-        &no_progress,
-    )
-    .unwrap();
+    let report = export_defaults(&src, Format::LeRobot, &out).unwrap();
     assert_eq!(report.episodes, 3);
     assert_eq!(report.frames, 17);
 
@@ -202,14 +204,7 @@ fn hdf5_export_has_the_robomimic_layout_and_source_values() {
     let src = dir.path().join("ds");
     let trajs = dataset(&src, Task::Lift, &[4, 6, 2, 3, 5]);
     let out: PathBuf = dir.path().join("demo.hdf5");
-    let report = export(
-        &src,
-        Format::Hdf5,
-        &out,
-        &ExportOptions::default(),
-        &no_progress,
-    )
-    .unwrap();
+    let report = export_defaults(&src, Format::Hdf5, &out).unwrap();
     assert_eq!(report.out, out);
     let f = hdf5::File::open(&out).unwrap();
     let data = f.group("data").unwrap();
@@ -265,36 +260,18 @@ fn bad_inputs_are_typed_errors_and_leave_nothing_behind() {
     let empty = dir.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
     let out = dir.path().join("out");
-    let r = export(
-        &empty,
-        Format::LeRobot,
-        &out,
-        &ExportOptions::default(),
-        &no_progress,
-    );
+    let r = export_defaults(&empty, Format::LeRobot, &out);
     assert!(matches!(r, Err(ExportError::NoTrajectories(_))), "{r:?}");
 
     let mixed = dir.path().join("mixed");
     dataset(&mixed, Task::Grasp, &[3]);
     let pour = dexfly_dataset::synthetic_trajectory(Task::Pour, 3);
     dexfly_dataset::write_trajectory(mixed.join("trajectories/zz.mcap"), &pour).unwrap();
-    let r = export(
-        &mixed,
-        Format::Hdf5,
-        &out,
-        &ExportOptions::default(),
-        &no_progress,
-    );
+    let r = export_defaults(&mixed, Format::Hdf5, &out);
     assert!(matches!(r, Err(ExportError::MixedTasks { .. })), "{r:?}");
 
     std::fs::write(mixed.join("trajectories/zz.mcap"), b"not an mcap").unwrap();
-    let r = export(
-        &mixed,
-        Format::LeRobot,
-        &out,
-        &ExportOptions::default(),
-        &no_progress,
-    );
+    let r = export_defaults(&mixed, Format::LeRobot, &out);
     assert!(matches!(r, Err(ExportError::Read { .. })), "{r:?}");
     assert!(!out.exists());
     // Only the inputs remain: no staging folder was left in the parent.
@@ -306,13 +283,7 @@ fn bad_inputs_are_typed_errors_and_leave_nothing_behind() {
 
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("x"), b"x").unwrap();
-    let r = export(
-        &src_ok(&dir),
-        Format::LeRobot,
-        &out,
-        &ExportOptions::default(),
-        &no_progress,
-    );
+    let r = export_defaults(&src_ok(&dir), Format::LeRobot, &out);
     assert!(matches!(r, Err(ExportError::OutputExists(_))), "{r:?}");
 }
 
