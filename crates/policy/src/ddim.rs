@@ -119,12 +119,18 @@ mod tests {
         assert!(DdimScheduler::new(10, 16).is_err());
     }
 
-    #[test]
-    fn oracle_epsilon_recovers_clean_sample() {
+    /// A 50-step scheduler, a known clean sample and seeded noise to start sampling from.
+    fn oracle_problem() -> (DdimScheduler, Tensor, Tensor) {
         let s = DdimScheduler::new(50, 16).unwrap();
         let x0 = Tensor::from_slice(&[0.3f32, -0.7, 0.95, 0.0, -1.0, 0.5]).reshape([2, 3, 1]);
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
         let start = crate::net::normal_tensor(&mut rng, &[2, 3, 1], tch::Device::Cpu);
+        (s, x0, start)
+    }
+
+    #[test]
+    fn oracle_epsilon_recovers_clean_sample() {
+        let (s, x0, start) = oracle_problem();
         let ac = s.alphas_cumprod.clone();
         let out = s.sample(start, Prediction::Epsilon, |x, t| {
             // The exact noise that separates x_t from the known clean sample.
@@ -136,10 +142,7 @@ mod tests {
 
     #[test]
     fn oracle_sample_prediction_recovers_clean_sample() {
-        let s = DdimScheduler::new(50, 16).unwrap();
-        let x0 = Tensor::from_slice(&[0.3f32, -0.7, 0.95, 0.0, -1.0, 0.5]).reshape([2, 3, 1]);
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
-        let start = crate::net::normal_tensor(&mut rng, &[2, 3, 1], tch::Device::Cpu);
+        let (s, x0, start) = oracle_problem();
         let out = s.sample(start, Prediction::Sample, |_, _| x0.shallow_clone());
         let err = (&out - &x0).abs().max().double_value(&[]);
         assert!(err < 1e-5, "max error {err}");

@@ -67,23 +67,20 @@ impl BasePolicy {
         cfg.validate()?;
         check_shapes(obs_dim, action_dim, &normalizers)?;
         let device = default_device();
+        let denoiser = |vs: &nn::VarStore| {
+            Denoiser::new(
+                vs.root() / "denoiser",
+                &cfg.denoiser,
+                obs_dim,
+                action_dim,
+                cfg.horizon,
+            )
+        };
         let vs = nn::VarStore::new(device);
-        let net = Denoiser::new(
-            vs.root() / "denoiser",
-            &cfg.denoiser,
-            obs_dim,
-            action_dim,
-            cfg.horizon,
-        );
+        let net = denoiser(&vs);
         seeded_init(&vs, cfg.seed);
         let mut ema_vs = nn::VarStore::new(device);
-        let ema_net = Denoiser::new(
-            ema_vs.root() / "denoiser",
-            &cfg.denoiser,
-            obs_dim,
-            action_dim,
-            cfg.horizon,
-        );
+        let ema_net = denoiser(&ema_vs);
         copy_into(&ema_vs, &vs)?;
         ema_vs.freeze();
         Ok(BasePolicy {
