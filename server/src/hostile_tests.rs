@@ -70,67 +70,58 @@ async fn malformed_job_requests_get_4xx_json() {
     let dir = tempfile::tempdir().unwrap();
     let st = state(dir.path()).await;
     let (_, token) = st.store.tokens().create("t").await.unwrap();
-    let cases: &[(&str, &str)] = &[
-        ("{not json", "bad_request"),
-        ("", "bad_request"),
-        ("[]", "bad_request"),
-        ("null", "bad_request"),
+    // The bodies that must get each code.
+    let cases: &[(&str, &[&str])] = &[
         (
-            r#"{"kind":"augment","task":"grasp","bogus":1}"#,
             "bad_request",
+            &[
+                "{not json",
+                "",
+                "[]",
+                "null",
+                r#"{"kind":"augment","task":"grasp","bogus":1}"#,
+                r#"{"kind":5,"task":"grasp"}"#,
+                r#"{"kind":"augment","task":["grasp"]}"#,
+                r#"{"kind":"teleport","task":"grasp"}"#,
+                r#"{"kind":"augment","task":"grasp","seed_ids":[1e30]}"#,
+                r#"{"kind":"augment","task":"grasp","seed_ids":[99999999999999999999]}"#,
+                r#"{"kind":"augment","task":"grasp","seed_ids":[1],"max_attempts":1e400}"#,
+            ],
         ),
-        (r#"{"kind":5,"task":"grasp"}"#, "bad_request"),
-        (r#"{"kind":"augment","task":["grasp"]}"#, "bad_request"),
-        (r#"{"kind":"teleport","task":"grasp"}"#, "bad_request"),
         (
-            r#"{"kind":"augment","task":"grasp","seed_ids":[1e30]}"#,
-            "bad_request",
-        ),
-        (
-            r#"{"kind":"augment","task":"grasp","seed_ids":[-1]}"#,
             "unknown_seed",
+            &[
+                r#"{"kind":"augment","task":"grasp","seed_ids":[-1]}"#,
+                r#"{"kind":"augment","task":"grasp","seed_ids":[]}"#,
+                r#"{"kind":"augment","task":"grasp","seed_ids":[7]}"#,
+            ],
         ),
         (
-            r#"{"kind":"augment","task":"grasp","seed_ids":[99999999999999999999]}"#,
-            "bad_request",
-        ),
-        (
-            r#"{"kind":"augment","task":"grasp","seed_ids":[1],"max_attempts":1e400}"#,
-            "bad_request",
-        ),
-        (
-            r#"{"kind":"augment","task":"juggle","seed_ids":[1]}"#,
             "unknown_task",
+            &[r#"{"kind":"augment","task":"juggle","seed_ids":[1]}"#],
         ),
         (
-            r#"{"kind":"augment","task":"grasp","seed_ids":[]}"#,
-            "unknown_seed",
-        ),
-        (
-            r#"{"kind":"augment","task":"grasp","seed_ids":[7]}"#,
-            "unknown_seed",
-        ),
-        (
-            r#"{"kind":"evaluate","task":"grasp","overrides":{"run_job":-3}}"#,
             "unknown_job",
+            &[r#"{"kind":"evaluate","task":"grasp","overrides":{"run_job":-3}}"#],
         ),
         (
-            r#"{"kind":"evaluate","task":"grasp","overrides":{"run_job":1,"runs":-1}}"#,
             "invalid_overrides",
+            &[
+                r#"{"kind":"evaluate","task":"grasp","overrides":{"run_job":1,"runs":-1}}"#,
+                r#"{"kind":"evaluate","task":"grasp","overrides":"oep"}"#,
+            ],
         ),
         (
-            r#"{"kind":"evaluate","task":"grasp","overrides":"oep"}"#,
-            "invalid_overrides",
-        ),
-        (
-            r#"{"kind":"flywheel","task":"grasp","seed_ids":[1],"preset":"../../etc"}"#,
             "unknown_preset",
+            &[r#"{"kind":"flywheel","task":"grasp","seed_ids":[1],"preset":"../../etc"}"#],
         ),
     ];
-    for (body, want) in cases {
-        let r = send(&st, post_json("/api/v1/jobs", &token, body)).await;
-        let code = assert_api_error(&r, body);
-        assert_eq!(&code, want, "{body}");
+    for (want, bodies) in cases {
+        for body in *bodies {
+            let r = send(&st, post_json("/api/v1/jobs", &token, body)).await;
+            let code = assert_api_error(&r, body);
+            assert_eq!(&code, want, "{body}");
+        }
     }
     // A huge body is refused before it is parsed.
     let huge = format!(

@@ -15,12 +15,9 @@ use dexfly_server::app;
 use dexfly_store::{Store, StoreOptions, now_ms};
 use tokio::sync::watch;
 
+/// DexFlyWheel dataset service: HTTP API and dashboard
 #[derive(Parser, Debug)]
-#[command(
-    name = "dexfly-server",
-    version,
-    about = "DexFlyWheel dataset service: HTTP API and dashboard"
-)]
+#[command(name = "dexfly-server", version)]
 struct Cli {
     /// Database URL.
     #[arg(

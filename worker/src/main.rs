@@ -12,12 +12,9 @@ use dexfly_store::{Store, StoreOptions};
 
 use dexfly_worker::{Outcome, Worker};
 
+/// DexFlyWheel worker: runs queued jobs
 #[derive(Parser, Debug)]
-#[command(
-    name = "dexfly-worker",
-    version,
-    about = "DexFlyWheel worker: runs queued jobs"
-)]
+#[command(name = "dexfly-worker", version)]
 struct Cli {
     /// Database URL (the server's).
     #[arg(long, env = "DEXFLY_DB", default_value = "sqlite://dexfly.db")]

@@ -20,12 +20,9 @@ use dexfly_sim::episode::{replay, replay_in};
 use dexfly_sim::world::SimConfig;
 use serde_json::json;
 
+/// DexFlyWheel: one demo in, thousands of dexterous trajectories out
 #[derive(Parser, Debug)]
-#[command(
-    name = "dexfly",
-    version,
-    about = "DexFlyWheel: one demo in, thousands of dexterous trajectories out"
-)]
+#[command(name = "dexfly", version)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
