@@ -15,6 +15,7 @@ use dexfly_store::{
 use serde_json::json;
 
 use crate::jobs::{JobCtx, JobOutput};
+use crate::rows::trajectory_row;
 
 pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     let payload: JobPayload =
@@ -86,22 +87,11 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         let rel = format!("{out_rel}/{}", f.path);
         let meta = dexfly_dataset::read_meta(ctx.data_dir.join(&rel))
             .with_context(|| format!("reading back {rel}"))?;
+        let scenario = (f.object_id.as_str(), f.env_id, f.pose_id);
         trajectories.push(NewTrajectory {
-            name: f.id.clone(),
-            task: meta.task.as_str().into(),
-            source: meta.source.as_str().into(),
-            object_id: f.object_id.clone(),
-            env_id: i64::from(f.env_id),
-            pose_id: i64::from(f.pose_id),
-            iteration: i64::from(meta.iteration),
             sim_seed: f.sim_seed,
-            success: meta.success,
-            length: i64::from(meta.length),
-            config_hash: meta.config_hash.clone(),
             parent: Some(f.parent.clone()),
-            path: rel,
-            size_bytes: f.size_bytes as i64,
-            sha256: f.sha256.clone(),
+            ..trajectory_row(&meta, f.id.clone(), rel, scenario, f.size_bytes, &f.sha256)
         });
     }
     let mut per_scenario: BTreeMap<usize, NewScenario> = BTreeMap::new();
@@ -142,29 +132,21 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         attempts: report.attempts as i64,
         successes: report.successes as i64,
     };
+    // The report's figures (the per-object and per-category tallies are in report.json) and
+    // where the run went.
+    let mut result = serde_json::to_value(report).context("encoding the report")?;
+    if let Some(o) = result.as_object_mut() {
+        for k in ["coverage_complete", "per_object", "per_category"] {
+            o.remove(k);
+        }
+        o.insert("kind".into(), json!("augment"));
+        o.insert("task".into(), json!(task.as_str()));
+        o.insert("dir".into(), json!(out_rel));
+        o.insert("report_json".into(), json!(report_json));
+        o.insert("report_html".into(), json!(report_html));
+    }
     Ok(JobOutput {
-        result: json!({
-            "kind": "augment",
-            "task": task.as_str(),
-            "dir": out_rel,
-            "scenarios": report.scenarios,
-            "attempts": report.attempts,
-            "successes": report.successes,
-            "generation_success_rate": report.generation_success_rate,
-            "scenarios_ok": report.scenarios_ok,
-            "scenarios_failed": report.scenarios_failed,
-            "objects": report.objects,
-            "envs": report.envs,
-            "poses": report.poses,
-            "configs": report.configs,
-            "trajectories": report.trajectories,
-            "seconds_per_success": report.seconds_per_success,
-            "wall_s": report.wall_s,
-            "config_hash": report.config_hash,
-            "warnings": report.warnings,
-            "report_json": report_json,
-            "report_html": report_html,
-        }),
+        result,
         dataset: Some((dataset, per_scenario.into_values().collect(), trajectories)),
         seed_replay: None,
     })

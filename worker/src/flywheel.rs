@@ -12,11 +12,12 @@ use dexfly_flywheel::{FlywheelConfig, Hooks, RunKind, SetId};
 use dexfly_sim::catalog::Catalog;
 use dexfly_store::{
     BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobPayload, NewDataset, NewScenario,
-    NewTrajectory, Progress,
+    Progress,
 };
 use serde_json::json;
 
 use crate::jobs::{JobCtx, JobOutput};
+use crate::rows::trajectory_row;
 
 /// The run directory of a flywheel or baseline job, relative to the data directory.
 pub fn run_rel(job_id: i64) -> String {
@@ -135,23 +136,16 @@ fn dataset_rows(
         let name = Path::new(&f.path)
             .file_stem()
             .map_or_else(|| f.path.clone(), |s| s.to_string_lossy().into_owned());
-        trajectories.push(NewTrajectory {
+        let scenario = (f.object_id.as_str(), f.env_id, f.pose_id);
+        let path = format!("{rel}/{}", f.path);
+        trajectories.push(trajectory_row(
+            &meta,
             name,
-            task: meta.task.as_str().into(),
-            source: meta.source.as_str().into(),
-            object_id: f.object_id.clone(),
-            env_id: i64::from(f.env_id),
-            pose_id: i64::from(f.pose_id),
-            iteration: i64::from(meta.iteration),
-            sim_seed: meta.sim_seed,
-            success: meta.success,
-            length: i64::from(meta.length),
-            config_hash: meta.config_hash.clone(),
-            parent: meta.parent.clone(),
-            path: format!("{rel}/{}", f.path),
-            size_bytes: f.size_bytes as i64,
-            sha256: f.sha256.clone(),
-        });
+            path,
+            scenario,
+            f.size_bytes,
+            &f.sha256,
+        ));
     }
     // Each scenario's real attempts and successes, from the generating stages' records (not
     // from the kept files, which are all successes).

@@ -7,6 +7,7 @@ mod fault;
 mod flywheel;
 pub mod jobs;
 mod replay;
+mod rows;
 pub mod runner;
 
 pub use runner::{Outcome, Worker};

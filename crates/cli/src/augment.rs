@@ -131,27 +131,13 @@ pub fn run(args: Args) -> Result<()> {
     })?;
     bar.finish_and_clear();
 
-    let figures = json!({
-        "task": report.task.as_str(),
-        "out": args.out.display().to_string(),
-        "scenarios": report.scenarios,
-        "attempts": report.attempts,
-        "successes": report.successes,
-        "generation_success_rate": report.generation_success_rate,
-        "scenarios_ok": report.scenarios_ok,
-        "scenarios_failed": report.scenarios_failed,
-        "objects": report.objects,
-        "envs": report.envs,
-        "poses": report.poses,
-        "configs": report.configs,
-        "trajectories": report.trajectories,
-        "seconds_per_success": report.seconds_per_success,
-        "wall_s": report.wall_s,
-        "config_hash": report.config_hash,
-        "per_object": report.per_object,
-        "per_category": report.per_category,
-        "warnings": report.warnings,
-    });
+    // The report's figures (less `coverage_complete`, which the sampling warnings already say)
+    // and where the run went.
+    let mut figures = serde_json::to_value(&report)?;
+    if let Some(o) = figures.as_object_mut() {
+        o.remove("coverage_complete");
+        o.insert("out".into(), json!(args.out.display().to_string()));
+    }
     if !args.json {
         println!("{:<24} {:<10} attempts successes", "object", "category");
         for o in &report.per_object {
