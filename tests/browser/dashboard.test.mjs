@@ -12,7 +12,7 @@ import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import fs from "node:fs";
 import path from "node:path";
-import { ARTIFACTS, Harness, SEED, skip } from "./harness.mjs";
+import { ARTIFACTS, Harness, SEED, pixelShare, skip, submitJobForm } from "./harness.mjs";
 
 // Generous: simulation speed depends on the machine and its load; correctness does not.
 const JOB_DEADLINE_MS = 240_000;
@@ -89,9 +89,7 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.fill("#job-scenarios", "3");
   await page.fill("#job-overrides", '{"threads": 2}');
   assert.equal(await page.isChecked(`#job-seeds input[value="${seedId}"]`), true);
-  await page.click("#job-submit");
-  await page.waitForSelector("#job-form .msg.ok");
-  const jobId = (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+  const jobId = await submitJobForm(page);
   const row = `#jobs-table tr[data-job-id="${jobId}"]`;
   const seen = new Set();
   let shotRunning = false;
@@ -148,21 +146,9 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.click('#trajectory-table a:has-text("View 3D") >> nth=0');
   await page.waitForSelector("#viewer-canvas");
   await until("the first frame", async () => Number(await page.getAttribute("#viewer", "data-rendered")) >= 1);
-  const lit = await page.evaluate(() => {
-    const c = document.getElementById("viewer-canvas");
-    const t = document.createElement("canvas");
-    t.width = c.width;
-    t.height = c.height;
-    const ctx = t.getContext("2d");
-    ctx.drawImage(c, 0, 0);
-    const px = ctx.getImageData(0, 0, t.width, t.height).data;
-    // The clear colour is #dfe5ee.
-    let other = 0;
-    for (let i = 0; i < px.length; i += 4) {
-      if (Math.abs(px[i] - 0xdf) + Math.abs(px[i + 1] - 0xe5) + Math.abs(px[i + 2] - 0xee) > 24) other++;
-    }
-    return other / (px.length / 4);
-  });
+  // The clear colour is #dfe5ee.
+  const lit = await pixelShare(page, "#viewer-canvas",
+    (r, g, b) => Math.abs(r - 0xdf) + Math.abs(g - 0xe5) + Math.abs(b - 0xee) > 24);
   assert.ok(lit > 0.03, `only ${(100 * lit).toFixed(2)} % of the canvas differs from the background`);
   const t0 = await page.textContent("#viewer-time");
   await page.click("#viewer-play");
@@ -183,9 +169,7 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.waitForSelector("#job-form");
   await page.fill("#job-scenarios", "40");
   await page.fill("#job-overrides", '{"threads": 1}');
-  await page.click("#job-submit");
-  await page.waitForSelector("#job-form .msg.ok");
-  const longId = (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+  const longId = await submitJobForm(page);
   await page.click(`#jobs-table a[href="#/jobs/${longId}"]`);
   await page.waitForSelector("#job-timeline li.stage", { timeout: 60_000 });
   page.once("dialog", (d) => d.accept());

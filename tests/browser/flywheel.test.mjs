@@ -14,7 +14,7 @@ import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import fs from "node:fs";
 import path from "node:path";
-import { ARTIFACTS, Harness, ROOT, SEED, skip } from "./harness.mjs";
+import { ARTIFACTS, Harness, ROOT, SEED, pixelShare, skip, submitJobForm } from "./harness.mjs";
 
 const DOC_SHOT = path.join(ROOT, "docs/screenshots/dashboard-flywheel.png");
 // Generous: a smoke flywheel run takes ~15-25 s on an idle machine; correctness does not depend on it.
@@ -41,17 +41,7 @@ async function untilSucceeded(jobId) {
 
 /** Share of a canvas's pixels that are drawn on (neither transparent nor near-white). */
 async function inked(selector) {
-  return page.$eval(selector, (c) => {
-    const t = document.createElement("canvas");
-    t.width = c.width;
-    t.height = c.height;
-    const ctx = t.getContext("2d");
-    ctx.drawImage(c, 0, 0);
-    const px = ctx.getImageData(0, 0, t.width, t.height).data;
-    let n = 0;
-    for (let i = 0; i < px.length; i += 4) if (px[i + 3] > 0 && px[i] + px[i + 1] + px[i + 2] < 3 * 230) n++;
-    return n / (px.length / 4);
-  });
+  return pixelShare(page, selector, (r, g, b, a) => a > 0 && r + g + b < 3 * 230);
 }
 
 /** "12.5%", "12.5 ± 3.0%" → 12.5; "—" → null. */
@@ -92,9 +82,7 @@ test("dashboard: flywheel job from the form, Table 1, SR chart, report.html, arc
   await page.selectOption("#job-preset", "smoke");
   await page.fill("#job-iterations", "2");
   assert.equal(await page.isChecked(`#job-seeds input[value="${seedId}"]`), true);
-  await page.click("#job-submit");
-  await page.waitForSelector("#job-form .msg.ok");
-  const jobId = (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+  const jobId = await submitJobForm(page);
   const job = await (await fetch(`${base}/api/v1/jobs/${jobId}`)).json();
   assert.equal(job.kind, "flywheel");
   assert.deepEqual(job.payload.overrides, { iterations: 2 });

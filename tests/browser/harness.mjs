@@ -23,6 +23,35 @@ const workerBin = process.env.DEXFLY_WORKER_BIN;
 export const skip = !serverBin || !workerBin ? "DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN not set (scripts/test.sh sets them)"
   : !fs.existsSync(CHROMIUM) ? `${CHROMIUM} missing (scripts/setup.sh installs Debian's chromium)` : false;
 
+/**
+ * Share of a canvas's pixels for which `test(r, g, b, a)` holds. The canvas (2-D or WebGL) is
+ * copied onto a 2-D one in the page and its RGBA bytes come back, so `test` runs here.
+ */
+export async function pixelShare(page, selector, test) {
+  const b64 = await page.$eval(selector, (c) => {
+    const t = document.createElement("canvas");
+    t.width = c.width;
+    t.height = c.height;
+    const ctx = t.getContext("2d");
+    ctx.drawImage(c, 0, 0);
+    const px = ctx.getImageData(0, 0, t.width, t.height).data;
+    let bytes = "";
+    for (let i = 0; i < px.length; i += 0x8000) bytes += String.fromCharCode(...px.subarray(i, i + 0x8000));
+    return btoa(bytes);
+  });
+  const px = Buffer.from(b64, "base64");
+  let n = 0;
+  for (let i = 0; i < px.length; i += 4) if (test(px[i], px[i + 1], px[i + 2], px[i + 3])) n++;
+  return n / (px.length / 4);
+}
+
+/** Submits the new-job form and returns the id of the job it queued (as text). */
+export async function submitJobForm(page) {
+  await page.click("#job-submit");
+  await page.waitForSelector("#job-form .msg.ok");
+  return (await page.textContent("#job-form .msg.ok")).match(/#(\d+)/)[1];
+}
+
 export class Harness {
   /** `prefix`: of the temp folder; `workerId`: the worker's --id. */
   constructor(prefix, workerId) {

@@ -499,6 +499,18 @@ def test_three_workers_share_twenty_jobs_each_run_once(tmp_path):
         svc.close()
 
 
+def send_half_an_upload(svc, token, body, timeout=120):
+    """Starts a seed upload of `body` and sends only its first half; returns the open connection."""
+    c = svc.conn(timeout=timeout)
+    c.putrequest("POST", "/api/v1/seeds?task=grasp")
+    c.putheader("Authorization", f"Bearer {token}")
+    c.putheader("Content-Type", "application/octet-stream")
+    c.putheader("Content-Length", str(len(body)))
+    c.endheaders()
+    c.send(body[: len(body) // 2])
+    return c
+
+
 def test_a_server_killed_during_an_upload_leaves_no_seed(tmp_path):
     """kill -9 the server while a seed upload is half sent: after a restart on the same database
     and data directory no seed is listed, no file is stored, the temp file is gone, and the same
@@ -507,13 +519,7 @@ def test_a_server_killed_during_an_upload_leaves_no_seed(tmp_path):
     svc = Service(tmp_path, worker=False)
     try:
         token, _ = svc.token()
-        c = svc.conn()
-        c.putrequest("POST", "/api/v1/seeds?task=grasp")
-        c.putheader("Authorization", f"Bearer {token}")
-        c.putheader("Content-Type", "application/octet-stream")
-        c.putheader("Content-Length", str(len(grasp)))
-        c.endheaders()
-        c.send(grasp[: len(grasp) // 2])
+        c = send_half_an_upload(svc, token, grasp)
         svc.poll("the upload to reach disk", lambda: any((svc.data / "tmp").iterdir()), deadline_s=60)
         svc.server.send_signal(signal.SIGKILL)
         svc.server.wait(timeout=30)
@@ -624,13 +630,7 @@ def test_a_stalled_upload_gets_408_and_leaves_nothing(tmp_path):
     svc = Service(tmp_path, server_args=("--request-timeout-ms", "1500"), worker=False)
     try:
         token, _ = svc.token()
-        c = svc.conn(timeout=60)
-        c.putrequest("POST", "/api/v1/seeds?task=grasp")
-        c.putheader("Authorization", f"Bearer {token}")
-        c.putheader("Content-Type", "application/octet-stream")
-        c.putheader("Content-Length", str(len(grasp)))
-        c.endheaders()
-        c.send(grasp[: len(grasp) // 2])
+        c = send_half_an_upload(svc, token, grasp, timeout=60)
         r = c.getresponse()  # the server answers without waiting for the rest
         err = json.loads(r.read())
         c.close()
