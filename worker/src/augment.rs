@@ -182,22 +182,11 @@ fn html(job_id: i64, r: &AugmentReport) -> String {
     format!(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>Job {job_id}: augment</title></head><body>\n\
          <h1>Job {job_id}: A_EP augmentation ({task})</h1>\n\
-         <p>{ok}/{n} attempts succeeded ({rate:.1} %), {sc_ok}/{sc} scenarios ok, {traj} trajectories \
-         (O={o} E={e} P={p}, {cfgs} configurations) in {wall:.1} s.</p>\n\
+         <p>{summary}.</p>\n\
          <table border=\"1\"><tr><th>object</th><th>category</th><th>attempts</th><th>successes</th></tr>\n{rows}</table>\n\
          <ul>{warnings}</ul>\n<p>config hash <code>{hash}</code></p>\n</body></html>\n",
         task = r.task,
-        ok = r.successes,
-        n = r.attempts,
-        rate = 100.0 * r.generation_success_rate,
-        sc_ok = r.scenarios_ok,
-        sc = r.scenarios,
-        traj = r.trajectories,
-        o = r.objects,
-        e = r.envs,
-        p = r.poses,
-        cfgs = r.configs,
-        wall = r.wall_s,
+        summary = esc(&r.summary()),
         hash = esc(&r.config_hash),
     )
 }

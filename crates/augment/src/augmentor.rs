@@ -104,6 +104,28 @@ pub struct AugmentReport {
     pub fill: Option<Fill>,
 }
 
+impl AugmentReport {
+    /// The run in one sentence (the CLI's summary line and the service's report page): attempts,
+    /// scenarios, trajectories with O/E/P and configurations, wall time.
+    pub fn summary(&self) -> String {
+        format!(
+            "{}/{} attempts succeeded ({:.1} %), {}/{} scenarios ok, {} trajectories \
+             (O={} E={} P={}, {} configs) in {:.1} s",
+            self.successes,
+            self.attempts,
+            100.0 * self.generation_success_rate,
+            self.scenarios_ok,
+            self.scenarios,
+            self.trajectories,
+            self.objects,
+            self.envs,
+            self.poses,
+            self.configs,
+            self.wall_s,
+        )
+    }
+}
+
 /// A run's report with the per-attempt records and the written files.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AugmentOutcome {

@@ -157,25 +157,14 @@ pub fn run(args: Args) -> Result<()> {
     }
     crate::emit(args.json, &figures, || {
         format!(
-            "{task}: {ok}/{n} attempts succeeded ({rate:.1} %), {sc_ok}/{sc} scenarios ok, \
-             {traj} trajectories (O={o} E={e} P={p}, {cfgs} configs) in {wall:.1} s{per} -> {}",
-            args.out.display(),
-            task = report.task,
-            ok = report.successes,
-            n = report.attempts,
-            rate = 100.0 * report.generation_success_rate,
-            sc_ok = report.scenarios_ok,
-            sc = report.scenarios,
-            traj = report.trajectories,
-            o = report.objects,
-            e = report.envs,
-            p = report.poses,
-            cfgs = report.configs,
-            wall = report.wall_s,
-            per = report
+            "{}: {}{} -> {}",
+            report.task,
+            report.summary(),
+            report
                 .seconds_per_success
                 .map(|s| format!(", {s:.2} s per success"))
                 .unwrap_or_default(),
+            args.out.display(),
         )
     });
     Ok(())

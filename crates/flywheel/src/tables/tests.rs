@@ -34,38 +34,41 @@ fn report(
 }
 
 fn sample(root: &Path) {
-    report(
-        &root.join("fw-0"),
-        "flywheel",
-        "grasp",
-        "paper",
-        0,
-        vec![iteration(1, 1, 0.2, 1.0), iteration(2, 4, 0.6, 0.9)],
-    );
-    report(
-        &root.join("fw-1"),
-        "flywheel",
-        "grasp",
-        "paper",
-        1,
-        vec![iteration(1, 1, 0.3, 1.0), iteration(2, 6, 0.8, 0.7)],
-    );
-    report(
-        &root.join("fw-1/baselines/replay_only_default"),
-        "replay_only_default",
-        "grasp",
-        "paper",
-        0,
-        vec![iteration(1, 3, 0.65, 0.95)],
-    );
-    report(
-        &root.join("smoke"),
-        "flywheel",
-        "grasp",
-        "smoke",
-        0,
-        vec![iteration(1, 1, 0.0, 1.0)],
-    );
+    let mut baseline = iteration(1, 3, 0.65, 0.95);
+    baseline["sr_oep_ci95"] = json!({"lo": 0.5, "hi": 0.8});
+    let runs = [
+        (
+            "fw-0",
+            "flywheel",
+            "paper",
+            0,
+            vec![iteration(1, 1, 0.2, 1.0), iteration(2, 4, 0.6, 0.9)],
+        ),
+        (
+            "fw-1",
+            "flywheel",
+            "paper",
+            1,
+            vec![iteration(1, 1, 0.3, 1.0), iteration(2, 6, 0.8, 0.7)],
+        ),
+        (
+            "fw-1/baselines/replay_only_default",
+            "replay_only_default",
+            "paper",
+            0,
+            vec![baseline],
+        ),
+        (
+            "smoke",
+            "flywheel",
+            "smoke",
+            0,
+            vec![iteration(1, 1, 0.0, 1.0)],
+        ),
+    ];
+    for (dir, kind, preset, seed, iters) in runs {
+        report(&root.join(dir), kind, "grasp", preset, seed, iters);
+    }
 }
 
 #[test]
@@ -118,8 +121,9 @@ fn repeats_of_a_cell_are_averaged_and_their_spread_is_across_runs() {
         "{md}"
     );
     assert!(md.contains("70.0 ± 14.1 % (2 runs)"), "{md}");
+    assert_eq!(b.ci95, Some(Interval { lo: 0.5, hi: 0.8 }));
     assert!(
-        md.contains("65.0 ± 5.0 % (1 run) · paper 30.3 ± 3.8 %"),
+        md.contains("65.0 ± 5.0 % [50.0, 80.0] (1 run) · paper 30.3 ± 3.8 %"),
         "{md}"
     );
     assert!(

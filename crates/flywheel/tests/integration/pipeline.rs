@@ -14,15 +14,29 @@ use dexfly_policy::BaseActor;
 use crate::checks::{check_report, check_runs_recorded, run_until};
 use crate::{catalog, seeds_dir};
 
+/// A temp dir, the run directory in it, the grasp seed and the smoke flywheel configuration.
+fn smoke_grasp() -> (
+    tempfile::TempDir,
+    std::path::PathBuf,
+    std::path::PathBuf,
+    FlywheelConfig,
+) {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    (
+        tmp,
+        out,
+        seeds_dir().join("grasp.mcap"),
+        FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke),
+    )
+}
+
 /// The smoke preset end to end, killed once (cancel) after the warm-up and resumed, then run
 /// a third time with every stage read back from its marker.
 #[test]
 fn smoke_flywheel_runs_resumes_and_reports() {
     dexfly_policy::set_torch_threads(1);
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("run");
-    let seed = seeds_dir().join("grasp.mcap");
-    let cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
+    let (tmp, out, seed, cfg) = smoke_grasp();
 
     // 1: stop as soon as base training of iteration 1 starts.
     run_until(&cfg, &seed, &out, Stage::TrainBase, 1);
@@ -214,10 +228,7 @@ fn aep_objects_decides_whether_objects_the_rollouts_missed_are_tried() {
 #[test]
 fn a_planted_test_set_triple_in_the_training_data_is_detected() {
     dexfly_policy::set_torch_threads(1);
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("run");
-    let seed = seeds_dir().join("grasp.mcap");
-    let cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Smoke);
+    let (tmp, out, seed, cfg) = smoke_grasp();
     run_until(&cfg, &seed, &out, Stage::TrainBase, 1);
     let clean = dexfly_flywheel::report::build(&dexfly_flywheel::RunDir::new(&out)).unwrap();
     assert_eq!(clean.oep_seen_in_training, 0);
