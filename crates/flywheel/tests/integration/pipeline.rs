@@ -36,7 +36,7 @@ fn smoke_grasp() -> (
 #[test]
 fn smoke_flywheel_runs_resumes_and_reports() {
     dexfly_policy::set_torch_threads(1);
-    let (tmp, out, seed, cfg) = smoke_grasp();
+    let (_tmp, out, seed, cfg) = smoke_grasp();
 
     // 1: stop as soon as base training of iteration 1 starts.
     run_until(&cfg, &seed, &out, Stage::TrainBase, 1);
@@ -228,7 +228,7 @@ fn aep_objects_decides_whether_objects_the_rollouts_missed_are_tried() {
 #[test]
 fn a_planted_test_set_triple_in_the_training_data_is_detected() {
     dexfly_policy::set_torch_threads(1);
-    let (tmp, out, seed, cfg) = smoke_grasp();
+    let (_tmp, out, seed, cfg) = smoke_grasp();
     run_until(&cfg, &seed, &out, Stage::TrainBase, 1);
     let clean = dexfly_flywheel::report::build(&dexfly_flywheel::RunDir::new(&out)).unwrap();
     assert_eq!(clean.oep_seen_in_training, 0);
