@@ -259,14 +259,17 @@ struct SeedReplay {
     next: Cell<usize>,
 }
 
+/// The next 8 recorded actions from `next` on (the last one held past the end), advancing it.
+fn next_chunk(actions: &[Vec<f32>], next: &Cell<usize>) -> Vec<Vec<f32>> {
+    let k = next.get();
+    next.set(k + 8);
+    let last = actions.len() - 1;
+    (k..k + 8).map(|t| actions[t.min(last)].clone()).collect()
+}
+
 impl BaseActor for SeedReplay {
     fn act_chunk(&self, _obs: &[f32], _seed: u64) -> dexfly_policy::Result<Vec<Vec<f32>>> {
-        let k = self.next.get();
-        self.next.set(k + 8);
-        let last = self.actions.len() - 1;
-        Ok((k..k + 8)
-            .map(|t| self.actions[t.min(last)].clone())
-            .collect())
+        Ok(next_chunk(&self.actions, &self.next))
     }
 }
 
@@ -284,12 +287,7 @@ impl BaseActor for EpisodeReplay {
         if obs[self.arms_from..] == self.start_arms[..] {
             self.next.set(0);
         }
-        let k = self.next.get();
-        self.next.set(k + 8);
-        let last = self.actions.len() - 1;
-        Ok((k..k + 8)
-            .map(|t| self.actions[t.min(last)].clone())
-            .collect())
+        Ok(next_chunk(&self.actions, &self.next))
     }
 }
 
