@@ -1,7 +1,7 @@
 //! The application: shared state, the `/api/v1` router with its OpenAPI document, the docs page,
 //! `/healthz` and the dashboard's static files.
 
-use std::path::{Component, Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -51,13 +51,8 @@ pub struct AppState {
 impl AppState {
     /// Resolves a path stored relative to the data directory, refusing anything that escapes it.
     pub fn data_path(&self, rel: &str) -> Result<PathBuf, ApiError> {
-        let p = Path::new(rel);
-        if p.components().any(|c| !matches!(c, Component::Normal(_))) {
-            return Err(ApiError::Internal(format!(
-                "stored path {rel:?} is not relative"
-            )));
-        }
-        Ok(self.settings.data_dir.join(p))
+        dexfly_infra::fs::under(&self.settings.data_dir, rel)
+            .ok_or_else(|| ApiError::Internal(format!("stored path {rel:?} is not relative")))
     }
 }
 

@@ -3,7 +3,7 @@
 //! one rename, so the server never streams half an export). A stored dataset never changes, so
 //! a finished export is kept and later jobs for it end at once.
 
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use dexfly_export::{ExportOptions, export_files};
@@ -90,11 +90,9 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
 /// A stored relative path under the data directory (the store's paths are written by the
 /// service itself, but a path that leaves the data directory is refused all the same).
 fn confined(data_dir: &Path, rel: &str) -> Result<PathBuf> {
-    let p = Path::new(rel);
-    if p.components().any(|c| !matches!(c, Component::Normal(_))) {
-        bail!("trajectory path `{rel}` is not a plain path under the data directory");
-    }
-    Ok(data_dir.join(p))
+    dexfly_infra::fs::under(data_dir, rel).ok_or_else(|| {
+        anyhow!("trajectory path `{rel}` is not a plain path under the data directory")
+    })
 }
 
 /// Staging folders (`.<name>.<random>`) of this export left by an attempt that died mid-way.

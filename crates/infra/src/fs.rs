@@ -4,13 +4,22 @@
 
 use std::fs::File;
 use std::io::{self, Write};
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 use serde::Serialize;
 
 /// An I/O error with the operation and the path it was about.
 fn context(op: &str, path: &Path, e: io::Error) -> io::Error {
     io::Error::new(e.kind(), format!("{op} {}: {e}", path.display()))
+}
+
+/// `rel` joined onto `root` when it is a plain relative path (only normal components: no
+/// `..`, no root, no `.`), so a path read from a record cannot leave `root`; `None` otherwise.
+pub fn under(root: &Path, rel: &str) -> Option<PathBuf> {
+    let p = Path::new(rel);
+    p.components()
+        .all(|c| matches!(c, Component::Normal(_)))
+        .then(|| root.join(p))
 }
 
 /// fsync a directory, so the renames and creations inside it are durable.
@@ -66,6 +75,18 @@ pub fn write_jsonl<T: Serialize>(path: &Path, rows: &[T]) -> io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_plain_relative_paths_stay_under_the_root() {
+        let root = Path::new("/data");
+        assert_eq!(
+            under(root, "jobs/1/a.mcap"),
+            Some(PathBuf::from("/data/jobs/1/a.mcap"))
+        );
+        for bad in ["../etc/passwd", "/etc/passwd", "jobs/../../x", "./a"] {
+            assert_eq!(under(root, bad), None, "{bad}");
+        }
+    }
 
     #[test]
     fn replaces_whole_files_and_leaves_no_temp_behind() {

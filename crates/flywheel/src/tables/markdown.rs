@@ -8,9 +8,9 @@ use super::{Cell, MethodCell, Tables};
 use crate::plan::RunKind;
 
 fn runs(c: &Cell) -> String {
-    match (c.runs, c.std_over) {
-        (1, _) => "1 run".into(),
-        (n, _) => format!("{n} runs"),
+    match c.runs {
+        1 => "1 run".into(),
+        n => format!("{n} runs"),
     }
 }
 
