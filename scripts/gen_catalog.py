@@ -371,10 +371,29 @@ envs = [
     ("concrete_overcast", 0.79, 1.2, rgba(0.55, 0.55, 0.53), rgba(0.70, 0.72, 0.75), [0.1, 0.1, -1.0], 0.6, [0.90, 0.92, 0.95]),
     ("red_linoleum_spotlight", 0.71, 0.9, rgba(0.65, 0.15, 0.12), rgba(0.10, 0.10, 0.12), [0.0, 0.0, -1.0], 1.6, [1.0, 0.97, 0.90]),
 ]
+PLAIN = {"kind": "plain"}
+tex = lambda kind, size, contrast: {"kind": kind, ("size" if kind == "checker" else "scale"): size, "contrast": contrast}
+# Per environment, in the order above: table texture (metres), background texture (radians of
+# view direction), ambient share of the light.
+looks = [
+    (tex("wood", 0.04, 0.25), PLAIN, 0.35),
+    (tex("wood", 0.03, 0.35), tex("noise", 0.6, 0.15), 0.40),
+    (PLAIN, tex("noise", 0.3, 0.10), 0.45),
+    (tex("noise", 0.05, 0.30), tex("checker", 0.35, 0.25), 0.25),
+    (tex("checker", 0.05, 0.20), tex("noise", 0.8, 0.30), 0.30),
+    (tex("noise", 0.08, 0.25), tex("checker", 0.2, 0.15), 0.40),
+    (tex("wood", 0.025, 0.45), PLAIN, 0.20),
+    (tex("noise", 0.01, 0.10), tex("noise", 1.0, 0.20), 0.30),
+    (PLAIN, PLAIN, 0.50),
+    (tex("wood", 0.015, 0.30), tex("noise", 0.5, 0.25), 0.30),
+    (tex("noise", 0.03, 0.35), tex("noise", 0.4, 0.20), 0.45),
+    (tex("checker", 0.1, 0.30), PLAIN, 0.15),
+]
 env_list = []
-for i, (name, h, fr, tc, bg, d, inten, lc) in enumerate(envs):
-    env_list.append({"id": i, "name": name, "table_height_m": h, "table_friction": fr, "table_color": tc,
-                     "background_color": bg, "lighting": {"direction": d, "intensity": inten, "color": lc}})
+for i, ((name, h, fr, tc, bg, d, inten, lc), (tt, bt, amb)) in enumerate(zip(envs, looks)):
+    look = {"table_color": tc, "table_texture": tt, "background_color": bg, "background_texture": bt,
+            "lighting": {"direction": d, "intensity": inten, "color": lc}, "ambient": amb}
+    env_list.append({"id": i, "name": name, "table_height_m": h, "table_friction": fr, "look": look})
 open(f"{OUT}/environments.json", "w").write(dump({"format_version": 1, "environments": env_list}))
 
 from collections import Counter

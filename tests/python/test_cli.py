@@ -173,3 +173,38 @@ def test_flywheel_commands_reject_bad_input_with_one_line(args):
     proc = dexfly(*args, check=False)
     assert proc.returncode != 0
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def png_header(path):
+    """(width, height, bit depth, colour type) from a PNG's IHDR chunk."""
+    import struct
+    data = pathlib.Path(path).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    w, h, depth, colour = struct.unpack(">IIBB", data[16:26])
+    return w, h, depth, colour
+
+
+@pytest.mark.parametrize("task,camera", [("grasp", "front"), ("lift", "top"), ("handover", "wrist_left")])
+def test_render_writes_a_224_frame_and_depth(tmp_path, task, camera):
+    out, depth = tmp_path / "rgb.png", tmp_path / "depth.png"
+    figures = last_json(dexfly("render", "--trajectory", str(SEEDS / f"{task}.mcap"), "--camera", camera,
+                               "--step", "5", "--out", str(out), "--depth-out", str(depth), "--json"))
+    assert figures["camera"] == camera and figures["width"] == 224 and figures["triangles"] > 1000
+    assert png_header(out) == (224, 224, 8, 2)      # 8-bit RGB
+    assert png_header(depth) == (224, 224, 16, 0)   # 16-bit grey, millimetres
+    # The default camera is the task's first: front for grasp, top for lift.
+    default = last_json(dexfly("render", "--trajectory", str(SEEDS / f"{task}.mcap"), "--out", str(out), "--json"))
+    assert default["camera"] == ("front" if task == "grasp" else "top")
+
+
+@pytest.mark.parametrize("args,reason", [
+    (["--camera", "top"], "has no camera `top`"),
+    (["--step", "100000"], "past the trajectory's last step"),
+    (["--image-size", "3"], "image size 3"),
+    (["--env", "99"], "99"),
+])
+def test_render_rejects_bad_requests_with_a_reason(tmp_path, args, reason):
+    out = tmp_path / "x.png"
+    proc = dexfly("render", "--trajectory", str(SEEDS / "grasp.mcap"), "--out", str(out), *args, check=False)
+    assert proc.returncode != 0 and reason in proc.stderr, proc.stderr
+    assert not out.exists()

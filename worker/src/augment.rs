@@ -89,7 +89,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             .with_context(|| format!("reading back {rel}"))?;
         let scenario = (f.object_id.as_str(), f.env_id, f.pose_id);
         trajectories.push(NewTrajectory {
-            sim_seed: f.sim_seed,
+            sim_seed: f.sim_seed.to_string(),
             parent: Some(f.parent.clone()),
             ..trajectory_row(&meta, f.id.clone(), rel, scenario, f.size_bytes, &f.sha256)
         });

@@ -23,7 +23,7 @@ pub(crate) fn trajectory_row(
         env_id: i64::from(env_id),
         pose_id: i64::from(pose_id),
         iteration: i64::from(meta.iteration),
-        sim_seed: meta.sim_seed,
+        sim_seed: meta.sim_seed.to_string(),
         success: meta.success,
         length: i64::from(meta.length),
         config_hash: meta.config_hash.clone(),

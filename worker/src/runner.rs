@@ -156,7 +156,7 @@ impl Worker {
                 .trajectories(o.dataset_id, &all)
                 .await?
                 .into_iter()
-                .map(|t| t.path)
+                .map(|t| t.meta.path)
                 .collect();
         }
         let (progress, _) = watch::channel(None);

@@ -17,6 +17,8 @@ pub enum What {
     Sim,
     /// Trajectory file read + decode speed.
     Dataset,
+    /// Camera frames per second per core, per task scene (224², the task's default camera).
+    Render,
     All,
 }
 
@@ -38,6 +40,9 @@ pub fn run(what: What, json: bool) -> Result<()> {
     }
     if matches!(what, What::Dataset | What::All) {
         out.insert("dataset".into(), bench_dataset(json)?);
+    }
+    if matches!(what, What::Render | What::All) {
+        out.insert("render".into(), bench_render(json)?);
     }
     if json {
         println!("{}", serde_json::Value::Object(out));
@@ -126,3 +131,46 @@ fn bench_dataset(json: bool) -> Result<serde_json::Value> {
 }
 
 use dexfly_sim::catalog::Catalog;
+
+/// Frames/s on one thread for each task's seed scene, over every step of the seed (so the arm
+/// moves through the image), best of 3 passes.
+fn bench_render(json: bool) -> Result<serde_json::Value> {
+    use dexfly_render::{CameraCatalog, RenderOptions, Scene, render};
+    let cat = Catalog::bundled()?;
+    let cams = CameraCatalog::bundled();
+    let mut per_task = serde_json::Map::new();
+    let b = bar(Task::ALL.len() as u64, "bench render");
+    for task in Task::ALL {
+        let seed = dexfly_sim::seed::record_seed(&cat, task, 0, SimConfig::default())?;
+        let scene = Scene::new(&seed.meta.scene, &seed.meta.frame_names)?;
+        let look = cat.env(seed.meta.scenario.env_id)?.look();
+        let name = cams.names(task)[0];
+        let size = cams.image_size;
+        let cam = cams.camera(task, name, seed.meta.scenario.env_id, size)?;
+        let opts = RenderOptions::default();
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            for s in &seed.steps {
+                std::hint::black_box(render(&scene, &s.frames, &look, &cam, &opts)?);
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        let fps = seed.steps.len() as f64 / best;
+        if !json {
+            println!(
+                "{:<9} camera {name:<6} {size}x{size}  {fps:>6.0} frames/s per core ({} triangles)",
+                task.as_str(),
+                scene.triangles()
+            );
+        }
+        per_task.insert(
+            task.as_str().into(),
+            json!({"camera": name, "image_size": size, "frames": seed.steps.len(),
+                   "triangles": scene.triangles(), "frames_per_s_per_core": fps}),
+        );
+        b.inc(1);
+    }
+    b.finish_and_clear();
+    Ok(serde_json::Value::Object(per_task))
+}

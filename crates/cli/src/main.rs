@@ -6,6 +6,7 @@ mod augment;
 mod bench;
 mod export;
 mod flywheel;
+mod render;
 mod tables;
 mod train;
 
@@ -99,6 +100,11 @@ enum Cmd {
         #[command(flatten)]
         args: tables::Args,
     },
+    /// One camera frame (RGB PNG, optional depth) of a recorded trajectory at a step.
+    Render {
+        #[command(flatten)]
+        args: render::Args,
+    },
     /// Benchmarks (wall-clock figures; not tests).
     Bench {
         #[arg(value_enum)]
@@ -134,7 +140,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn catalog() -> Result<Catalog> {
+pub(crate) fn catalog() -> Result<Catalog> {
     Catalog::bundled().context("loading the bundled object and environment catalogs")
 }
 
@@ -188,6 +194,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Baseline { args } => flywheel::baseline(args),
         Cmd::Export { args } => export::run(args),
         Cmd::Tables { args } => tables::run(args),
+        Cmd::Render { args } => render::run(args),
         Cmd::Bench { what, json } => bench::run(what, json),
         Cmd::Layout { task } => {
             let l = dexfly_core::Layout::of(task);

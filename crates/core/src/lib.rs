@@ -2,14 +2,17 @@
 //! a scenario and a trajectory are. No I/O lives here; files are `dexfly-dataset`'s job and
 //! physics is `dexfly-sim`'s.
 
+pub mod hull;
 mod ids;
 pub mod layout;
+mod look;
 mod pose;
 mod task;
 mod trajectory;
 
 pub use ids::{EnvId, ObjectId, PoseId, TrajectoryId};
 pub use layout::{ArmLayout, Layout};
+pub use look::{Lighting, Look, Texture};
 pub use pose::Pose;
 pub use task::{ArmId, RobotKind, Task};
 pub use trajectory::{

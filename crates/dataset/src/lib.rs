@@ -26,7 +26,6 @@
 
 mod bench;
 mod error;
-mod hull;
 mod meta;
 mod read;
 mod records;

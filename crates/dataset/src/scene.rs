@@ -10,7 +10,7 @@ use foxglove::messages::{
 
 use dexfly_core::{Pose, SceneObject, Shape, TrajectoryMeta};
 
-use crate::{WORLD_FRAME, hull};
+use crate::WORLD_FRAME;
 
 pub(crate) fn timestamp(log_time_ns: u64) -> Timestamp {
     // u32 seconds covers 136 years; step times are capped far below that.
@@ -120,7 +120,7 @@ fn entity(o: &SceneObject, ts: Timestamp) -> SceneEntity {
                 e.spheres.push(sphere(&end, *radius, c));
             }
         }
-        Shape::ConvexHull { points } => match hull::triangulate(points) {
+        Shape::ConvexHull { points } => match dexfly_core::hull::triangulate(points) {
             Some(tris) => e.triangles.push(TriangleListPrimitive {
                 pose: Some(fox_pose(&o.local)),
                 points: points

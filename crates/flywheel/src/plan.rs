@@ -140,104 +140,88 @@ impl FlywheelConfig {
         // The development set keeps the seed that choices were tuned on; the final set's is new.
         let oep_dev_seed = 0x0E9_0000 + task as u64;
         let oep_seed = 0xF17A_0000 + task as u64;
-        match preset {
-            Preset::Paper => {
-                let augment = perturbed(AugmentConfig::paper(), (0.002, 0.01), (0.01, 0.1));
-                // The full 20 000 steps: cut to 6 000 the base reached 0 % on T_O(1)'s ten
-                // objects (100 episodes, every one to the horizon), at 20 000 it reaches 31 %
-                // (RESULTS.md), and D_O^1 is only as diverse as that base is successful.
-                let base = BaseConfig::paper();
-                let residual = ResidualConfig {
-                    total_steps: 6_000,
-                    exploration_start: 1_000,
-                    exploration_full: 4_000,
-                    eval_episodes: 0,
-                    success_bonus: task_success_bonus(task, ResidualConfig::paper().gamma),
-                    ..ResidualConfig::paper()
-                };
-                FlywheelConfig {
-                    task,
-                    kind,
-                    preset,
-                    seed: 0,
-                    iterations: 3,
-                    schedule: paper_schedule(task),
-                    augment,
-                    base,
-                    residual,
+        // `base` with its transition budget and exploration schedule (start, full), no
+        // evaluation episodes inside training, and the task's success bonus.
+        let residual =
+            |base: ResidualConfig, (total, start, full): (u64, u64, u64)| ResidualConfig {
+                total_steps: total,
+                exploration_start: start,
+                exploration_full: full,
+                eval_episodes: 0,
+                success_bonus: task_success_bonus(task, base.gamma),
+                ..base
+            };
+        // (iterations, schedule, augment, base, residual, residual episode cut, finite mode
+        // (tries, successes), T_OEP size, evaluation runs, evaluation horizon)
+        let (iterations, schedule, augment, base, residual, residual_max_steps, finite, eval) =
+            match preset {
+                Preset::Paper => (
+                    3,
+                    paper_schedule(task),
+                    perturbed(AugmentConfig::paper(), (0.002, 0.01), (0.01, 0.1)),
+                    // The full 20 000 steps: cut to 6 000 the base reached 0 % on T_O(1)'s ten
+                    // objects (100 episodes, every one to the horizon), at 20 000 it reaches 31 %
+                    // (RESULTS.md), and D_O^1 is only as diverse as that base is successful.
+                    BaseConfig::paper(),
+                    residual(ResidualConfig::paper(), (6_000, 1_000, 4_000)),
                     // The combined policy's successes end in ≈ 60–120 steps: cutting training
                     // episodes at 300 turns 6 000 transitions into ≥ 20 episodes instead of 10.
-                    residual_max_steps: 300.min(task.max_steps()),
-                    rollout: FiniteMode {
-                        max_tries: 10,
-                        successes_per_scenario: 4,
-                    },
-                    eval: EvalConfig {
-                        oep_size: 40,
-                        runs: 5,
-                        max_steps: task.max_steps(),
-                        threads: 2,
-                    },
-                    oep_seed,
-                    oep_dev_seed,
-                    aep_objects: AepObjects::Collected,
-                }
-            }
-            Preset::Smoke => {
-                let augment = perturbed(AugmentConfig::smoke(), (0.001, 0.0), (0.005, 0.05));
-                let residual = ResidualConfig {
-                    total_steps: 120,
-                    learning_starts: 40,
-                    exploration_start: 20,
-                    exploration_full: 80,
-                    batch_size: 32,
-                    eval_episodes: 0,
-                    success_bonus: task_success_bonus(task, ResidualConfig::smoke().gamma),
-                    ..ResidualConfig::smoke()
-                };
-                let max = 150.min(task.max_steps());
-                FlywheelConfig {
-                    task,
-                    kind,
-                    preset,
-                    seed: 0,
-                    iterations: 2,
-                    schedule: vec![
-                        DatasetTarget {
-                            objects: 1,
-                            envs: 2,
-                            poses: 2,
-                            trajectories: 2,
-                        },
-                        DatasetTarget {
-                            objects: 2,
-                            envs: 2,
-                            poses: 2,
-                            trajectories: 2,
-                        },
-                    ],
-                    augment,
-                    base: BaseConfig {
+                    300.min(task.max_steps()),
+                    (10, 4),
+                    (40, 5, task.max_steps()),
+                ),
+                Preset::Smoke => (
+                    2,
+                    [(1, 2, 2, 2), (2, 2, 2, 2)]
+                        .map(|(objects, envs, poses, trajectories)| DatasetTarget {
+                            objects,
+                            envs,
+                            poses,
+                            trajectories,
+                        })
+                        .to_vec(),
+                    perturbed(AugmentConfig::smoke(), (0.001, 0.0), (0.005, 0.05)),
+                    BaseConfig {
                         steps: 60,
                         ..BaseConfig::smoke()
                     },
-                    residual,
-                    residual_max_steps: 40,
-                    rollout: FiniteMode {
-                        max_tries: 1,
-                        successes_per_scenario: 1,
-                    },
-                    eval: EvalConfig {
-                        oep_size: 3,
-                        runs: 2,
-                        max_steps: max.min(60),
-                        threads: 2,
-                    },
-                    oep_seed,
-                    oep_dev_seed,
-                    aep_objects: AepObjects::Collected,
-                }
-            }
+                    residual(
+                        ResidualConfig {
+                            learning_starts: 40,
+                            batch_size: 32,
+                            ..ResidualConfig::smoke()
+                        },
+                        (120, 20, 80),
+                    ),
+                    40,
+                    (1, 1),
+                    (3, 2, 60.min(task.max_steps())),
+                ),
+            };
+        FlywheelConfig {
+            task,
+            kind,
+            preset,
+            seed: 0,
+            iterations,
+            schedule,
+            augment,
+            base,
+            residual,
+            residual_max_steps,
+            rollout: FiniteMode {
+                max_tries: finite.0,
+                successes_per_scenario: finite.1,
+            },
+            eval: EvalConfig {
+                oep_size: eval.0,
+                runs: eval.1,
+                max_steps: eval.2,
+                threads: 2,
+            },
+            oep_seed,
+            oep_dev_seed,
+            aep_objects: AepObjects::Collected,
         }
     }
 

@@ -41,6 +41,9 @@ pub enum Stream {
     EvalPolicy = 17,
     /// The physical perturbation (object start pose, friction, mass) of an evaluation episode.
     EvalPerturb = 18,
+    // The renderer (dexfly-render), coordinates (environment, camera).
+    /// A camera's pose jitter in one environment.
+    CameraJitter = 21,
 }
 
 /// SplitMix64 finaliser: a bijective mix with full avalanche, so nearby inputs give unrelated

@@ -15,6 +15,31 @@
 macro_rules! vocabulary {
     (
         $(#[$meta:meta])*
+        pub enum $name:ident as $what:literal {
+            $($(#[$vmeta:meta])* $variant:ident,)*
+        }
+        $(#[$smeta:meta])*
+        and its subset pub enum $sub:ident as $swhat:literal {
+            $($(#[$svmeta:meta])* $svariant:ident,)*
+        }
+    ) => {
+        vocabulary! {
+            $(#[$meta])*
+            pub enum $name as $what {
+                $($(#[$vmeta])* $variant,)*
+                $($(#[$svmeta])* $svariant,)*
+            }
+        }
+
+        vocabulary! {
+            $(#[$smeta])*
+            pub enum $sub as $swhat into $name {
+                $($(#[$svmeta])* $svariant,)*
+            }
+        }
+    };
+    (
+        $(#[$meta:meta])*
         pub enum $name:ident as $what:literal into $sup:ident {
             $($(#[$vmeta:meta])* $variant:ident,)*
         }

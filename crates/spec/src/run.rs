@@ -8,6 +8,9 @@ vocabulary! {
     pub enum RunKind as "run kind" {
         /// The full loop: base + residual + A_EP.
         Flywheel,
+    }
+    /// The run kinds a baseline job may name: every [`RunKind`] but the flywheel itself.
+    and its subset pub enum BaselineKind as "baseline kind" {
         /// 20 demos in one fixed scenario (scripted seed replayed with noise: different sim seeds).
         HumanDemoDefault,
         /// 20 demos across diverse scenarios.
@@ -54,19 +57,6 @@ impl RunKind {
             RunKind::NoAep => "w/o A_EP",
             RunKind::NoBoth => "w/o both",
         }
-    }
-}
-
-vocabulary! {
-    /// The run kinds a baseline job may name: every [`RunKind`] but the flywheel itself.
-    pub enum BaselineKind as "baseline kind" into RunKind {
-        HumanDemoDefault,
-        HumanDemoEnhanced,
-        ReplayOnlyDefault,
-        ReplayOnlyEnhanced,
-        NoResidual,
-        NoAep,
-        NoBoth,
     }
 }
 

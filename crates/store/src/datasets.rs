@@ -7,26 +7,22 @@ use sqlx::SqlitePool;
 
 use crate::Result;
 
+/// A stored dataset: its id, producing job and creation time around what the producer wrote.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
 pub struct Dataset {
     pub id: i64,
     pub job_id: Option<i64>,
-    pub task: String,
-    /// augmented, rollout, …
-    pub source: String,
-    /// Relative to the data directory (not shown by the API).
-    #[serde(skip)]
-    pub dir: String,
-    pub config_hash: String,
-    /// Distinct objects (O), environments (E), poses (P) and (o, e, p) configurations.
-    pub objects: i64,
-    pub envs: i64,
-    pub poses: i64,
-    pub configs: i64,
-    /// Generation attempts and successes of the producing run.
-    pub attempts: i64,
-    pub successes: i64,
+    #[serde(flatten)]
+    #[sqlx(flatten)]
+    pub meta: NewDataset,
     pub created_at: i64,
+}
+
+impl std::ops::Deref for Dataset {
+    type Target = NewDataset;
+    fn deref(&self) -> &NewDataset {
+        &self.meta
+    }
 }
 
 /// A dataset with counts over its trajectory rows.
@@ -50,10 +46,50 @@ pub struct ScenarioRow {
     pub successes: i64,
 }
 
+/// A stored trajectory: its id, dataset and creation time around what the producer wrote.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
 pub struct TrajectoryRecord {
     pub id: i64,
     pub dataset_id: i64,
+    #[serde(flatten)]
+    #[sqlx(flatten)]
+    pub meta: NewTrajectory,
+    pub created_at: i64,
+}
+
+impl std::ops::Deref for TrajectoryRecord {
+    type Target = NewTrajectory;
+    fn deref(&self) -> &NewTrajectory {
+        &self.meta
+    }
+}
+
+/// What a producer writes of a dataset (the row less its id, job and time).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
+pub struct NewDataset {
+    pub task: String,
+    /// augmented, rollout, …
+    pub source: String,
+    /// Relative to the data directory (not shown by the API).
+    #[serde(skip)]
+    pub dir: String,
+    pub config_hash: String,
+    /// Distinct objects (O), environments (E), poses (P) and (o, e, p) configurations.
+    pub objects: i64,
+    pub envs: i64,
+    pub poses: i64,
+    pub configs: i64,
+    /// Generation attempts and successes of the producing run.
+    pub attempts: i64,
+    pub successes: i64,
+}
+
+/// A scenario row has no ids or times of its own: a producer writes it as it is read.
+pub type NewScenario = ScenarioRow;
+
+/// What a producer writes of a trajectory (the row less its id, dataset and time).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
+pub struct NewTrajectory {
     /// The generator's content id.
     pub name: String,
     pub task: String,
@@ -70,43 +106,6 @@ pub struct TrajectoryRecord {
     pub parent: Option<String>,
     /// Relative to the data directory (not shown by the API).
     #[serde(skip)]
-    pub path: String,
-    pub size_bytes: i64,
-    pub sha256: String,
-    pub created_at: i64,
-}
-
-#[derive(Debug, Clone)]
-pub struct NewDataset {
-    pub task: String,
-    pub source: String,
-    pub dir: String,
-    pub config_hash: String,
-    pub objects: i64,
-    pub envs: i64,
-    pub poses: i64,
-    pub configs: i64,
-    pub attempts: i64,
-    pub successes: i64,
-}
-
-/// A scenario row has no ids or times of its own: a producer writes it as it is read.
-pub type NewScenario = ScenarioRow;
-
-#[derive(Debug, Clone)]
-pub struct NewTrajectory {
-    pub name: String,
-    pub task: String,
-    pub source: String,
-    pub object_id: String,
-    pub env_id: i64,
-    pub pose_id: i64,
-    pub iteration: i64,
-    pub sim_seed: u64,
-    pub success: bool,
-    pub length: i64,
-    pub config_hash: String,
-    pub parent: Option<String>,
     pub path: String,
     pub size_bytes: i64,
     pub sha256: String,
@@ -263,7 +262,7 @@ pub(crate) async fn insert(
         .bind(t.env_id)
         .bind(t.pose_id)
         .bind(t.iteration)
-        .bind(t.sim_seed.to_string())
+        .bind(&t.sim_seed)
         .bind(t.success)
         .bind(t.length)
         .bind(&t.config_hash)

@@ -10,9 +10,32 @@ use crate::Result;
 use crate::jobs::{self, Job, NewJob};
 use crate::spec::JobKind;
 
+/// A stored seed: what the upload recorded, then its replay's outcome.
 #[derive(Debug, Clone, PartialEq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
 pub struct Seed {
     pub id: i64,
+    #[serde(flatten)]
+    #[sqlx(flatten)]
+    pub upload: NewSeed,
+    /// pending, succeeded (replayed; see `replay_success`), failed or canceled.
+    pub replay_status: String,
+    /// Whether re-simulating the seed's actions succeeded (null until replayed).
+    pub replay_success: Option<bool>,
+    pub replay_steps: Option<i64>,
+    pub replay_job_id: Option<i64>,
+    pub created_at: i64,
+}
+
+impl std::ops::Deref for Seed {
+    type Target = NewSeed;
+    fn deref(&self) -> &NewSeed {
+        &self.upload
+    }
+}
+
+/// A validated upload, already moved to its final path.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
+pub struct NewSeed {
     pub task: String,
     pub robot: String,
     pub object_id: String,
@@ -24,28 +47,6 @@ pub struct Seed {
     pub recorded_success: bool,
     /// Relative to the data directory (not shown by the API).
     #[serde(skip)]
-    pub path: String,
-    pub size_bytes: i64,
-    pub sha256: String,
-    /// pending, succeeded (replayed; see `replay_success`), failed or canceled.
-    pub replay_status: String,
-    /// Whether re-simulating the seed's actions succeeded (null until replayed).
-    pub replay_success: Option<bool>,
-    pub replay_steps: Option<i64>,
-    pub replay_job_id: Option<i64>,
-    pub created_at: i64,
-}
-
-/// A validated upload, already moved to its final path.
-#[derive(Debug, Clone)]
-pub struct NewSeed {
-    pub task: String,
-    pub robot: String,
-    pub object_id: String,
-    pub env_id: i64,
-    pub pose_id: i64,
-    pub steps: i64,
-    pub recorded_success: bool,
     pub path: String,
     pub size_bytes: i64,
     pub sha256: String,

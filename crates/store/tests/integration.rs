@@ -326,7 +326,7 @@ async fn artifacts_register_with_the_finish_and_only_then() {
         env_id: 1,
         pose_id: 2,
         iteration: 1,
-        sim_seed: u64::MAX,
+        sim_seed: u64::MAX.to_string(),
         success,
         length: 100,
         config_hash: "h".into(),

@@ -8,27 +8,84 @@ use dexfly_core::{Task, Trajectory};
 use dexfly_dataset::{META_RECORD_NAME, STEP_TOPIC, synthetic_trajectory, write_bytes};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
-use prost::Message;
 
-/// An independent definition of the documented `dexfly.Step` wire format (`src/step.proto`), on
-/// purpose not the crate's own `StepMsg`: the round-trip test decodes written files with it, so a
-/// field number changed in `StepMsg` alone fails there.
-#[derive(Clone, PartialEq, prost::Message)]
+/// A step as the documented `dexfly.Step` wire format (`src/step.proto`) has it, decoded and
+/// encoded here by hand with the field numbers read from that file, on purpose not through the
+/// crate's own `StepMsg`: the round-trip test decodes written files with it, so a field number
+/// changed in `StepMsg` alone (or in the .proto alone) fails there.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct WireStep {
-    #[prost(uint32, tag = "1")]
     pub index: u32,
-    #[prost(float, tag = "2")]
     pub t: f32,
-    #[prost(float, repeated, tag = "3")]
     pub obs: Vec<f32>,
-    #[prost(float, repeated, tag = "4")]
     pub action: Vec<f32>,
-    #[prost(float, tag = "5")]
     pub reward: f32,
-    #[prost(bool, tag = "6")]
     pub success: bool,
-    #[prost(float, repeated, tag = "7")]
     pub frames: Vec<f32>,
+}
+
+/// Field number of `name` in `src/step.proto` (`<type> <name> = <number>;`).
+fn proto_tag(name: &str) -> u32 {
+    let proto = include_str!("../../src/step.proto");
+    proto
+        .lines()
+        .find_map(|l| {
+            let (decl, number) = l.trim().strip_suffix(';')?.split_once(" = ")?;
+            (decl.split_whitespace().last()? == name).then(|| number.trim().parse().unwrap())
+        })
+        .unwrap_or_else(|| panic!("step.proto declares no field {name}"))
+}
+
+impl WireStep {
+    pub fn decode(mut buf: &[u8]) -> Result<WireStep, prost::DecodeError> {
+        use prost::encoding::{
+            DecodeContext, bool as pbool, decode_key, float, skip_field, uint32,
+        };
+        let mut s = WireStep::default();
+        let ctx = DecodeContext::default();
+        while !buf.is_empty() {
+            let (tag, wire) = decode_key(&mut buf)?;
+            let c = ctx.clone();
+            match tag {
+                t if t == proto_tag("index") => uint32::merge(wire, &mut s.index, &mut buf, c)?,
+                t if t == proto_tag("t") => float::merge(wire, &mut s.t, &mut buf, c)?,
+                t if t == proto_tag("obs") => float::merge_repeated(wire, &mut s.obs, &mut buf, c)?,
+                t if t == proto_tag("action") => {
+                    float::merge_repeated(wire, &mut s.action, &mut buf, c)?
+                }
+                t if t == proto_tag("reward") => float::merge(wire, &mut s.reward, &mut buf, c)?,
+                t if t == proto_tag("success") => pbool::merge(wire, &mut s.success, &mut buf, c)?,
+                t if t == proto_tag("frames") => {
+                    float::merge_repeated(wire, &mut s.frames, &mut buf, c)?
+                }
+                _ => skip_field(wire, tag, &mut buf, c)?,
+            }
+        }
+        Ok(s)
+    }
+
+    /// proto3 encoding: default scalars and empty lists are left out, lists are packed.
+    pub fn encode_to_vec(&self) -> Vec<u8> {
+        use prost::encoding::{bool as pbool, float, uint32};
+        let mut buf = Vec::new();
+        if self.index != 0 {
+            uint32::encode(proto_tag("index"), &self.index, &mut buf);
+        }
+        if self.t != 0.0 {
+            float::encode(proto_tag("t"), &self.t, &mut buf);
+        }
+        for (name, list) in [("obs", &self.obs), ("action", &self.action)] {
+            float::encode_packed(proto_tag(name), list, &mut buf);
+        }
+        if self.reward != 0.0 {
+            float::encode(proto_tag("reward"), &self.reward, &mut buf);
+        }
+        if self.success {
+            pbool::encode(proto_tag("success"), &self.success, &mut buf);
+        }
+        float::encode_packed(proto_tag("frames"), &self.frames, &mut buf);
+        buf
+    }
 }
 
 #[derive(Debug, Clone)]

@@ -19,7 +19,8 @@ use std::path::Path;
 use dexfly_core::{EnvId, ObjectId, PoseId, Task};
 use serde::Deserialize;
 
-pub use environment::{EnvironmentSpec, Lighting};
+pub use dexfly_core::{Lighting, Look, Texture};
+pub use environment::EnvironmentSpec;
 pub use object::{Category, Container, DEFAULT_CONTAINER_SEGMENTS, Geometry, ObjectSpec};
 pub use poses::{MAX_POSE_OFFSET_M, PoseOffset};
 

@@ -1,6 +1,6 @@
-//! Convex hull triangulation for the 3D view: `Shape::ConvexHull` stores points only, Foxglove
-//! draws triangles. Incremental hull in f64, O(points x faces), fine for the 1024-point cap.
-//! Degenerate input (flat, a line, a point) returns `None`; the caller draws a box instead.
+//! Convex hull triangulation: `Shape::ConvexHull` stores points only; Foxglove's 3D view and the
+//! renderer draw triangles. Incremental hull in f64, O(points x faces), fine for the 1024-point cap.
+//! Degenerate input (flat, a line, a point) returns `None`; the caller decides what to draw instead.
 
 use std::collections::HashMap;
 
@@ -43,7 +43,7 @@ fn face(p: &[V], v: [usize; 3]) -> Face {
 }
 
 /// Triangles (indices into `points`, counter-clockwise seen from outside) of the convex hull.
-pub(crate) fn triangulate(points: &[[f32; 3]]) -> Option<Vec<[u32; 3]>> {
+pub fn triangulate(points: &[[f32; 3]]) -> Option<Vec<[u32; 3]>> {
     let p: Vec<V> = points.iter().map(|q| q.map(f64::from)).collect();
     if p.len() < 4 {
         return None;
