@@ -143,7 +143,7 @@ fn bench_render(json: bool) -> Result<serde_json::Value> {
     for task in Task::ALL {
         let seed = dexfly_sim::seed::record_seed(&cat, task, 0, SimConfig::default())?;
         let scene = Scene::new(&seed.meta.scene, &seed.meta.frame_names)?;
-        let look = cat.env(seed.meta.scenario.env_id)?.look();
+        let look = cat.env(seed.meta.scenario.env_id)?.look;
         let name = cams.names(task)[0];
         let size = cams.image_size;
         let cam = cams.camera(task, name, seed.meta.scenario.env_id, size)?;

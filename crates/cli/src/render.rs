@@ -64,7 +64,7 @@ pub fn run(a: Args) -> Result<()> {
         None => cams.names(meta.task)[0].to_owned(),
     };
     let env = dexfly_core::EnvId(a.env.unwrap_or(meta.scenario.env_id.0));
-    let look = crate::catalog()?.env(env)?.look();
+    let look = crate::catalog()?.env(env)?.look;
     let cam = cams.camera(meta.task, &name, env, a.image_size)?;
     let scene = Scene::new(&meta.scene, &meta.frame_names)?;
     let opts = RenderOptions {

@@ -21,11 +21,6 @@ pub struct EnvironmentSpec {
 }
 
 impl EnvironmentSpec {
-    /// What the renderer needs of this environment.
-    pub fn look(&self) -> Look {
-        self.look
-    }
-
     /// Checks the values physics and rendering rely on; the message names the field.
     pub(super) fn validate(&self) -> Result<(), String> {
         check((0.5..=1.1).contains(&self.table_height_m), || {
