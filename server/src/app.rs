@@ -18,7 +18,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::error::ApiError;
-use crate::{auth, datasets, jobs, openapi, replay, seeds};
+use crate::{auth, datasets, environments, frames, jobs, openapi, replay, seeds};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -46,6 +46,8 @@ pub struct AppState {
     pub shutdown: watch::Receiver<bool>,
     /// Requests in flight per token id (see `auth::require_token`).
     pub inflight: Arc<std::sync::Mutex<std::collections::HashMap<i64, usize>>>,
+    /// Rendered camera images and recently parsed files (`frames.rs`).
+    pub frames: Arc<frames::FrameCache>,
 }
 
 impl AppState {
@@ -64,6 +66,8 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(jobs::router())
         .merge(datasets::router())
         .merge(replay::router())
+        .merge(frames::router())
+        .merge(environments::router())
         .fallback(api_not_found)
         .layer(middleware::from_fn_with_state(
             state.clone(),

@@ -5,7 +5,7 @@ use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
 use axum::http::{HeaderMap, Response};
-use dexfly_store::spec::ExportFormat;
+use dexfly_store::spec::{ExportFormat, ExportOverrides};
 use dexfly_store::{Dataset, DatasetSummary, Job, TrajectoryFilter, TrajectoryRecord};
 use serde::Deserialize;
 use utoipa::IntoParams;
@@ -129,6 +129,11 @@ pub struct ArchiveQuery {
     /// mcap (default: the trajectory files plus dataset.json), lerobot (a LeRobot v3.0 dataset
     /// folder) or hdf5 (a robomimic HDF5 file).
     format: Option<String>,
+    /// With lerobot or hdf5: cameras rendered into the export, comma-separated (e.g.
+    /// `front,wrist`); each camera list is its own export.
+    cameras: Option<String>,
+    /// With cameras: image width and height in pixels (default 224).
+    image_size: Option<u32>,
 }
 
 /// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`;
@@ -143,7 +148,7 @@ pub struct ArchiveQuery {
                headers(("Location" = String, description = "The job's URL"),
                        ("Retry-After" = u32, description = "Seconds to wait before asking again"))),
               (status = 404, body = ErrorBody),
-              (status = 422, description = "`unsupported_format`, `empty_dataset` (an export of a dataset without trajectories)", body = ErrorBody)))]
+              (status = 422, description = "`unsupported_format`, `empty_dataset` (an export of a dataset without trajectories), `unknown_camera` (a camera the dataset's task does not have), `invalid_overrides` (a bad camera list or image size)", body = ErrorBody)))]
 async fn dataset_archive(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
@@ -164,13 +169,38 @@ async fn dataset_archive(
         .summary(id)
         .await?
         .ok_or_else(|| ApiError::not_found(format!("dataset {id}")))?;
+    let cameras: Vec<String> = q
+        .cameras
+        .iter()
+        .flat_map(|c| c.split(','))
+        .map(|c| c.trim().to_owned())
+        .filter(|c| !c.is_empty())
+        .collect();
+    let Some(format) = format else {
+        if !cameras.is_empty() || q.image_size.is_some() {
+            return Err(ApiError::new(
+                Code::InvalidOverrides,
+                "cameras and image_size go with format=lerobot or format=hdf5",
+            ));
+        }
+        return mcap_archive(&st, &ds).await;
+    };
+    let ov = ExportOverrides {
+        dataset_id: id,
+        format,
+        cameras,
+        image_size: q.image_size,
+    };
+    crate::exports::archive(&st, &ds, ov).await
+}
+
+/// The dataset's own files as a tar: `dataset.json` and `trajectories/*.mcap`.
+async fn mcap_archive(st: &AppState, ds: &DatasetSummary) -> ApiResult<Response<Body>> {
+    let id = ds.dataset.id;
     let all = TrajectoryFilter {
         limit: i64::MAX,
         ..Default::default()
     };
-    if let Some(format) = format {
-        return crate::exports::archive(&st, &ds, format).await;
-    }
     let trajectories = st.store.datasets().trajectories(id, &all).await?;
     let root = format!("dataset-{id}");
     let manifest = serde_json::to_vec_pretty(&serde_json::json!({

@@ -53,8 +53,15 @@ pub enum Code {
     InvalidOverrides,
     /// 422: not one of the archive formats.
     UnsupportedFormat,
-    /// 422: an export of a dataset without trajectories.
+    /// 422: an export (or a contact sheet) of a dataset without trajectories.
     EmptyDataset,
+    /// 422: not one of the cameras the trajectory's task may render.
+    UnknownCamera,
+    /// 422: a camera frame past the trajectory's last step.
+    StepOutOfRange,
+    /// 422: a stored file that cannot be drawn: no frame poses recorded, or an environment
+    /// without a look in the catalog.
+    NotRenderable,
     /// 429: the token already has its maximum of requests in flight.
     TooManyRequests,
     /// 500: anything else; the details are in the server log only.
@@ -65,7 +72,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 24] = [
+    pub const ALL: [Code; 27] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -87,6 +94,9 @@ impl Code {
         Code::InvalidOverrides,
         Code::UnsupportedFormat,
         Code::EmptyDataset,
+        Code::UnknownCamera,
+        Code::StepOutOfRange,
+        Code::NotRenderable,
         Code::TooManyRequests,
         Code::Internal,
         Code::InsufficientStorage,
@@ -105,9 +115,8 @@ impl Code {
             UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask
             | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | UnknownDataset
-            | InvalidOverrides | UnsupportedFormat | EmptyDataset => {
-                StatusCode::UNPROCESSABLE_ENTITY
-            }
+            | InvalidOverrides | UnsupportedFormat | EmptyDataset | UnknownCamera
+            | StepOutOfRange | NotRenderable => StatusCode::UNPROCESSABLE_ENTITY,
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,

@@ -1,5 +1,6 @@
 //! Dataset exports (LeRobot v3.0, robomimic HDF5). The server builds none: an `export` job of
-//! `dexfly-worker` writes `data/exports/dataset-<id>-<format>/` once, published by one rename,
+//! `dexfly-worker` writes `data/exports/dataset-<id>-<format>/` (with cameras
+//! `dataset-<id>-<format>-<camera>+…-<size>/`) once, published by one rename,
 //! and the server streams that folder as a tar. Until it exists, `GET
 //! /datasets/{id}/archive?format=` answers 202 with the job building it (queued on the first
 //! request, joined by the ones after), so arrow, parquet and libhdf5 stay out of this process.
@@ -8,7 +9,6 @@ use axum::Json;
 use axum::body::Body;
 use axum::http::{Response, StatusCode, header};
 use axum::response::IntoResponse;
-use dexfly_store::spec::ExportFormat;
 use dexfly_store::{DatasetSummary, ExportOverrides, Job, JobKind, JobPayload, NewJob, now_ms};
 
 use crate::app::AppState;
@@ -23,17 +23,13 @@ pub const RETRY_AFTER_S: u32 = 2;
 pub async fn archive(
     st: &AppState,
     ds: &DatasetSummary,
-    format: ExportFormat,
+    ov: ExportOverrides,
 ) -> ApiResult<Response<Body>> {
-    let ov = ExportOverrides {
-        dataset_id: ds.dataset.id,
-        format,
-    };
     let dir = st.data_path(&ov.rel_dir())?;
     if dir.is_dir() {
         return stream_folder(&dir, &ov.dir_name()).await;
     }
-    let job = queue(st, ds, format, 3).await?;
+    let job = queue(st, ds, ov, 3).await?;
     Ok((
         StatusCode::ACCEPTED,
         [
@@ -49,14 +45,16 @@ pub async fn archive(
 /// runs in a worker, outside this lock).
 static QUEUE_LOCK: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
-/// The queued or running `export` job of `ds` in `format`, queuing one if there is none.
+/// The queued or running `export` job building `ov` of `ds`, queuing one if there is none.
+/// The cameras must be ones the dataset's task has.
 pub async fn queue(
     st: &AppState,
     ds: &DatasetSummary,
-    format: ExportFormat,
+    ov: ExportOverrides,
     max_attempts: i64,
 ) -> ApiResult<Job> {
     let id = ds.dataset.id;
+    let format = ov.format;
     if ds.trajectories == 0 {
         return Err(ApiError::new(
             Code::EmptyDataset,
@@ -68,16 +66,26 @@ pub async fn queue(
         .task
         .parse::<dexfly_core::Task>()
         .map_err(|e| ApiError::internal("a stored dataset's task", e))?;
+    ov.check()
+        .map_err(|e| ApiError::new(Code::InvalidOverrides, e))?;
+    let cams = dexfly_render::CameraCatalog::bundled();
+    let known = cams.names(task);
+    if let Some(c) = ov.cameras.iter().find(|c| !known.contains(&c.as_str())) {
+        return Err(ApiError::new(
+            Code::UnknownCamera,
+            format!(
+                "a {task} dataset has no camera `{c}` (it has: {})",
+                known.join(", ")
+            ),
+        ));
+    }
     let _guard = QUEUE_LOCK.lock().await;
     let jobs = st.store.jobs();
-    if let Some(job) = jobs.active_export(id, format).await? {
+    if let Some(job) = jobs.active_export(&ov).await? {
         return Ok(job);
     }
-    let overrides = serde_json::to_value(ExportOverrides {
-        dataset_id: id,
-        format,
-    })
-    .map_err(|e| ApiError::internal("encoding export overrides", e))?;
+    let overrides = serde_json::to_value(&ov)
+        .map_err(|e| ApiError::internal("encoding export overrides", e))?;
     let payload = JobPayload {
         task,
         seed_ids: Vec::new(),

@@ -28,6 +28,14 @@ pub async fn persist(tmp: tempfile::NamedTempFile, dest: &Path) -> ApiResult<()>
     .map_err(|e| ApiError::io("persisting a file", e))
 }
 
+/// Whether `If-None-Match` names `etag` (quoted) or `*`: the client already has it.
+pub fn if_none_match(headers: &HeaderMap, etag: &str) -> bool {
+    headers
+        .get(header::IF_NONE_MATCH)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|inm| inm.split(',').any(|t| t.trim() == etag || t.trim() == "*"))
+}
+
 /// Serves `path` with its SHA-256 as the strong ETag: `If-None-Match` → 304, `Range` → 206
 /// (unless `If-Range` names another version), `Content-Disposition: attachment`.
 pub async fn serve(
@@ -39,11 +47,7 @@ pub async fn serve(
     let etag = format!("\"{sha256}\"");
     let etag_value =
         HeaderValue::from_str(&etag).map_err(|e| ApiError::internal("building the ETag", e))?;
-    if let Some(inm) = headers
-        .get(header::IF_NONE_MATCH)
-        .and_then(|v| v.to_str().ok())
-        && inm.split(',').any(|t| t.trim() == etag || t.trim() == "*")
-    {
+    if if_none_match(headers, &etag) {
         return Response::builder()
             .status(StatusCode::NOT_MODIFIED)
             .header(header::ETAG, etag_value)

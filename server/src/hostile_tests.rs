@@ -152,6 +152,11 @@ async fn bad_ids_and_queries_get_4xx_json() {
         "/api/v1/jobs?limit=1e9",
         "/api/v1/trajectories/..%2F..%2Fetc%2Fpasswd/file",
         "/api/v1/trajectories/%2e%2e/file",
+        "/api/v1/trajectories/1/frame?step=99999999999",
+        "/api/v1/seeds/1/frame?camera=../../etc/passwd",
+        "/api/v1/datasets/1/contact-sheet?camera=%00",
+        "/api/v1/environments/99999999999999999999/thumbnail.png",
+        "/api/v1/environments/0/thumbnail.png?size=0",
         "/api/v1/no/such/route",
     ] {
         let r = send(&st, get(uri)).await;

@@ -214,7 +214,7 @@ async fn create_job(
                 ));
             }
             let max_attempts = req.max_attempts.unwrap_or(3).clamp(1, 20);
-            let job = crate::exports::queue(&st, &ds, o.format, max_attempts).await?;
+            let job = crate::exports::queue(&st, &ds, o, max_attempts).await?;
             return Ok((StatusCode::ACCEPTED, Json(job)));
         }
         JobKind::ReplaySeed => {}

@@ -7,10 +7,12 @@
 pub mod app;
 mod auth;
 mod datasets;
+mod environments;
 pub mod error;
 mod exports;
 mod extract;
 mod files;
+mod frames;
 #[cfg(test)]
 mod hostile_tests;
 mod jobs;

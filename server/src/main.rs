@@ -161,6 +161,7 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
         }),
         shutdown: shutdown_rx.clone(),
         inflight: Default::default(),
+        frames: Default::default(),
     };
     let reaper = tokio::spawn(reap_loop(
         store.clone(),

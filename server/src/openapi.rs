@@ -199,7 +199,9 @@ fn binary_bodies(op: &mut Value) {
             return;
         };
         for (media, body) in content.iter_mut() {
-            if ["application/octet-stream", "application/x-tar"].contains(&media.as_str()) {
+            if ["application/octet-stream", "application/x-tar", "image/png"]
+                .contains(&media.as_str())
+            {
                 body["schema"] = json!({ "type": "string", "format": "binary" });
             }
         }
@@ -227,6 +229,7 @@ fn tighten_query_param(p: &mut Value) {
             .map(|s| s.to_string())
             .collect(),
         Some("format") => ARCHIVE_FORMATS.iter().map(|s| s.to_string()).collect(),
+        Some("camera") => crate::frames::all_camera_names(),
         _ => return,
     };
     p["schema"] = json!({ "type": "string", "enum": values });

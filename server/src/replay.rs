@@ -2,11 +2,11 @@
 //! cut down to what a browser needs to draw it — the scene geometry attached to named frames and
 //! the world pose of every frame at ≤ [`MAX_SAMPLES`] evenly spaced steps. The step channel is the
 //! source of truth (the same `frames` the writer turns into Foxglove `/tf`), so the dashboard and
-//! Foxglove show the same motion.
+//! Foxglove show the same motion. `frames.rs` draws the same files' camera images.
 
 use axum::Json;
 use axum::extract::State;
-use dexfly_core::{SceneObject, Shape, Trajectory};
+use dexfly_core::{SceneObject, Shape, Task, Trajectory};
 use dexfly_dataset::DatasetError;
 use serde::Serialize;
 use utoipa::ToSchema;
@@ -60,6 +60,9 @@ pub struct Replay {
     pub success_flags: Vec<bool>,
     /// First sample at which the task counted as solved.
     pub success_sample: Option<usize>,
+    /// The cameras `/trajectories/{id}/frame` (or the seed's) renders for this task, the
+    /// default first.
+    pub cameras: Vec<String>,
 }
 
 #[derive(Debug, Serialize, ToSchema)]
@@ -147,8 +150,58 @@ impl Replay {
             poses,
             success_sample: success_flags.iter().position(|&s| s),
             success_flags,
+            cameras: crate::frames::cameras(meta.task),
         }
     }
+}
+
+/// A stored trajectory or seed file, as the routes that read it back need it.
+#[derive(Debug)]
+pub struct StoredFile {
+    /// Relative to the data directory.
+    pub path: String,
+    pub sha256: String,
+    pub task: Task,
+    /// Control steps in the file.
+    pub steps: usize,
+}
+
+/// A task name the store holds; the store only holds valid ones, so a bad one is a 500.
+pub fn parse_task(name: &str) -> ApiResult<Task> {
+    name.parse()
+        .map_err(|e| ApiError::internal("a stored task name", e))
+}
+
+/// Trajectory `id`'s file (404 if there is none).
+pub async fn stored_trajectory(st: &AppState, id: i64) -> ApiResult<StoredFile> {
+    let t = st
+        .store
+        .datasets()
+        .trajectory(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("trajectory {id}")))?;
+    Ok(StoredFile {
+        task: parse_task(&t.task)?,
+        steps: usize::try_from(t.length).unwrap_or(0),
+        path: t.meta.path,
+        sha256: t.meta.sha256,
+    })
+}
+
+/// Seed `id`'s file (404 if there is none).
+pub async fn stored_seed(st: &AppState, id: i64) -> ApiResult<StoredFile> {
+    let s = st
+        .store
+        .seeds()
+        .get(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("seed {id}")))?;
+    Ok(StoredFile {
+        task: parse_task(&s.task)?,
+        steps: usize::try_from(s.steps).unwrap_or(0),
+        path: s.upload.path,
+        sha256: s.upload.sha256,
+    })
 }
 
 /// Reads a stored file off the async runtime. The file was validated when it was stored, so a
@@ -165,20 +218,14 @@ async fn load(st: &AppState, rel: &str) -> ApiResult<Json<Replay>> {
 }
 
 /// A trajectory as a light replay for the dashboard's 3D viewer: scene shapes, frame poses at
-/// ≤ 300 samples, success.
+/// ≤ 300 samples, success, the cameras it can be seen through.
 #[utoipa::path(get, path = "/trajectories/{id}/replay", tag = "datasets", params(("id" = i64, Path)),
     responses((status = 200, body = Replay), (status = 404, body = ErrorBody)))]
 async fn trajectory_replay(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<Json<Replay>> {
-    let t = st
-        .store
-        .datasets()
-        .trajectory(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("trajectory {id}")))?;
-    load(&st, &t.path).await
+    load(&st, &stored_trajectory(&st, id).await?.path).await
 }
 
 /// A seed demonstration as a replay (same form as `/trajectories/{id}/replay`).
@@ -188,13 +235,7 @@ async fn seed_replay(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
 ) -> ApiResult<Json<Replay>> {
-    let s = st
-        .store
-        .seeds()
-        .get(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("seed {id}")))?;
-    load(&st, &s.path).await
+    load(&st, &stored_seed(&st, id).await?.path).await
 }
 
 #[cfg(test)]

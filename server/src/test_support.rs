@@ -37,5 +37,6 @@ pub async fn state(dir: &Path) -> AppState {
         }),
         shutdown,
         inflight: Default::default(),
+        frames: Default::default(),
     }
 }

@@ -2,7 +2,9 @@
 // playwright-core) against the real dexfly-server and dexfly-worker on a temp SQLite database
 // and a free port: token entry, a refused write, seed upload (good and bad), a smoke augment job
 // started from the form and followed to the end, the job's report, a cancel, dataset filters and a
-// download, and the 3D trajectory viewer drawing non-blank pixels. No console errors allowed
+// download, the dataset's contact sheet, the 3D trajectory viewer drawing non-blank pixels beside
+// the server-rendered camera image of its step, and the environments page's twelve thumbnails.
+// No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
 // Binaries come from DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN (scripts/test.sh sets them);
@@ -134,6 +136,12 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await until("the failure filter", async () => (await page.$$("#trajectory-table tr[data-trajectory-id]")).length === 0);
   await page.selectOption("#filter-success", "");
   await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");
+  // The contact sheet: a row (112 px, 2 px apart) per trajectory, up to 12, each labelled.
+  await until("the contact sheet", async () => page.$eval("#contact-sheet", (i) => i.complete && i.naturalWidth > 0));
+  const sheet = await page.$eval("#contact-sheet", (i) => [i.naturalWidth, i.naturalHeight]);
+  const sheetRows = (await page.$$("#contact-sheet-panel .sheet-label")).length;
+  assert.ok(sheetRows >= 1 && sheetRows <= 12, `${sheetRows} rows`);
+  assert.deepEqual(sheet, [4 + 2 * (2 + 112), sheetRows * 114 - 2]);
   await shot("dataset");
   const [download] = await Promise.all([page.waitForEvent("download"), page.click("#trajectory-table .dl-traj >> nth=0")]);
   const saved = path.join(ARTIFACTS, download.suggestedFilename());
@@ -156,6 +164,15 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.click("#viewer-play");
   await page.$eval("#viewer-scrub", (s) => { s.value = s.max; s.dispatchEvent(new Event("input")); });
   await page.waitForSelector("#viewer-success .badge.ok");
+  // Beside it, the camera image of the step shown (the last one now), 224 px from the server.
+  const steps = await page.evaluate(async () => (await (await fetch(`/api/v1${location.hash.slice(1)}/replay`)).json()).steps);
+  const camImg = "#viewer-camera-image";
+  await until("the last step's camera image", async () => page.$eval(camImg, (i, last) => i.complete && i.naturalWidth > 0 && i.dataset.step === last, String(steps - 1)));
+  assert.equal(await page.$eval(camImg, (i) => i.naturalWidth), 224);
+  assert.equal(await page.$eval(camImg, (i) => i.dataset.camera), "front");
+  await page.selectOption("#viewer-camera", "wrist");
+  await until("the wrist camera's image", async () => page.$eval(camImg, (i) => i.complete && i.dataset.camera === "wrist"));
+  await page.selectOption("#viewer-camera", "front");
   await shot("viewer");
   await shot("viewer-canvas", page.locator("#viewer"));
 
@@ -163,6 +180,17 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.goto(`${base}/#/seeds/${seedId}/view`);
   await until("the seed's first frame", async () => Number(await page.getAttribute("#viewer", "data-rendered")) >= 1);
   assert.match(await page.textContent("h1"), new RegExp(`Seed #${seedId}`));
+  await until("the seed's camera image", async () => page.$eval("#viewer-camera-image", (i) => i.complete && i.naturalWidth === 224));
+
+  // The environments: twelve thumbnails, each with its name and look.
+  await page.click('#nav a[data-route="environments"]');
+  await page.waitForSelector("#environments figure.env-card");
+  assert.equal((await page.$$("#environments figure.env-card")).length, 12);
+  await until("twelve thumbnails", async () => (await page.$$eval("#environments img.env-img",
+    (imgs) => imgs.filter((i) => i.complete && i.naturalWidth === 224).length)) === 12);
+  assert.match(await page.textContent("#environments"), /lab_default/);
+  assert.match(await page.textContent("#environments"), /intensity/);
+  await shot("environments");
 
   // Cancel from the job page reaches a running job (its page follows the job over SSE).
   await page.goto(`${base}/#/jobs?task=grasp&seed=${seedId}`);

@@ -170,3 +170,148 @@ def test_mixed_tasks_are_refused(tmp_path):
     assert proc.returncode != 0
     assert "one task at a time" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+# ---- camera frames (issue 19): exports with --cameras and trajectories with frames embedded ----
+
+
+def rendered(tmp, file, camera, step, size=224):
+    """`dexfly render` of one step: the reference the exported and embedded frames must equal."""
+    from PIL import Image
+
+    out = tmp / f"ref-{file.stem}-{camera}-{step}-{size}.png"
+    depth = tmp / f"ref-{file.stem}-{camera}-{step}-{size}-depth.png"
+    if not out.exists():
+        dexfly("render", "--trajectory", file, "--camera", camera, "--step", step, "--image-size", size,
+               "--out", out, "--depth-out", depth)
+    return np.asarray(Image.open(out).convert("RGB")), np.asarray(Image.open(depth)).astype(np.float64) / 1000.0
+
+
+@pytest.fixture(scope="module")
+def with_cameras(exported):
+    tmp = exported["tmp"]
+    lerobot = last_json(dexfly("export", "--dataset", exported["ds"], "--format", "lerobot", "--cameras", "front",
+                               "--out", tmp / "lerobot-front", "--json"))
+    hdf5 = last_json(dexfly("export", "--dataset", exported["ds"], "--format", "hdf5", "--cameras", "front,wrist",
+                            "--image-size", "64", "--out", tmp / "robomimic-cams", "--json"))
+    return {"lerobot": lerobot, "hdf5": hdf5}
+
+
+def test_lerobot_export_with_a_camera_loads_images_equal_to_the_rendered_frames(exported, with_cameras):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    assert with_cameras["lerobot"]["cameras"] == ["front"]
+    root = exported["tmp"] / "lerobot-front"
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert info["features"]["observation.images.front"]["dtype"] == "image"
+    assert info["features"]["observation.images.front"]["shape"] == [224, 224, 3]
+    ds = LeRobotDataset("dexfly/grasp-export-cameras", root=root)
+    assert ds.meta.camera_keys == ["observation.images.front"]
+    stats = ds.meta.stats["observation.images.front"]
+    assert stats["mean"].shape == (3, 1, 1) and 0 < stats["mean"].min() and stats["max"].max() <= 1
+    sources = exported["sources"]
+    ep = len(sources) - 1
+    start = int(ds.meta.episodes[ep]["dataset_from_index"])
+    n = len(sources[ep][1])
+    for k in (0, n // 2, n - 1):
+        image = ds[start + k]["observation.images.front"]
+        assert tuple(image.shape) == (3, 224, 224)
+        ref, _ = rendered(exported["tmp"], exported["files"][ep], "front", k)
+        # PNG is lossless: the decoded tensor is the rendered frame exactly (÷ 255).
+        got = np.rint(image.numpy().transpose(1, 2, 0) * 255).astype(np.uint8)
+        np.testing.assert_array_equal(got, ref)
+    # Frames differ along an episode (the arm moves), so the test above compares real images.
+    first = ds[start]["observation.images.front"]
+    last = ds[start + n - 1]["observation.images.front"]
+    assert float((first - last).abs().mean()) > 1e-3
+
+
+def test_hdf5_export_with_cameras_has_robomimic_image_and_depth_obs(exported, with_cameras):
+    import h5py
+
+    path = pathlib.Path(with_cameras["hdf5"]["out"])
+    with h5py.File(path, "r") as f:
+        env_kwargs = json.loads(f["data"].attrs["env_args"])["env_kwargs"]
+        assert env_kwargs["camera_names"] == ["front", "wrist"]
+        assert env_kwargs["camera_heights"] == [64, 64]
+        for i, (meta, steps) in enumerate(exported["sources"]):
+            demo = f[f"data/demo_{i}"]
+            n = len(steps)
+            for cam in ("front", "wrist"):
+                img, depth = demo["obs"][f"{cam}_image"], demo["obs"][f"{cam}_depth"]
+                assert img.shape == (n, 64, 64, 3) and img.dtype == np.uint8
+                assert depth.shape == (n, 64, 64, 1) and depth.dtype == np.float32
+                np.testing.assert_array_equal(demo["next_obs"][f"{cam}_image"][: n - 1], img[1:])
+            if i == 0:
+                k = n // 2
+                ref, ref_depth = rendered(exported["tmp"], exported["files"][0], "front", k, size=64)
+                np.testing.assert_array_equal(demo["obs"]["front_image"][k], ref)
+                # The reference depth is a millimetre PNG: equal to within half a millimetre.
+                np.testing.assert_allclose(demo["obs"]["front_depth"][k][..., 0], ref_depth, atol=5.1e-4)
+                assert demo["obs"]["front_depth"][k].max() > 0.2
+
+
+def test_frames_embedded_in_the_mcap_decode_with_python_mcap(exported, tmp_path):
+    from mcap_protobuf.decoder import DecoderFactory
+    from PIL import Image
+    import io
+
+    src = exported["files"][0]
+    out = tmp_path / "with-frames.mcap"
+    fig = last_json(dexfly("render", "--trajectory", src, "--cameras", "front,wrist", "--out", out, "--json"))
+    n = len(exported["sources"][0][1])
+    assert fig["frames"] == 2 * n and fig["size_bytes"] > fig["state_only_bytes"]
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        images = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/front/image"])]
+        f.seek(0)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        depth = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/wrist/depth"])]
+        f.seek(0)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        calib = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/front/calibration"])]
+        f.seek(0)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        tf = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/tf"])]
+    assert len(images) == n and len(depth) == n and len(calib) == 1
+    assert images[0].format == "png" and images[0].frame_id == "camera_front"
+    frames = [np.asarray(Image.open(io.BytesIO(m.data)).convert("RGB")) for m in images]
+    assert all(fr.shape == (224, 224, 3) for fr in frames)
+    k = n // 2
+    ref, _ = rendered(exported["tmp"], src, "front", k)
+    np.testing.assert_array_equal(frames[k], ref)
+    d = np.frombuffer(depth[k].data, dtype="<f4").reshape(depth[k].height, depth[k].width)
+    assert depth[k].encoding == "32FC1" and d.shape == (224, 224) and d.max() > 0
+    c = calib[0]
+    assert (c.width, c.height) == (224, 224) and c.K[2] == 112 and c.K[8] == 1
+    # The optical frames ride on /tf: the front camera on the world, the wrist one on the flange.
+    parents = {t.child_frame_id: t.parent_frame_id for m in tf for t in m.transforms}
+    assert parents["camera_front"] == "world" and parents["camera_wrist"] == "right.link7"
+    # The file is still a trajectory: dexfly reads it back and renders from it.
+    again = tmp_path / "again.png"
+    dexfly("render", "--trajectory", out, "--camera", "front", "--step", k, "--out", again)
+    np.testing.assert_array_equal(np.asarray(Image.open(again).convert("RGB")), ref)
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--cameras", "nope"], "no camera `nope`"),
+        (["--cameras", "front,front"], "twice"),
+        (["--cameras", "front", "--image-size", "4"], "--image-size 4"),
+    ],
+)
+def test_bad_camera_requests_are_refused(exported, tmp_path, args, needle):
+    proc = dexfly("export", "--dataset", exported["ds"], "--format", "hdf5", *args, "--out", tmp_path / "o",
+                  check=False)
+    assert proc.returncode != 0 and needle in proc.stderr, proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_embedding_refuses_single_frame_flags_and_unknown_cameras(exported, tmp_path):
+    src = exported["files"][0]
+    proc = dexfly("render", "--trajectory", src, "--cameras", "front", "--out", tmp_path / "x.png", check=False)
+    assert proc.returncode != 0 and ".mcap --out" in proc.stderr
+    proc = dexfly("render", "--trajectory", src, "--cameras", "top", "--out", tmp_path / "x.mcap", check=False)
+    assert proc.returncode != 0 and "no camera `top`" in proc.stderr
+    assert not (tmp_path / "x.mcap").exists()

@@ -728,3 +728,72 @@ def test_an_export_cut_off_by_a_crash_is_swept_and_rebuilt(tmp_path):
         assert names == [other.name, f"dataset-{ds_id}-lerobot"], names
     finally:
         again.close()
+
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_size(data):
+    """(width, height) of a PNG, from its signature and IHDR chunk."""
+    assert data[:8] == PNG_SIGNATURE, data[:16]
+    assert data[12:16] == b"IHDR", data[:32]
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_camera_frames_contact_sheet_and_environment_thumbnails(tmp_path):
+    """Camera images rendered by the server over HTTP, with reads behind the token
+    (--auth-reads): a seed's and a trajectory's frame (PNG, 224 px by default, the size asked
+    for otherwise, an ETag that answers 304), refusals with their codes, a dataset's contact
+    sheet (a row per trajectory), the twelve environments and a thumbnail."""
+    svc = Service(tmp_path, server_args=["--auth-reads"])
+    try:
+        token, _ = svc.token()
+        seed = svc.upload_grasp_seed(token)
+        status, _, body = svc.request("GET", f"/api/v1/seeds/{seed['id']}/frame")
+        assert status == 401 and json.loads(body)["code"] == "unauthorized"
+
+        status, h, png = svc.request("GET", f"/api/v1/seeds/{seed['id']}/frame", token=token)
+        assert status == 200 and h["content-type"] == "image/png", png[:300]
+        assert png_size(png) == (224, 224)
+        status, _, again = svc.request("GET", f"/api/v1/seeds/{seed['id']}/frame", token=token,
+                                       headers={"If-None-Match": h["etag"]})
+        assert status == 304 and again == b""
+        last = seed["steps"] - 1
+        status, _, png = svc.request("GET", f"/api/v1/seeds/{seed['id']}/frame?camera=wrist&step={last}&size=96",
+                                     token=token)
+        assert status == 200 and png_size(png) == (96, 96)
+        for query, want in [("camera=top", (422, "unknown_camera")), (f"step={last + 1}", (422, "step_out_of_range")),
+                            ("size=4096", (400, "bad_request"))]:
+            status, _, body = svc.request("GET", f"/api/v1/seeds/{seed['id']}/frame?{query}", token=token)
+            assert (status, json.loads(body)["code"]) == want, (query, status, body)
+
+        job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                                "preset": "smoke", "overrides": {"scenarios": 2, "threads": 2}},
+                       token=token, expect=202)
+        done = svc.poll(f"job {job['id']} to end",
+                        lambda: (j := svc.json("GET", f"/api/v1/jobs/{job['id']}", token=token))["status"]
+                        not in ("queued", "running") and j)
+        assert done["status"] == "succeeded", done
+        ds_id = done["result"]["dataset_id"]
+        trajs = svc.json("GET", f"/api/v1/datasets/{ds_id}/trajectories", token=token)
+        t = trajs[0]
+        replay = svc.json("GET", f"/api/v1/trajectories/{t['id']}/replay", token=token)
+        assert replay["cameras"][0] == "front" and "wrist" in replay["cameras"]
+        status, h, png = svc.request("GET", f"/api/v1/trajectories/{t['id']}/frame?step={t['length'] - 1}",
+                                     token=token)
+        assert status == 200 and h["content-type"] == "image/png" and png_size(png) == (224, 224)
+
+        status, h, sheet = svc.request("GET", f"/api/v1/datasets/{ds_id}/contact-sheet", token=token)
+        assert status == 200 and h["content-type"] == "image/png", sheet[:300]
+        rows = min(12, len(trajs))
+        assert png_size(sheet) == (4 + 2 * (2 + 112), rows * 112 + (rows - 1) * 2)
+
+        envs = svc.json("GET", "/api/v1/environments", token=token)
+        assert [e["id"] for e in envs] == list(range(12))
+        assert {"id", "name", "table_height_m", "table_friction", "look"} <= set(envs[0])
+        status, h, thumb = svc.request("GET", "/api/v1/environments/11/thumbnail.png", token=token)
+        assert status == 200 and png_size(thumb) == (224, 224)
+        status, _, body = svc.request("GET", "/api/v1/environments/12/thumbnail.png", token=token)
+        assert status == 404 and json.loads(body)["code"] == "not_found"
+    finally:
+        svc.close()

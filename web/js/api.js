@@ -38,7 +38,7 @@ async function errorOf(resp) {
   return new ApiError(resp.status, code, message);
 }
 
-export async function request(method, path, { body, headers = {}, raw = false } = {}) {
+export async function request(method, path, { body, headers = {}, raw = false, signal } = {}) {
   const h = { ...headers };
   const token = getToken();
   // Reads send it too: a server started with --auth-reads needs it.
@@ -48,7 +48,7 @@ export async function request(method, path, { body, headers = {}, raw = false } 
     payload = JSON.stringify(body);
     h["Content-Type"] = "application/json";
   }
-  const resp = await fetch(BASE + path, { method, headers: h, body: payload });
+  const resp = await fetch(BASE + path, { method, headers: h, body: payload, signal });
   if (!resp.ok) {
     const e = await errorOf(resp);
     if (e.status === 401) window.dispatchEvent(new CustomEvent("unauthorized", { detail: e }));
@@ -63,3 +63,20 @@ export const get = (path) => request("GET", path);
 export const post = (path, body, opts = {}) => request("POST", path, { body, ...opts });
 
 export const url = (path) => BASE + path;
+
+/**
+ * An image of the API (a camera frame, a thumbnail) as an object URL for an `<img>`: fetched like
+ * every request, with the token, since an `<img src>` cannot send it. The caller revokes the URL.
+ */
+export async function imageUrl(path, { signal } = {}) {
+  const resp = await request("GET", path, { raw: true, signal });
+  return URL.createObjectURL(await resp.blob());
+}
+
+/** Runs `tasks` (functions returning promises) `width` at a time: a page of images stays under a
+ * token's in-flight cap (the server's --max-inflight-per-token) when reads need the token. */
+export async function pool(tasks, width = 4) {
+  const queue = [...tasks];
+  const run = async () => { while (queue.length) await queue.shift()(); };
+  await Promise.all(Array.from({ length: Math.min(width, queue.length) }, run));
+}

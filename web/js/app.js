@@ -9,6 +9,7 @@ import * as job from "./job.js";
 import * as datasets from "./datasets.js";
 import * as viewer from "./viewer.js";
 import * as seeds from "./seeds.js";
+import * as environments from "./environments.js";
 
 const ROUTES = [
   [/^\/?$/, () => { location.replace("#/jobs"); return null; }],
@@ -19,6 +20,7 @@ const ROUTES = [
   [/^\/trajectories\/(\d+)$/, (m, [id]) => viewer.render(m, { kind: "trajectory", id: Number(id) }), "datasets"],
   [/^\/seeds$/, (m) => seeds.render(m), "seeds"],
   [/^\/seeds\/(\d+)\/view$/, (m, [id]) => viewer.render(m, { kind: "seed", id: Number(id) }), "seeds"],
+  [/^\/environments$/, (m) => environments.render(m), "environments"],
 ];
 
 let cleanup = null;

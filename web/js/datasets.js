@@ -1,7 +1,9 @@
 // Datasets: the list with O/E/P/config counts, and one dataset with its trajectories filtered by
-// object, environment, success (server side) and source, with downloads and the 3D viewer.
+// object, environment, success (server side) and source, with downloads and the 3D viewer, and
+// its contact sheet: the first and last camera frame of its first trajectories, rendered by the
+// server.
 
-import { get, url } from "./api.js";
+import { get, imageUrl, url } from "./api.js";
 import { archiveButtons } from "./exports.js";
 import { h, clear, badge, fmtInt, fmtPct, fmtBytes, fmtAgo, table, statCard } from "./ui.js";
 
@@ -21,8 +23,48 @@ export async function renderList(main) {
       { empty: "No datasets yet: an augment or flywheel job makes one." })));
 }
 
+/** Rows of the server's contact sheet (`SHEET_ROWS` in server/src/frames.rs), each 112 px and 2 apart. */
+const SHEET_ROWS = 12;
+const SHEET_ROW_PX = 112;
+const SHEET_GAP_PX = 2;
+
+/**
+ * The contact sheet beside a label for each of its rows: the sheet shows the dataset's first
+ * trajectories in the listing's order, so the same listing names them.
+ */
+function contactSheet(id, signal) {
+  const img = h("img#contact-sheet", { alt: "contact sheet: first and last camera frame of each trajectory" });
+  const labels = h("div.sheet-labels");
+  const note = h("span.hint", "Loading…");
+  const box = h("section.panel#contact-sheet-panel", { style: { marginTop: "16px" } },
+    h("div.panel-head", h("h2", "Contact sheet"), note),
+    h("div.sheet", img, labels));
+  let objectUrl = null;
+  (async () => {
+    try {
+      const [u, ts] = await Promise.all([
+        imageUrl(`/datasets/${id}/contact-sheet`, { signal }),
+        get(`/datasets/${id}/trajectories?limit=${SHEET_ROWS}`),
+      ]);
+      if (signal.aborted) { URL.revokeObjectURL(u); return; }
+      objectUrl = u;
+      img.src = u;
+      note.textContent = `first and last frame of the first ${ts.length} trajectories, default camera; the strip is green for a success`;
+      clear(labels, ts.map((t) => h("a.sheet-label", { href: `#/trajectories/${t.id}`, style: { height: `${SHEET_ROW_PX}px`, marginBottom: `${SHEET_GAP_PX}px` } },
+        h("span.mono", `#${t.id}`), h("span", `${t.object_id} · env ${t.env_id} · pose ${t.pose_id}`),
+        t.success ? badge("success", "ok") : badge("failed", "bad"))));
+    } catch (e) {
+      if (e.name === "AbortError") return;
+      if (e.code === "empty_dataset") box.hidden = true;
+      else note.textContent = `no contact sheet: ${e.message}`;
+    }
+  })();
+  return { box, dispose: () => { if (objectUrl) URL.revokeObjectURL(objectUrl); } };
+}
+
 export async function renderOne(main, { id }) {
   const ds = await get(`/datasets/${id}`);
+  const abort = new AbortController();
   const scen = ds.scenarios || [];
   const objects = [...new Set(scen.map((s) => s.object_id))].sort();
   const envs = [...new Set(scen.map((s) => s.env_id))].sort((a, b) => a - b);
@@ -56,6 +98,7 @@ export async function renderOne(main, { id }) {
       { empty: "No trajectory matches these filters." }));
   };
   for (const f of [fObject, fEnv, fSuccess, fSource]) f.addEventListener("change", load);
+  let sheet = null;
 
   clear(main,
     h("div.page-head",
@@ -71,10 +114,15 @@ export async function renderOne(main, { id }) {
       h("div.row", { style: { marginBottom: "12px" } }, h("label", "Object", fObject), h("label", "Environment", fEnv),
         h("label", "Success", fSuccess), h("label", "Source", fSource), shown)),
     h("section.panel.flush", { style: { marginTop: "16px" } }, listBox),
+    ds.trajectories ? (sheet = contactSheet(id, abort.signal)).box : null,
     scen.length ? h("section.panel.flush", { style: { marginTop: "16px" } }, h("h2", "Scenarios"), table(
       [{ label: "#", class: "num" }, "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" },
         { label: "Attempts", class: "num" }, { label: "Successes", class: "num" }, { label: "SR", class: "num" }],
       scen.map((s) => h("tr", h("td.num", s.scenario_index), h("td", s.object_id), h("td.num", s.env_id), h("td.num", s.pose_id),
         h("td.num", s.attempts), h("td.num", s.successes), h("td.num", s.attempts ? fmtPct(s.successes / s.attempts) : "—"))))) : null);
   await load();
+  return () => {
+    abort.abort();
+    sheet?.dispose();
+  };
 }

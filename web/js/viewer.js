@@ -1,11 +1,13 @@
 // The trajectory viewer: a three.js replay of `/trajectories/{id}/replay` (or a seed's): the
 // table, objects and the arm and hand links as the scene primitives the file carries, each
 // attached to its frame and moved by the frame poses, interpolated between samples. Z is up.
+// Beside it, the camera image of the current step as the server renders it
+// (`/trajectories/{id}/frame`), one request at a time: while playing, the newest step wins.
 
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { ConvexGeometry } from "three/addons/geometries/ConvexGeometry.js";
-import { get, url } from "./api.js";
+import { get, imageUrl, url } from "./api.js";
 import { h, clear, badge, fmtInt } from "./ui.js";
 
 // The browser test counts pixels that differ from this clear colour.
@@ -72,6 +74,64 @@ function buildScene(scene, replay) {
   return { root, groups };
 }
 
+/**
+ * The camera panel: a camera selector and the server-rendered image of the step asked for last.
+ * At most one image request is in flight; a step asked for meanwhile replaces the one waiting.
+ */
+function cameraPanel(path, replay) {
+  const n = replay.t.length;
+  const img = h("img.camera#viewer-camera-image", { alt: "camera image", width: 224, height: 224 });
+  const select = h("select#viewer-camera", { "aria-label": "camera" }, replay.cameras.map((c) => h("option", { value: c }, c)));
+  const note = h("span.hint#viewer-camera-step");
+  const abort = new AbortController();
+  const canRender = n > 0 && replay.poses.length > 0 && replay.cameras.length > 0;
+  let wanted = null;
+  let shown = null;
+  let busy = false;
+  let objectUrl = null;
+
+  const pump = async () => {
+    if (busy || wanted == null || wanted.key === shown || abort.signal.aborted) return;
+    const { key, camera, step } = wanted;
+    busy = true;
+    try {
+      const u = await imageUrl(`${path}/frame?camera=${encodeURIComponent(camera)}&step=${step}`, { signal: abort.signal });
+      if (abort.signal.aborted) { URL.revokeObjectURL(u); return; }
+      img.src = u;
+      if (objectUrl) URL.revokeObjectURL(objectUrl);
+      objectUrl = u;
+      img.dataset.camera = camera;
+      img.dataset.step = String(step);
+      note.textContent = `${camera} · step ${step}`;
+    } catch (e) {
+      if (e.name === "AbortError") return;
+      note.textContent = `no image: ${e.message}`;
+    } finally {
+      shown = key;
+      busy = false;
+    }
+    pump();
+  };
+
+  /** Asks for the image of sample `i` (the last sample is the last step). */
+  const show = (i) => {
+    if (!canRender) return;
+    const step = i >= n - 1 ? replay.steps - 1 : i * replay.stride;
+    wanted = { key: `${select.value}/${step}`, camera: select.value, step };
+    pump();
+  };
+
+  const panel = h("section.panel#viewer-camera-panel",
+    h("div.panel-head", h("h2", "Camera"), canRender ? select : null),
+    canRender ? [h("div.camera-box", img), note]
+      : h("div.msg.error", replay.cameras.length ? "This file recorded no frame poses: there is nothing to render." : "No camera is defined for this task."));
+  const dispose = () => {
+    abort.abort();
+    if (objectUrl) URL.revokeObjectURL(objectUrl);
+  };
+  return { panel, select, show, dispose };
+}
+
 function lerpPoses(groups, a, b, f) {
   const qa = new THREE.Quaternion();
   const qb = new THREE.Quaternion();
@@ -101,6 +161,7 @@ export async function render(main, { kind, id }) {
   const speed = h("select#viewer-speed", SPEEDS.map((s) => h("option", { value: s, selected: s === 1 }, `${s}×`)));
   const loop = h("input", { type: "checkbox", checked: true });
   const title = kind === "seed" ? `Seed #${id}` : `Trajectory #${id}`;
+  const cam = cameraPanel(path, replay);
   const back = kind === "seed" ? h("a.btn.ghost", { href: "#/seeds" }, "← Seeds")
     : h("a.btn.ghost", { href: `#/datasets/${record.dataset_id}` }, `← Dataset #${record.dataset_id}`);
   const file = h("a.btn.ghost#viewer-download", { href: url(`${path}/file`), download: `${record.name || "seed-" + id}.mcap` }, "⤓ .mcap");
@@ -114,19 +175,19 @@ export async function render(main, { kind, id }) {
         h("div.controls", play, scrub, clock),
         h("div.controls", h("label", "Speed", speed), h("div.checks", h("label", loop, "loop")), status,
           h("span.hint", { style: { marginLeft: "auto" } }, "drag to orbit · scroll to zoom · space to play/pause"))),
-      h("section.panel",
+      h("div.stack", cam.panel, h("section.panel",
         h("h2", "Trajectory"),
         h("dl.kv",
           h("dt", "task"), h("dd", replay.task), h("dt", "robot"), h("dd", replay.robot),
           h("dt", "object"), h("dd", replay.object_id), h("dt", "source"), h("dd", replay.source),
-          record.env_id != null ? [h("dt", "env / pose"), h("dd", `${record.env_id} / ${record.pose_id}`)] : null,
+          record.env_id != null ? [h("dt", "env / pose"), h("dd", h("a", { href: "#/environments", title: "the environments" }, record.env_id), ` / ${record.pose_id}`)] : null,
           record.iteration != null ? [h("dt", "iteration"), h("dd", record.iteration)] : null,
           h("dt", "steps"), h("dd", `${fmtInt(replay.steps)} (${n} samples, every ${replay.stride})`),
           h("dt", "duration"), h("dd", `${duration.toFixed(2)} s at ${replay.fps.toFixed(1)} samples/s`),
           h("dt", "frames"), h("dd", `${replay.frames.length} moving, ${replay.shapes.length} shapes`),
           h("dt", "success"), h("dd", replay.success_sample != null ? `from t = ${replay.t[replay.success_sample].toFixed(2)} s` : "never"),
           record.sha256 ? [h("dt", "sha256"), h("dd.mono", record.sha256.slice(0, 16) + "…")] : null),
-        replay.poses.length === 0 ? h("div.msg.error", { style: { marginTop: "12px" } }, "This file recorded no frame poses: the scene is static.") : null)));
+        replay.poses.length === 0 ? h("div.msg.error", { style: { marginTop: "12px" } }, "This file recorded no frame poses: the scene is static.") : null))));
 
   if (replay.success_sample != null && n > 1) {
     scrub.append(h("span.mark", { title: "success", style: { left: `calc(${(100 * replay.success_sample) / (n - 1)}% )` } }));
@@ -204,6 +265,7 @@ export async function render(main, { kind, id }) {
     clock.textContent = `${t.toFixed(2)} / ${duration.toFixed(2)} s · step ${i * replay.stride}`;
     clear(status, solved ? badge("✓ success", "ok") : replay.success_sample != null ? badge("not yet solved") : badge("never solved", "bad"));
     if (Number(slider.value) !== playhead) slider.value = playhead;
+    cam.show(i);
     dirty = true;
   };
 
@@ -236,6 +298,7 @@ export async function render(main, { kind, id }) {
     setPlaying(!playing);
   });
   slider.addEventListener("input", () => { playhead = Number(slider.value); apply(); });
+  cam.select.addEventListener("change", apply);
   controls.addEventListener("change", () => { dirty = true; });
   const onKey = (ev) => {
     if (ev.code === "Space" && !ev.target.closest("input,textarea,select,button")) {
@@ -252,6 +315,7 @@ export async function render(main, { kind, id }) {
 
   return () => {
     cancelAnimationFrame(raf);
+    cam.dispose();
     window.removeEventListener("keydown", onKey);
     ro.disconnect();
     controls.dispose();

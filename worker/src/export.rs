@@ -18,7 +18,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         serde_json::from_value(ctx.job.payload.clone()).context("reading the job payload")?;
     let ov = ExportOverrides::parse(&payload.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
     let out = ctx.data_dir.join(ov.rel_dir());
-    let detail = json!({ "dataset_id": ov.dataset_id, "format": ov.format });
+    let detail = json!({ "dataset_id": ov.dataset_id, "format": ov.format, "cameras": ov.cameras });
     let total = ctx.dataset_files.len();
     let cached = out.exists();
     let t0 = std::time::Instant::now();
@@ -50,6 +50,8 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
                 0 => ExportOptions::default().threads,
                 n => n,
             },
+            cameras: ov.cameras.clone(),
+            image_size: ov.image_size(),
             ..Default::default()
         };
         let r = export_files(

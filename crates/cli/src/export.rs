@@ -27,14 +27,27 @@ pub struct Args {
     /// LeRobot: start a new data file past this size.
     #[arg(long, default_value_t = dexfly_export::lerobot::DEFAULT_DATA_FILE_SIZE_MB)]
     data_file_size_mb: usize,
+    /// Render these cameras into the export (e.g. `front,wrist`; `dexfly render --help` and
+    /// assets/cameras.json list them): LeRobot `observation.images.<camera>` (PNG image
+    /// features), HDF5 `obs/<camera>_image` + `obs/<camera>_depth`. Default: state only.
+    #[arg(long, value_delimiter = ',')]
+    cameras: Vec<String>,
+    /// Camera image width and height, pixels.
+    #[arg(long, default_value_t = 224)]
+    image_size: u32,
     #[arg(long)]
     json: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let format = args.format;
+    if !(8..=1024).contains(&args.image_size) {
+        bail!("--image-size {} outside 8..=1024", args.image_size);
+    }
     let mut options = ExportOptions {
         data_file_size_mb: args.data_file_size_mb,
+        cameras: args.cameras.clone(),
+        image_size: args.image_size,
         ..ExportOptions::default()
     };
     if let Some(t) = args.threads {
@@ -59,6 +72,8 @@ pub fn run(args: Args) -> Result<()> {
         "frames": report.frames,
         "wall_s": report.wall_s,
         "frames_per_s": report.frames_per_s,
+        "cameras": args.cameras,
+        "image_size": (!args.cameras.is_empty()).then_some(args.image_size),
     });
     crate::emit(args.json, &figures, || {
         format!(

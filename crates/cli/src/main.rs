@@ -100,7 +100,8 @@ enum Cmd {
         #[command(flatten)]
         args: tables::Args,
     },
-    /// One camera frame (RGB PNG, optional depth) of a recorded trajectory at a step.
+    /// One camera frame (RGB PNG, optional depth) of a recorded trajectory at a step, or the
+    /// trajectory with every step's camera frames embedded (`--out X.mcap`).
     Render {
         #[command(flatten)]
         args: render::Args,

@@ -64,6 +64,8 @@ pub enum DatasetError {
     BadFrameName(String),
     #[error("scene object {object:?} is attached to unknown frame {frame:?}")]
     UnknownFrame { object: String, frame: String },
+    #[error("camera `{camera}`: {reason}")]
+    BadCamera { camera: String, reason: String },
     #[error("scene object {object:?}: {reason}")]
     BadShape {
         object: String,

@@ -25,6 +25,7 @@
 //! - zstd-compressed chunks, message and chunk indexes, summary section with statistics.
 
 mod bench;
+mod cameras;
 mod error;
 mod meta;
 mod read;
@@ -36,11 +37,15 @@ mod validate;
 mod write;
 
 pub use bench::{BenchFigures, bench_read, bench_write};
+pub use cameras::{CameraStream, image_topic};
 pub use error::{DatasetError, Result};
 pub use read::{read_bytes, read_meta, read_trajectory};
 pub use step::{STEP_PROTO, STEP_SCHEMA_NAME};
 pub use synthetic::synthetic_trajectory;
-pub use write::{WrittenFile, verify_file, write_bytes, write_trajectory};
+pub use write::{
+    WrittenFile, verify_file, write_bytes, write_bytes_with_cameras, write_trajectory,
+    write_trajectory_with_cameras,
+};
 
 pub use dexfly_core::{FORMAT_VERSION, Trajectory, TrajectoryMeta};
 

@@ -9,7 +9,9 @@ use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
-use foxglove::messages::{FrameTransforms, SceneUpdate};
+use foxglove::messages::{
+    CameraCalibration, CompressedImage, FrameTransforms, RawImage, SceneUpdate,
+};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions};
 use prost::Message;
@@ -18,6 +20,7 @@ use sha2::{Digest, Sha256};
 
 use dexfly_core::{Layout, Trajectory};
 
+use crate::cameras::{self, CameraStream};
 use crate::step::{self, StepMsg, step_channel_metadata};
 use crate::validate::{self, StepChecker};
 use crate::{DatasetError, META_RECORD_NAME, Result, SCENE_TOPIC, STEP_SCHEMA_NAME, STEP_TOPIC};
@@ -49,7 +52,34 @@ fn well_known_schema<T: Encode>() -> (String, String, Vec<u8>) {
 
 /// Validates `traj` and encodes it as an MCAP file in memory.
 pub fn write_bytes(traj: &Trajectory) -> Result<Vec<u8>> {
+    write_bytes_with_cameras(traj, &[])
+}
+
+/// [`write_bytes`] with camera frames embedded (see [`CameraStream`] for the channels).
+pub fn write_bytes_with_cameras(traj: &Trajectory, cameras: &[CameraStream]) -> Result<Vec<u8>> {
     let meta = &traj.meta;
+    // Three channels each, next to the step, /tf and /scene channels.
+    let most = (crate::limits::MAX_CHANNELS - 3) / 3;
+    if cameras.len() > most {
+        return Err(DatasetError::LimitExceeded {
+            what: "cameras",
+            found: cameras.len() as u64,
+            max: most as u64,
+        });
+    }
+    for c in cameras {
+        c.check(meta, traj.steps.len())?;
+    }
+    if let Some(dup) = cameras
+        .iter()
+        .enumerate()
+        .find(|(i, c)| cameras[..*i].iter().any(|o| o.name == c.name))
+    {
+        return Err(DatasetError::BadCamera {
+            camera: dup.1.name.clone(),
+            reason: "given twice".into(),
+        });
+    }
     validate::meta(meta)?;
     let layout = Layout::of(meta.task);
     let mut checker = StepChecker::new(meta);
@@ -117,7 +147,44 @@ pub fn write_bytes(traj: &Trajectory) -> Result<Vec<u8>> {
     w.write_to_known_channel(&header(scene_ch, 0, t0), &scene)
         .map_err(m)?;
 
+    // Per camera: image, depth and calibration channels (ids in that order).
+    let mut cam_ch = Vec::with_capacity(cameras.len());
+    if !cameras.is_empty() {
+        let (name, enc, data) = well_known_schema::<CompressedImage>();
+        let image_schema = w.add_schema(&name, &enc, &data).map_err(m)?;
+        let (name, enc, data) = well_known_schema::<RawImage>();
+        let depth_schema = w.add_schema(&name, &enc, &data).map_err(m)?;
+        let (name, enc, data) = well_known_schema::<CameraCalibration>();
+        let calib_schema = w.add_schema(&name, &enc, &data).map_err(m)?;
+        let none = BTreeMap::new();
+        for c in cameras {
+            let image = w
+                .add_channel(image_schema, &c.image_topic(), "protobuf", &none)
+                .map_err(m)?;
+            let depth = if c.depth.is_empty() {
+                None
+            } else {
+                Some(
+                    w.add_channel(depth_schema, &c.depth_topic(), "protobuf", &none)
+                        .map_err(m)?,
+                )
+            };
+            let calib = w
+                .add_channel(calib_schema, &c.calibration_topic(), "protobuf", &none)
+                .map_err(m)?;
+            w.write_to_known_channel(&header(calib, 0, t0), &c.calibration(t0).encode_to_vec())
+                .map_err(m)?;
+            cam_ch.push((image, depth));
+        }
+    }
+
     let mut tf_seq = 0;
+    if !cameras.is_empty() {
+        let tf = cameras::camera_transforms(cameras, t0).encode_to_vec();
+        w.write_to_known_channel(&header(tf_ch, tf_seq, t0), &tf)
+            .map_err(m)?;
+        tf_seq += 1;
+    }
     for (i, (msg, s)) in msgs.iter().zip(&traj.steps).enumerate() {
         let ns = log_time_ns(s.t);
         w.write_to_known_channel(&header(step_ch, i as u32, ns), &msg.encode_to_vec())
@@ -127,6 +194,17 @@ pub fn write_bytes(traj: &Trajectory) -> Result<Vec<u8>> {
             w.write_to_known_channel(&header(tf_ch, tf_seq, ns), &tf)
                 .map_err(m)?;
             tf_seq += 1;
+        }
+        for (c, &(image, depth)) in cameras.iter().zip(&cam_ch) {
+            w.write_to_known_channel(
+                &header(image, i as u32, ns),
+                &c.image(i, ns).encode_to_vec(),
+            )
+            .map_err(m)?;
+            if let (Some(ch), Some(d)) = (depth, c.depth_image(i, ns)) {
+                w.write_to_known_channel(&header(ch, i as u32, ns), &d.encode_to_vec())
+                    .map_err(m)?;
+            }
         }
     }
     w.finish().map_err(m)?;
@@ -140,8 +218,17 @@ fn sha256_hex(bytes: &[u8]) -> String {
 /// Validates and writes `traj` to `path` atomically: a temp file in the same directory, fsync,
 /// rename over `path`, fsync of the directory.
 pub fn write_trajectory(path: impl AsRef<Path>, traj: &Trajectory) -> Result<WrittenFile> {
+    write_trajectory_with_cameras(path, traj, &[])
+}
+
+/// [`write_trajectory`] with camera frames embedded (see [`CameraStream`]).
+pub fn write_trajectory_with_cameras(
+    path: impl AsRef<Path>,
+    traj: &Trajectory,
+    cameras: &[CameraStream],
+) -> Result<WrittenFile> {
     let path = path.as_ref();
-    let bytes = write_bytes(traj)?;
+    let bytes = write_bytes_with_cameras(traj, cameras)?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

@@ -41,6 +41,10 @@ pub enum ExportError {
         expected: f32,
         found: f32,
     },
+    #[error("cameras: {0}")]
+    Cameras(String),
+    #[error("rendering camera frames of {path}: {cause}")]
+    Render { path: PathBuf, cause: String },
     #[error("writing parquet: {0}")]
     Parquet(parquet::errors::ParquetError),
     #[error("building arrow arrays: {0}")]

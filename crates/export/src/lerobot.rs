@@ -20,16 +20,17 @@ use arrow_array::builder::{
     Float32Builder, Float64Builder, Int64Builder, ListBuilder, StringBuilder,
 };
 use arrow_array::{
-    ArrayRef, BooleanArray, FixedSizeListArray, Float32Array, Int64Array, RecordBatch, StringArray,
-    UInt64Array,
+    ArrayRef, BinaryArray, BooleanArray, FixedSizeListArray, Float32Array, Int64Array, RecordBatch,
+    StringArray, StructArray, UInt64Array,
 };
-use arrow_schema::{DataType, Field, Schema, SchemaRef};
+use arrow_schema::{DataType, Field, Fields, Schema, SchemaRef};
 use dexfly_core::{Layout, Task, TrajectoryMeta};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
 use serde_json::{Value, json};
 
+use crate::frames::image_stats_json;
 use crate::source::Episode;
 use crate::stats::Stats;
 use crate::{ExportError, Result, Sink};
@@ -53,6 +54,8 @@ const SCALARS: [(&str, &str); 8] = [
     ("next.success", "bool"),
 ];
 const STATE: &str = "observation.state";
+/// Camera `c` is the image feature `observation.images.c`.
+const IMAGES: &str = "observation.images.";
 const ACTION: &str = "action";
 
 /// The natural-language task of an episode (LeRobot's `task`, what language-conditioned
@@ -85,6 +88,8 @@ struct EpisodeRow {
     from_index: i64,
     to_index: i64,
     stats: Vec<Stats>,
+    /// Per camera, in the writer's camera order.
+    image_stats: Vec<Stats>,
     meta: TrajectoryMeta,
     id: String,
     file: String,
@@ -108,6 +113,9 @@ pub(crate) struct LeRobotWriter {
     task_lookup: HashMap<String, i64>,
     episodes: Vec<EpisodeRow>,
     totals: Vec<Stats>,
+    /// The image features: camera name and (height, width), in column order.
+    cameras: Vec<(String, u32, u32)>,
+    image_totals: Vec<Stats>,
 }
 
 impl LeRobotWriter {
@@ -125,6 +133,20 @@ impl LeRobotWriter {
             vector(STATE, layout.obs_dim()),
             vector(ACTION, layout.action_dim()),
         ];
+        // Images as Hugging Face `datasets.Image` stores them: a struct of the encoded bytes and
+        // an optional path, which LeRobot decodes to a 3 × H × W tensor.
+        let cameras: Vec<(String, u32, u32)> = first
+            .cameras
+            .iter()
+            .map(|c| (c.name.clone(), c.height, c.width))
+            .collect();
+        for (name, _, _) in &cameras {
+            fields.push(Field::new(
+                format!("{IMAGES}{name}"),
+                DataType::Struct(image_fields()),
+                false,
+            ));
+        }
         fields.extend(SCALARS.iter().map(|&(name, dtype)| {
             let dt = match dtype {
                 "float32" => DataType::Float32,
@@ -146,6 +168,8 @@ impl LeRobotWriter {
                 .collect(),
             layout,
             control_hz: first.meta.control_hz,
+            image_totals: cameras.iter().map(|_| Stats::new(3)).collect(),
+            cameras,
             data_file_size_bytes: data_file_size_mb.max(1) * 1024 * 1024,
             schema: Arc::new(Schema::new(fields)),
             item_field,
@@ -225,9 +249,37 @@ impl LeRobotWriter {
         if let Some(last) = done.last_mut() {
             *last = true;
         }
-        let columns: Vec<ArrayRef> = vec![
+        let mut columns: Vec<ArrayRef> = vec![
             vector(&ep.obs, ep.obs_dim)?,
             vector(&ep.action, ep.action_dim)?,
+        ];
+        for (name, h, w) in &self.cameras {
+            let frames = ep
+                .cameras
+                .iter()
+                .find(|c| &c.name == name && c.height == *h && c.width == *w)
+                .ok_or_else(|| ExportError::Render {
+                    path: PathBuf::from(&ep.file),
+                    cause: format!("no {w}×{h} frames of camera `{name}`"),
+                })?;
+            if frames.png.len() != n {
+                return Err(ExportError::Render {
+                    path: PathBuf::from(&ep.file),
+                    cause: format!(
+                        "{} frames of camera `{name}` for {n} steps",
+                        frames.png.len()
+                    ),
+                });
+            }
+            let bytes = BinaryArray::from_iter_values(frames.png.iter());
+            let paths = StringArray::from(vec![None::<&str>; n]);
+            columns.push(Arc::new(StructArray::try_new(
+                image_fields(),
+                vec![Arc::new(bytes), Arc::new(paths)],
+                None,
+            )?));
+        }
+        columns.extend::<[ArrayRef; 8]>([
             Arc::new(Float32Array::from(ep.t.clone())),
             Arc::new(Int64Array::from_iter_values(0..n as i64)),
             Arc::new(Int64Array::from_iter_values(std::iter::repeat_n(
@@ -241,7 +293,7 @@ impl LeRobotWriter {
             Arc::new(Float32Array::from(ep.reward.clone())),
             Arc::new(BooleanArray::from(done)),
             Arc::new(BooleanArray::from(ep.success.clone())),
-        ];
+        ]);
         Ok(RecordBatch::try_new(self.schema.clone(), columns)?)
     }
 
@@ -386,6 +438,47 @@ impl LeRobotWriter {
             ));
             columns.push(Arc::new(b.finish()));
         }
+        // Image stats are [3, 1, 1] per statistic (LeRobot's shape), in 0..1.
+        let item = |dt: DataType| Arc::new(Field::new("item", dt, true));
+        let nested = DataType::List(item(DataType::List(item(list_f64.clone()))));
+        for (k, (name, _, _)) in self.cameras.iter().enumerate() {
+            for stat in ["min", "max", "mean", "std"] {
+                let mut b =
+                    ListBuilder::new(ListBuilder::new(ListBuilder::new(Float64Builder::new())));
+                for e in &self.episodes {
+                    let s = &e.image_stats[k];
+                    let v = match stat {
+                        "min" => s.min(),
+                        "max" => s.max(),
+                        "mean" => s.mean(),
+                        _ => s.std(),
+                    };
+                    for x in v {
+                        b.values().values().values().append_value(x / 255.0);
+                        b.values().values().append(true);
+                        b.values().append(true);
+                    }
+                    b.append(true);
+                }
+                fields.push(Field::new(
+                    format!("stats/{IMAGES}{name}/{stat}"),
+                    nested.clone(),
+                    false,
+                ));
+                columns.push(Arc::new(b.finish()));
+            }
+            let mut b = ListBuilder::new(Int64Builder::new());
+            for e in &self.episodes {
+                b.values().append_value(e.length);
+                b.append(true);
+            }
+            fields.push(Field::new(
+                format!("stats/{IMAGES}{name}/count"),
+                list_i64.clone(),
+                false,
+            ));
+            columns.push(Arc::new(b.finish()));
+        }
         let schema = Arc::new(Schema::new(fields));
         let batch = RecordBatch::try_new(schema.clone(), columns)?;
         write_parquet(&self.root.join(EPISODES_FILE), schema, &batch)
@@ -401,6 +494,12 @@ impl LeRobotWriter {
             ACTION.into(),
             json!({"dtype": "float32", "shape": [self.layout.action_dim()], "names": self.layout.action_names()}),
         );
+        for (name, h, w) in &self.cameras {
+            features.insert(
+                format!("{IMAGES}{name}"),
+                json!({"dtype": "image", "shape": [h, w, 3], "names": ["height", "width", "channels"]}),
+            );
+        }
         for (name, dtype) in SCALARS {
             features.insert(
                 name.into(),
@@ -430,11 +529,17 @@ impl LeRobotWriter {
             },
         });
         write_json(&self.root.join("meta/info.json"), &info)?;
-        let stats: serde_json::Map<String, Value> = feature_names()
+        let mut stats: serde_json::Map<String, Value> = feature_names()
             .iter()
             .zip(&self.totals)
             .map(|(name, s)| (name.to_string(), s.to_json()))
             .collect();
+        for ((name, _, _), s) in self.cameras.iter().zip(&self.image_totals) {
+            stats.insert(
+                format!("{IMAGES}{name}"),
+                image_stats_json(s, self.frames as u64),
+            );
+        }
         write_json(&self.root.join("meta/stats.json"), &Value::Object(stats))
     }
 
@@ -461,6 +566,14 @@ impl LeRobotWriter {
         }
         w.flush().map_err(|e| ExportError::io("write", &path, e))
     }
+}
+
+/// The storage of a Hugging Face `datasets.Image`: encoded bytes and an optional file path.
+fn image_fields() -> Fields {
+    Fields::from(vec![
+        Field::new("bytes", DataType::Binary, true),
+        Field::new("path", DataType::Utf8, true),
+    ])
 }
 
 /// Features that get statistics, in the order of [`feature_dims`].
@@ -523,9 +636,21 @@ impl Sink for LeRobotWriter {
         for (t, s) in self.totals.iter_mut().zip(&stats) {
             t.merge(s);
         }
+        let mut image_stats = Vec::with_capacity(self.cameras.len());
+        for ((name, _, _), total) in self.cameras.iter().zip(&mut self.image_totals) {
+            let s = ep
+                .cameras
+                .iter()
+                .find(|c| &c.name == name)
+                .map(|c| c.stats.clone())
+                .unwrap_or_else(|| Stats::new(3));
+            total.merge(&s);
+            image_stats.push(s);
+        }
         let from = self.frames;
         self.frames += ep.len as i64;
         self.episodes.push(EpisodeRow {
+            image_stats,
             episode_index,
             task,
             length: ep.len as i64,

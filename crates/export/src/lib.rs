@@ -14,6 +14,7 @@
 //! so a failed or interrupted export never leaves a half-written dataset at `out`.
 
 mod error;
+mod frames;
 pub mod lerobot;
 pub mod robomimic;
 mod source;
@@ -25,6 +26,7 @@ use std::time::Instant;
 use dexfly_core::Task;
 
 pub use error::{ExportError, Result};
+pub use frames::{CameraFrames, FrameSpec};
 pub use source::{Episode, find_trajectories};
 
 /// File name of the HDF5 export inside an output directory.
@@ -39,6 +41,11 @@ pub struct ExportOptions {
     pub threads: usize,
     /// LeRobot: start a new data file once one reaches this size.
     pub data_file_size_mb: usize,
+    /// Cameras to render into the export (`observation.images.<camera>` in LeRobot,
+    /// `obs/<camera>_image` and `obs/<camera>_depth` in HDF5); empty = state only.
+    pub cameras: Vec<String>,
+    /// Width and height of the camera images, pixels.
+    pub image_size: u32,
 }
 
 impl Default for ExportOptions {
@@ -46,6 +53,8 @@ impl Default for ExportOptions {
         ExportOptions {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             data_file_size_mb: lerobot::DEFAULT_DATA_FILE_SIZE_MB,
+            cameras: Vec::new(),
+            image_size: dexfly_render::CameraCatalog::bundled().image_size,
         }
     }
 }
@@ -123,6 +132,20 @@ pub fn export_files(
         .tempdir_in(&parent)
         .map_err(|e| ExportError::io("create staging folder in", &parent, e))?;
 
+    let cams = &options.cameras;
+    if let Some((_, c)) = cams
+        .iter()
+        .enumerate()
+        .find(|(i, c)| cams[..*i].contains(c))
+    {
+        return Err(ExportError::Cameras(format!("`{c}` is listed twice")));
+    }
+    let spec = FrameSpec {
+        cameras: options.cameras.clone(),
+        image_size: options.image_size,
+        png: format == Format::LeRobot,
+        raw: format == Format::Hdf5,
+    };
     let mut sink: Option<Box<dyn Sink>> = None;
     let mut task = None;
     let mut frames = 0u64;
@@ -130,7 +153,7 @@ pub fn export_files(
     source::read_in_order(
         files.len(),
         options.threads,
-        |i| source::read_episode(root, &files[i]),
+        |i| source::read_episode(root, &files[i], &spec),
         |i, ep| {
             let ep = ep?;
             let (expected_task, expected_hz) =

@@ -6,6 +6,9 @@
 //!   `obs/<key>` and `next_obs/<key>` (T, d; the last next_obs repeats the last obs)
 //! - `mask/train`, `mask/valid`: demo names, a 90/10 split shuffled with a fixed, recorded seed.
 //!
+//! With cameras, `obs/<camera>_image` (uint8, T × H × W × 3) and `obs/<camera>_depth` (float32
+//! metres, T × H × W × 1), chunked per frame and deflated, in `obs` and `next_obs`.
+//!
 //! Obs keys follow robomimic's robosuite names so stock low-dim configs find them: `object`
 //! (every object's 13-float state), and per arm `robot{i}_joint_pos`, `robot{i}_joint_vel`,
 //! `robot{i}_gripper_qpos` / `_qvel` (the hand joints), `robot{i}_eef_pos`, `robot{i}_eef_quat`.
@@ -87,6 +90,28 @@ fn scalar_attr<T: H5Type>(loc: &Location, name: &str, value: T) -> Result<()> {
     Ok(())
 }
 
+/// `values` as an `n × h × w × c` dataset, one chunk per frame, deflate level 1 (images are
+/// most of an export's bytes; h5py and robomimic read the filter transparently).
+fn frames<T: H5Type>(group: &Group, name: &str, shape: [usize; 4], values: &[T]) -> Result<()> {
+    let view = ndarray::ArrayView4::from_shape(shape, values)
+        .map_err(|e| hdf5::Error::from(e.to_string()))?;
+    let [_, h, w, c] = shape;
+    group
+        .new_dataset_builder()
+        .chunk((1, h, w, c))
+        .deflate(1)
+        .with_data(view)
+        .create(name)?;
+    Ok(())
+}
+
+/// The same frames shifted by one step: `next[t] = frames[t + 1]`, the last repeated.
+fn shifted<T: Clone>(values: &[T], per_frame: usize) -> Vec<T> {
+    let mut next = values[per_frame.min(values.len())..].to_vec();
+    next.extend_from_slice(&values[values.len().saturating_sub(per_frame)..]);
+    next
+}
+
 fn matrix(group: &Group, name: &str, rows: usize, cols: usize, values: &[f32]) -> Result<()> {
     let view = ArrayView2::from_shape((rows, cols), values)
         .map_err(|e| hdf5::Error::from(e.to_string()))?;
@@ -100,7 +125,7 @@ impl RobomimicWriter {
         let data = file.create_group("data")?;
         let layout = Layout::of(first.meta.task);
         let keys = obs_keys(&layout);
-        let env_args = json!({
+        let mut env_args = json!({
             "env_name": format!("DexFlyWheel-{}", first.meta.task.as_str()),
             "type": ENV_TYPE_GYM,
             "env_kwargs": {
@@ -110,6 +135,15 @@ impl RobomimicWriter {
                 "physics_hz": first.meta.physics_hz,
             },
         });
+        if !first.cameras.is_empty() {
+            // robosuite's names for the cameras an image dataset was rendered from.
+            let kw = &mut env_args["env_kwargs"];
+            kw["camera_names"] = json!(first.cameras.iter().map(|c| &c.name).collect::<Vec<_>>());
+            kw["camera_heights"] =
+                json!(first.cameras.iter().map(|c| c.height).collect::<Vec<_>>());
+            kw["camera_widths"] = json!(first.cameras.iter().map(|c| c.width).collect::<Vec<_>>());
+            kw["camera_depths"] = json!(true);
+        }
         str_attr(&data, "env_args", &env_args.to_string())?;
         let names = layout.obs_names();
         let obs_names: serde_json::Map<String, serde_json::Value> = keys
@@ -228,6 +262,22 @@ impl Sink for RobomimicWriter {
             let mut next = cols[d.min(cols.len())..].to_vec();
             next.extend_from_slice(&cols[cols.len().saturating_sub(d)..]);
             matrix(&next_obs, &key.name, n, d, &next)?;
+        }
+        // Camera images as robomimic's image modality expects them: uint8 N × H × W × 3 under
+        // `<camera>_image`, depth (metres) N × H × W × 1 under `<camera>_depth`.
+        for cam in &ep.cameras {
+            let (h, w) = (cam.height as usize, cam.width as usize);
+            let image = format!("{}_image", cam.name);
+            let depth = format!("{}_depth", cam.name);
+            frames(&obs, &image, [n, h, w, 3], &cam.rgb)?;
+            frames(
+                &next_obs,
+                &image,
+                [n, h, w, 3],
+                &shifted(&cam.rgb, h * w * 3),
+            )?;
+            frames(&obs, &depth, [n, h, w, 1], &cam.depth)?;
+            frames(&next_obs, &depth, [n, h, w, 1], &shifted(&cam.depth, h * w))?;
         }
         self.total += n as u64;
         self.demos.push(name);

@@ -7,6 +7,7 @@ use std::sync::mpsc;
 
 use dexfly_core::{Layout, Trajectory, TrajectoryMeta};
 
+use crate::frames::{self, CameraFrames, FrameSpec};
 use crate::{ExportError, Result};
 
 /// Every `.mcap` file under `dir` (recursively, skipping hidden entries such as augment's
@@ -71,6 +72,8 @@ pub struct Episode {
     pub reward: Vec<f32>,
     /// Success flag after the step's action.
     pub success: Vec<bool>,
+    /// Camera frames, one entry per exported camera (empty without `--cameras`).
+    pub cameras: Vec<CameraFrames>,
 }
 
 impl Episode {
@@ -102,6 +105,7 @@ impl Episode {
             t,
             reward,
             success,
+            cameras: Vec::new(),
         }
     }
 
@@ -115,7 +119,7 @@ impl Episode {
 }
 
 /// Reads and validates `files[i]` into an [`Episode`] (ids and paths relative to `root`).
-pub(crate) fn read_episode(root: &Path, file: &Path) -> Result<Episode> {
+pub(crate) fn read_episode(root: &Path, file: &Path, frames: &FrameSpec) -> Result<Episode> {
     let traj = dexfly_dataset::read_trajectory(file).map_err(|cause| ExportError::Read {
         path: file.to_owned(),
         cause,
@@ -130,11 +134,13 @@ pub(crate) fn read_episode(root: &Path, file: &Path) -> Result<Episode> {
     } else {
         rel
     };
-    Ok(Episode::from_trajectory(
-        traj,
-        id,
-        rel.to_string_lossy().into_owned(),
-    ))
+    let cameras = frames::render_episode(&traj, frames).map_err(|cause| ExportError::Render {
+        path: file.to_owned(),
+        cause,
+    })?;
+    let mut ep = Episode::from_trajectory(traj, id, rel.to_string_lossy().into_owned());
+    ep.cameras = cameras;
+    Ok(ep)
 }
 
 /// Runs `read(i)` for `i in 0..n` on `threads` threads and hands the results to `consume` in index

@@ -164,6 +164,7 @@ fn lerobot_data_files_roll_over_at_the_size_limit_between_episodes() {
     let options = ExportOptions {
         threads: 2,
         data_file_size_mb: 1,
+        ..ExportOptions::default()
     };
     export(&src, Format::LeRobot, &out, &options, &no_progress).unwrap();
     let episodes = read_parquet(&out.join("meta/episodes/chunk-000/file-000.parquet"));
@@ -291,4 +292,59 @@ fn src_ok(dir: &tempfile::TempDir) -> PathBuf {
     let p = dir.path().join("ok");
     dataset(&p, Task::Grasp, &[2]);
     p
+}
+
+#[test]
+fn camera_frames_are_the_same_for_any_reader_thread_count() {
+    let dir = tmp();
+    let src = dir.path().join("ds");
+    dataset(&src, Task::Grasp, &[6, 9, 4]);
+    let run = |threads: usize, name: &str| {
+        let out = dir.path().join(name);
+        let options = ExportOptions {
+            threads,
+            // The synthetic scene has no `right.link7`, so no wrist camera.
+            cameras: vec!["front".into()],
+            image_size: 32,
+            ..ExportOptions::default()
+        };
+        let r = export(&src, Format::LeRobot, &out, &options, &no_progress).unwrap();
+        assert_eq!(r.frames, 19);
+        std::fs::read(out.join("data/chunk-000/file-000.parquet")).unwrap()
+    };
+    let one = run(1, "one");
+    assert_eq!(one, run(3, "three"));
+    let batches = read_parquet(&dir.path().join("one/data/chunk-000/file-000.parquet"));
+    let images = batches[0]
+        .column_by_name("observation.images.front")
+        .expect("an image column per camera");
+    assert_eq!(images.len(), 19);
+    let info: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("one/meta/info.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        info["features"]["observation.images.front"]["shape"],
+        serde_json::json!([32, 32, 3])
+    );
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("one/meta/stats.json")).unwrap())
+            .unwrap();
+    assert_eq!(stats["observation.images.front"]["count"][0], 19);
+    assert_eq!(
+        stats["observation.images.front"]["mean"]
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+
+    // A camera the task does not have fails the export and leaves nothing behind.
+    let out = dir.path().join("bad");
+    let options = ExportOptions {
+        cameras: vec!["top".into()],
+        ..ExportOptions::default()
+    };
+    let e = export(&src, Format::Hdf5, &out, &options, &no_progress).unwrap_err();
+    assert!(e.to_string().contains("no camera `top`"), "{e}");
+    assert!(!out.exists());
 }

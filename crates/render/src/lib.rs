@@ -17,15 +17,19 @@
 //! ```
 
 mod camera;
+mod looks;
 mod mesh;
 mod raster;
 mod scene;
 mod texture;
+mod view;
 
 pub use camera::{CAMERAS_JSON, Camera, CameraCatalog, CameraSpec, Jitter};
 pub use dexfly_core::Look;
+pub use looks::{ENVIRONMENTS_JSON, EnvironmentLook, Looks};
 pub use raster::{Frame, RenderOptions, render};
 pub use scene::Scene;
+pub use view::TrajectoryView;
 
 use dexfly_core::Task;
 
@@ -39,6 +43,8 @@ pub enum Error {
         name: String,
         known: String,
     },
+    #[error("environment {0} is not in the environment catalog")]
+    UnknownEnvironment(u32),
     #[error("image size {0} outside 8..=4096")]
     ImageSize(u32),
     #[error("shape `{shape}` is attached to frame `{frame}`, which the scene does not have")]
@@ -98,6 +104,9 @@ fn encode_png(
     let mut enc = png::Encoder::new(&mut out, w, h);
     enc.set_color(color);
     enc.set_depth(depth);
+    // fdeflate's PNG-tuned mode: several times faster than the default level for a few per
+    // cent more bytes on rendered frames (BENCHMARKS.md, camera frames).
+    enc.set_compression(png::Compression::Fast);
     let mut wr = enc.write_header().map_err(|e| Error::Png(e.to_string()))?;
     wr.write_image_data(data)
         .map_err(|e| Error::Png(e.to_string()))?;

@@ -1,6 +1,8 @@
 //! A scene ready to draw: every piece of geometry of a trajectory's `scene` tessellated once in
-//! its own frame, with the index of the frame it moves with. Per step, `Scene::world_triangles`
-//! places them with the step's frame poses.
+//! its own frame (distinct corners, indexed triangles, normals and a bounding sphere), with the
+//! index of the frame it moves with. Per step, `Scene::placed` gives each part's world pose.
+
+use std::collections::HashMap;
 
 use dexfly_core::{Pose, SceneObject};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -17,25 +19,85 @@ pub(crate) enum Material {
     Table,
 }
 
+/// One shape, tessellated in its own frame: shared corners and indexed triangles.
 #[derive(Debug, Clone)]
-struct Part {
+pub(crate) struct Part {
     /// Index into the step's frames; `None` for `world`.
-    frame: Option<usize>,
-    local: Isometry3<f32>,
-    tris: Vec<Tri>,
+    pub frame: Option<usize>,
+    pub local: Isometry3<f32>,
+    /// Distinct corners, in the shape's frame.
+    pub verts: Vec<Point3<f32>>,
+    /// Triangles with an area (corner indices), outward-wound.
+    pub tris: Vec<[u32; 3]>,
+    /// Unit outward normal of each of `tris`, in the shape's frame.
+    pub normals: Vec<Vector3<f32>>,
+    /// A sphere around every corner (centre in the shape's frame, radius).
+    pub centre: Point3<f32>,
+    pub radius: f32,
+    /// Triangles the tessellation made (degenerate ones included).
+    pub tessellated: usize,
     /// Linear RGB.
-    color: [f32; 3],
-    material: Material,
-}
-
-/// One triangle placed in the world.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct WorldTri {
-    pub v: [Point3<f32>; 3],
-    /// Unit outward normal.
-    pub n: Vector3<f32>,
     pub color: [f32; 3],
     pub material: Material,
+}
+
+impl Part {
+    fn new(
+        frame: Option<usize>,
+        local: Isometry3<f32>,
+        tris: &[Tri],
+        color: [f32; 3],
+        material: Material,
+    ) -> Part {
+        let mut index: HashMap<[u32; 3], u32> = HashMap::new();
+        let mut verts = Vec::new();
+        let mut id = |p: &Point3<f32>| {
+            *index
+                .entry([p.x, p.y, p.z].map(f32::to_bits))
+                .or_insert_with(|| {
+                    verts.push(*p);
+                    (verts.len() - 1) as u32
+                })
+        };
+        let mut out = Vec::with_capacity(tris.len());
+        let mut normals = Vec::with_capacity(tris.len());
+        for t in tris {
+            let n = (t[1] - t[0]).cross(&(t[2] - t[0]));
+            let len = n.norm();
+            if len > 0.0 && len.is_finite() {
+                out.push([id(&t[0]), id(&t[1]), id(&t[2])]);
+                normals.push(n / len);
+            }
+        }
+        let (lo, hi) = verts.iter().fold(
+            (
+                Point3::from([f32::INFINITY; 3]),
+                Point3::from([f32::NEG_INFINITY; 3]),
+            ),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        let centre = if verts.is_empty() {
+            Point3::origin()
+        } else {
+            nalgebra::center(&lo, &hi)
+        };
+        let radius = verts
+            .iter()
+            .map(|p| (p - centre).norm())
+            .fold(0.0, f32::max);
+        Part {
+            frame,
+            local,
+            verts,
+            tris: out,
+            normals,
+            centre,
+            radius,
+            tessellated: tris.len(),
+            color,
+            material,
+        }
+    }
 }
 
 /// A trajectory's geometry, tessellated.
@@ -73,17 +135,17 @@ impl Scene {
                         })?;
                     Some(i)
                 };
-                Ok(Part {
+                Ok(Part::new(
                     frame,
-                    local: o.local.to_isometry(),
-                    tris: tessellate(&o.shape),
-                    color: [0, 1, 2].map(|k| srgb_to_linear(o.color[k].clamp(0.0, 1.0))),
-                    material: if o.name == "table" {
+                    o.local.to_isometry(),
+                    &tessellate(&o.shape),
+                    [0, 1, 2].map(|k| srgb_to_linear(o.color[k].clamp(0.0, 1.0))),
+                    if o.name == "table" {
                         Material::Table
                     } else {
                         Material::Solid
                     },
-                })
+                ))
             })
             .collect::<Result<Vec<_>, Error>>()?;
         Ok(Scene {
@@ -98,7 +160,7 @@ impl Scene {
 
     /// Triangles in the scene.
     pub fn triangles(&self) -> usize {
-        self.parts.iter().map(|p| p.tris.len()).sum()
+        self.parts.iter().map(|p| p.tessellated).sum()
     }
 
     /// The world pose of frame `name` at a step (`world` is the identity).
@@ -120,8 +182,11 @@ impl Scene {
         })
     }
 
-    /// Every triangle placed with `frames` (one pose per frame name).
-    pub(crate) fn world_triangles(&self, frames: &[Pose]) -> Result<Vec<WorldTri>, Error> {
+    /// The parts, each with its pose in the world given `frames` (one pose per frame name).
+    pub(crate) fn placed(
+        &self,
+        frames: &[Pose],
+    ) -> Result<impl Iterator<Item = (&Part, Isometry3<f32>)>, Error> {
         let needs_frames = self.parts.iter().any(|p| p.frame.is_some());
         if needs_frames && frames.len() != self.frame_names.len() {
             return Err(Error::MissingFrames {
@@ -129,24 +194,11 @@ impl Scene {
                 found: frames.len(),
             });
         }
-        let poses: Vec<Isometry3<f32>> = frames.iter().map(Pose::to_isometry).collect();
-        let mut out = Vec::with_capacity(self.triangles());
-        for p in &self.parts {
-            let iso = p.frame.map_or(p.local, |i| poses[i] * p.local);
-            for t in &p.tris {
-                let v = t.map(|q| iso * q);
-                let n = (v[1] - v[0]).cross(&(v[2] - v[0]));
-                let len = n.norm();
-                if len > 0.0 && len.is_finite() {
-                    out.push(WorldTri {
-                        v,
-                        n: n / len,
-                        color: p.color,
-                        material: p.material,
-                    });
-                }
-            }
-        }
-        Ok(out)
+        Ok(self.parts.iter().map(move |p| {
+            let iso = p
+                .frame
+                .map_or(p.local, |i| frames[i].to_isometry() * p.local);
+            (p, iso)
+        }))
     }
 }

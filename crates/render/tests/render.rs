@@ -96,6 +96,39 @@ fn frames_are_identical_for_any_thread_count_and_antialiasing_is_deterministic()
 }
 
 #[test]
+fn frames_drawn_in_turn_on_one_thread_equal_fresh_ones() {
+    // The renderer reuses texture look-ups of earlier images drawn on the same thread (a camera
+    // that stays put sees the same table and background): a textured look (environment 1),
+    // the fixed camera interleaved with a moving one and with supersampling, against each image
+    // drawn alone on a fresh thread.
+    let traj = seed(Task::Pour);
+    let look = looks()[1];
+    let runs = [("front", 1), ("wrist", 1), ("front", 2)];
+    let opts = |aa| RenderOptions {
+        threads: 1,
+        antialias: aa,
+    };
+    let steps = [0, 1, 2, traj.steps.len() / 2, traj.steps.len() - 1];
+    let mut warm = Vec::new();
+    for &s in &steps {
+        for &(cam, aa) in &runs {
+            warm.push(frame(&traj, s, &look, cam, 1, opts(aa)));
+        }
+    }
+    let mut k = 0;
+    for &s in &steps {
+        for &(cam, aa) in &runs {
+            let traj = traj.clone();
+            let fresh = std::thread::spawn(move || frame(&traj, s, &look, cam, 1, opts(aa)))
+                .join()
+                .unwrap();
+            assert!(warm[k] == fresh, "step {s}, {cam}, aa {aa}");
+            k += 1;
+        }
+    }
+}
+
+#[test]
 fn the_scene_fills_the_image_and_depth_is_metric() {
     let traj = seed(Task::Grasp);
     let f = frame(&traj, 0, &looks()[0], "front", 0, RenderOptions::default());

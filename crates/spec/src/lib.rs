@@ -120,7 +120,7 @@ mod run;
 mod stage;
 
 pub use eval::SetId;
-pub use export::{ExportFormat, ExportOverrides};
+pub use export::{DEFAULT_IMAGE_SIZE, EXPORT_IMAGE_SIZES, ExportFormat, ExportOverrides};
 pub use job::{JobKind, JobPayload};
 pub use overrides::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, SourceSelect,

@@ -297,25 +297,34 @@ impl Jobs<'_> {
         .collect()
     }
 
-    /// The newest queued or running `export` job of `dataset_id` in `format`, if any: the
-    /// archive route joins it instead of queuing a second build of the same folder.
-    pub async fn active_export(
-        &self,
-        dataset_id: i64,
-        format: dexfly_spec::ExportFormat,
-    ) -> Result<Option<Job>> {
-        sqlx::query_as::<_, JobRow>(
+    /// The newest queued or running `export` job building the export `ov` (dataset, format,
+    /// cameras and image size), if any: the archive route joins it instead of queuing a second
+    /// build of the same folder.
+    pub async fn active_export(&self, ov: &dexfly_spec::ExportOverrides) -> Result<Option<Job>> {
+        let rows = sqlx::query_as::<_, JobRow>(
             "SELECT * FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running') \
              AND json_extract(payload, '$.overrides.dataset_id') = ?2 \
-             AND json_extract(payload, '$.overrides.format') = ?3 ORDER BY id DESC LIMIT 1",
+             AND json_extract(payload, '$.overrides.format') = ?3 ORDER BY id DESC",
         )
         .bind(JobKind::Export.as_str())
-        .bind(dataset_id)
-        .bind(format.as_str())
-        .fetch_optional(self.pool)
-        .await?
-        .map(Job::try_from)
-        .transpose()
+        .bind(ov.dataset_id)
+        .bind(ov.format.as_str())
+        .fetch_all(self.pool)
+        .await?;
+        // The same export: same cameras in the same order, same image size (compared parsed,
+        // not as JSON text).
+        for row in rows {
+            let job = Job::try_from(row)?;
+            let same = job
+                .payload
+                .get("overrides")
+                .and_then(|o| dexfly_spec::ExportOverrides::parse(o).ok())
+                .is_some_and(|o| o.dir_name() == ov.dir_name());
+            if same {
+                return Ok(Some(job));
+            }
+        }
+        Ok(None)
     }
 
     /// Returns running jobs whose lease expired before `now` to the queue (or fails them when

@@ -195,8 +195,14 @@ async fn attempts_are_capped() {
 }
 
 #[tokio::test]
-async fn an_active_export_is_found_by_dataset_and_format_only_while_it_runs() {
-    use dexfly_store::spec::ExportFormat;
+async fn an_active_export_is_found_by_dataset_format_and_cameras_only_while_it_runs() {
+    use dexfly_store::spec::{ExportFormat, ExportOverrides};
+    let hdf5 = |dataset_id: i64, cameras: &[&str]| ExportOverrides {
+        dataset_id,
+        format: ExportFormat::Hdf5,
+        cameras: cameras.iter().map(|c| c.to_string()).collect(),
+        image_size: None,
+    };
     let dir = tempfile::tempdir().unwrap();
     let store = open(&dir).await;
     let q = store.jobs();
@@ -210,11 +216,18 @@ async fn an_active_export_is_found_by_dataset_and_format_only_while_it_runs() {
     let mut lookalike = job(0);
     lookalike.payload = export(4, "hdf5").payload;
     q.enqueue(lookalike, 0).await.unwrap();
-    assert_eq!(q.active_export(4, ExportFormat::Hdf5).await.unwrap(), None);
+    assert_eq!(q.active_export(&hdf5(4, &[])).await.unwrap(), None);
     let a = q.enqueue(export(4, "hdf5"), 1).await.unwrap();
     q.enqueue(export(4, "lerobot"), 2).await.unwrap();
     q.enqueue(export(5, "hdf5"), 3).await.unwrap();
-    let found = q.active_export(4, ExportFormat::Hdf5).await.unwrap();
+    // An export with cameras is another export of the same dataset and format.
+    assert_eq!(q.active_export(&hdf5(4, &["front"])).await.unwrap(), None);
+    let mut with_cameras = export(4, "hdf5");
+    with_cameras.payload["overrides"]["cameras"] = json!(["front"]);
+    let c = q.enqueue(with_cameras, 4).await.unwrap();
+    let found = q.active_export(&hdf5(4, &["front"])).await.unwrap();
+    assert_eq!(found.map(|j| j.id), Some(c.id));
+    let found = q.active_export(&hdf5(4, &[])).await.unwrap();
     assert_eq!(found.map(|j| j.id), Some(a.id));
     // Claimed (running) still counts; finished does not.
     loop {
@@ -225,14 +238,9 @@ async fn an_active_export_is_found_by_dataset_and_format_only_while_it_runs() {
             break;
         }
     }
-    assert!(
-        q.active_export(4, ExportFormat::Hdf5)
-            .await
-            .unwrap()
-            .is_some()
-    );
+    assert!(q.active_export(&hdf5(4, &[])).await.unwrap().is_some());
     q.finish(a.id, "w", 20, succeeded()).await.unwrap().unwrap();
-    assert_eq!(q.active_export(4, ExportFormat::Hdf5).await.unwrap(), None);
+    assert_eq!(q.active_export(&hdf5(4, &[])).await.unwrap(), None);
 }
 
 #[tokio::test]

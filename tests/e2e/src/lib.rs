@@ -92,6 +92,7 @@ pub async fn spawn_app() -> TestApp {
         }),
         shutdown: shutdown_rx.clone(),
         inflight: Default::default(),
+        frames: Default::default(),
     };
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
