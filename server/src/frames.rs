@@ -587,7 +587,7 @@ async fn dataset_contact_sheet(
 #[cfg(test)]
 mod tests {
     use axum::http::Request;
-    use dexfly_store::{Claimed, Finish, JobKind, NewDataset, NewJob, NewSeed, NewTrajectory};
+    use dexfly_store::{Claimed, Finish, JobKind, NewDataset, NewJob, NewTrajectory};
     use tower::ServiceExt;
 
     use super::*;
@@ -661,28 +661,7 @@ mod tests {
     /// The bundled grasp seed as a stored seed; its id.
     async fn store_seed(st: &AppState) -> i64 {
         let traj = dexfly_dataset::read_bytes(GRASP_SEED).unwrap();
-        let (path, size_bytes, sha256) = write(st, "seeds/grasp.mcap", &traj);
-        let (seed, _) = st
-            .store
-            .seeds()
-            .create(
-                &NewSeed {
-                    task: "grasp".into(),
-                    robot: traj.meta.robot.as_str().into(),
-                    object_id: traj.meta.scenario.object_id.to_string(),
-                    env_id: 0,
-                    pose_id: 0,
-                    steps: traj.steps.len() as i64,
-                    recorded_success: traj.meta.success,
-                    path,
-                    size_bytes,
-                    sha256,
-                },
-                0,
-            )
-            .await
-            .unwrap();
-        seed.id
+        crate::test_support::store_seed(st, "seeds/grasp.mcap", &traj).await
     }
 
     /// A dataset of `trajs` as a finished job registers it; its id.

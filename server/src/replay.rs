@@ -243,7 +243,6 @@ mod tests {
     use axum::body::Body;
     use axum::http::{Request, StatusCode};
     use dexfly_core::Task;
-    use dexfly_store::NewSeed;
     use tower::ServiceExt;
 
     use super::*;
@@ -308,32 +307,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let st = state(dir.path()).await;
         let traj = dexfly_dataset::synthetic_trajectory(Task::Grasp, 120);
-        let rel = "seeds/synthetic.mcap";
-        std::fs::create_dir_all(st.settings.data_dir.join("seeds")).unwrap();
-        let written =
-            dexfly_dataset::write_trajectory(st.settings.data_dir.join(rel), &traj).unwrap();
-        let (seed, _) = st
-            .store
-            .seeds()
-            .create(
-                &NewSeed {
-                    task: "grasp".into(),
-                    robot: traj.meta.robot.as_str().into(),
-                    object_id: traj.meta.scenario.object_id.to_string(),
-                    env_id: 0,
-                    pose_id: 0,
-                    steps: 120,
-                    recorded_success: traj.meta.success,
-                    path: rel.into(),
-                    size_bytes: written.size_bytes as i64,
-                    sha256: written.sha256.clone(),
-                },
-                0,
-            )
-            .await
-            .unwrap();
+        let seed_id = crate::test_support::store_seed(&st, "seeds/synthetic.mcap", &traj).await;
 
-        let (status, r) = get(&st, &format!("/api/v1/seeds/{}/replay", seed.id)).await;
+        let (status, r) = get(&st, &format!("/api/v1/seeds/{seed_id}/replay")).await;
         assert_eq!(status, StatusCode::OK, "{r}");
         assert_eq!(r["task"], "grasp");
         assert_eq!(r["steps"], 120);

@@ -4,7 +4,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
-use dexfly_store::{Store, StoreOptions};
+use dexfly_core::Trajectory;
+use dexfly_store::{NewSeed, Store, StoreOptions};
 
 use crate::app::{AppState, Settings};
 
@@ -39,4 +40,33 @@ pub async fn state(dir: &Path) -> AppState {
         inflight: Default::default(),
         frames: Default::default(),
     }
+}
+
+/// Writes `traj` to `rel` under the data directory and registers it as a seed, as an upload
+/// does; the seed's id.
+pub async fn store_seed(st: &AppState, rel: &str, traj: &Trajectory) -> i64 {
+    let path = st.settings.data_dir.join(rel);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let written = dexfly_dataset::write_trajectory(&path, traj).unwrap();
+    let (seed, _) = st
+        .store
+        .seeds()
+        .create(
+            &NewSeed {
+                task: traj.meta.task.as_str().into(),
+                robot: traj.meta.robot.as_str().into(),
+                object_id: traj.meta.scenario.object_id.to_string(),
+                env_id: i64::from(traj.meta.scenario.env_id.0),
+                pose_id: i64::from(traj.meta.scenario.pose_id.0),
+                steps: traj.steps.len() as i64,
+                recorded_success: traj.meta.success,
+                path: rel.into(),
+                size_bytes: written.size_bytes as i64,
+                sha256: written.sha256,
+            },
+            0,
+        )
+        .await
+        .unwrap();
+    seed.id
 }
