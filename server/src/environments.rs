@@ -20,8 +20,8 @@ use crate::error::{ApiError, ApiResult, ErrorBody};
 use crate::extract::{ApiPath, ApiQuery};
 use crate::frames::{self, Loaded};
 
-/// `assets/environments.json`, compiled in.
-pub const ENVIRONMENTS_JSON: &str = include_str!("../../assets/environments.json");
+/// `assets/environments.json`, compiled in once, by the renderer.
+pub use dexfly_render::ENVIRONMENTS_JSON;
 /// The reference scene of the thumbnails: the bundled grasp seed.
 pub(crate) const REFERENCE_SEED: &[u8] = include_bytes!("../../assets/seeds/grasp.mcap");
 /// The layout version of `environments.json` this build reads.

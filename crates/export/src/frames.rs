@@ -2,6 +2,8 @@
 //! frame poses (`dexfly-render`, the look of the episode's environment), on the reader threads,
 //! so they arrive with the episode in file order and are the same for any thread count.
 
+use std::sync::LazyLock;
+
 use dexfly_core::Trajectory;
 use dexfly_render::{CameraCatalog, Looks, RenderOptions, TrajectoryView};
 
@@ -36,6 +38,10 @@ pub struct CameraFrames {
     pub(crate) stats: Stats,
 }
 
+/// The camera catalog and the environments' looks, parsed once for every episode.
+static CATALOGS: LazyLock<(CameraCatalog, Looks)> =
+    LazyLock::new(|| (CameraCatalog::bundled(), Looks::bundled()));
+
 /// Renders `spec.cameras` for every step of `traj`.
 pub(crate) fn render_episode(
     traj: &Trajectory,
@@ -49,13 +55,12 @@ pub(crate) fn render_episode(
             "the trajectory recorded no frame poses: nothing to place the scene with".into(),
         );
     }
-    let cams = CameraCatalog::bundled();
-    let looks = Looks::bundled();
+    let (cams, looks) = &*CATALOGS;
     let opts = RenderOptions::default();
     let render_err = |e: dexfly_render::Error| e.to_string();
     let mut out = Vec::with_capacity(spec.cameras.len());
     for name in &spec.cameras {
-        let view = TrajectoryView::new(&traj.meta, name, spec.image_size, &cams, &looks)
+        let view = TrajectoryView::new(&traj.meta, name, spec.image_size, cams, looks)
             .map_err(render_err)?;
         let (w, h) = (view.camera().width, view.camera().height);
         let px = w as usize * h as usize;
