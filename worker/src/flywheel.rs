@@ -198,7 +198,7 @@ pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
     }
     let cat = Arc::new(Catalog::bundled().context("loading the bundled catalogs")?);
     let (i, base, combined) = with_hooks(ctx, |hooks| {
-        dexfly_flywheel::reevaluate(cat, &run_dir, set, runs, ov.iteration, hooks)
+        dexfly_flywheel::reevaluate(cat, &run_dir, set, runs, ov.iteration, None, hooks)
     })?;
     let mut result = dexfly_flywheel::eval_figures(set, i, &base, combined.as_ref());
     result["kind"] = json!("evaluate");

@@ -71,6 +71,9 @@ pub struct EvalArgs {
     /// Whose policies (default: the set's iteration for o:N, the last for oep).
     #[arg(long)]
     iteration: Option<usize>,
+    /// Worlds played in lockstep (default: the run's); changes no result, only the wall time.
+    #[arg(long)]
+    batch: Option<usize>,
     #[arg(long)]
     json: bool,
 }
@@ -318,6 +321,7 @@ pub fn eval(a: EvalArgs) -> Result<()> {
             set,
             a.runs,
             a.iteration,
+            a.batch,
             hooks,
         )?)
     })?;

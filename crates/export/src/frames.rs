@@ -1,6 +1,8 @@
 //! Camera frames of an export: every step of an episode rendered from its recorded scene and
 //! frame poses (`dexfly-render`, the look of the episode's environment), on the reader threads,
-//! so they arrive with the episode in file order and are the same for any thread count.
+//! so they arrive with the episode in file order and are the same for any thread count. HDF5's
+//! frames are compressed here too, into the chunks its filter pipeline would have stored, so the
+//! single writer only copies finished chunks into the file (`robomimic.rs`, `direct_chunk.rs`).
 
 use std::sync::LazyLock;
 
@@ -18,8 +20,53 @@ pub struct FrameSpec {
     pub image_size: u32,
     /// Keep PNG bytes per frame (LeRobot's image features store PNG).
     pub png: bool,
-    /// Keep raw RGB and depth arrays (HDF5 stores them as arrays).
+    /// Keep raw RGB and depth arrays.
     pub raw: bool,
+    /// Keep each frame as the chunks of HDF5's image datasets ([`DeflatedFrame`]).
+    pub deflate: bool,
+    /// Per-channel image statistics (LeRobot's `stats.json`; HDF5 has none).
+    pub stats: bool,
+}
+
+/// Deflate level of HDF5's image chunks, as their gzip filter records it.
+pub const DEFLATE_LEVEL: u8 = 1;
+
+/// One frame of one camera as the chunks HDF5's filter pipeline would have stored: zlib streams
+/// (RFC 1950, what the gzip filter writes) of the bytes in the dataset's native types.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeflatedFrame {
+    /// `height × width × 3` sRGB bytes, deflated (the image dataset's filters: gzip).
+    pub rgb: Vec<u8>,
+    /// `height × width` float32 metres in native byte order, byte-shuffled as HDF5's shuffle
+    /// filter does, then deflated (the depth dataset's filters: shuffle, gzip).
+    pub depth: Vec<u8>,
+}
+
+impl DeflatedFrame {
+    fn new(rgb: &[u8], depth: &[f32]) -> DeflatedFrame {
+        DeflatedFrame {
+            rgb: deflate(rgb),
+            depth: deflate(&shuffle(depth)),
+        }
+    }
+}
+
+/// A zlib stream at [`DEFLATE_LEVEL`]. miniz_oxide is plain Rust without run-time CPU dispatch,
+/// so a frame compresses to the same bytes on every thread (and machine).
+fn deflate(bytes: &[u8]) -> Vec<u8> {
+    miniz_oxide::deflate::compress_to_vec_zlib(bytes, DEFLATE_LEVEL)
+}
+
+/// HDF5's shuffle filter for 4-byte elements: byte `k` of element `i` goes to `k × n + i`, so the
+/// slowly varying high bytes of neighbouring depths sit together. Halves a depth frame's deflated
+/// size and its compression time (BENCHMARKS.md "Export time with frames").
+fn shuffle(values: &[f32]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(4 * values.len());
+    // One pass per byte plane: plain `extend`s, fast even at the workspace's dev opt-level.
+    for k in 0..4 {
+        out.extend(values.iter().map(|v| v.to_ne_bytes()[k]));
+    }
+    out
 }
 
 /// One camera's images for every step of an episode.
@@ -34,7 +81,9 @@ pub struct CameraFrames {
     pub depth: Vec<f32>,
     /// One PNG per step, when the spec asked for PNG.
     pub png: Vec<Vec<u8>>,
-    /// Per-channel statistics over every pixel of every step, in 0..255.
+    /// One [`DeflatedFrame`] per step, when the spec asked for deflate.
+    pub deflated: Vec<DeflatedFrame>,
+    /// Per-channel statistics over every pixel of every step, in 0..255 (empty unless asked).
     pub(crate) stats: Stats,
 }
 
@@ -72,15 +121,22 @@ pub(crate) fn render_episode(
             rgb: Vec::with_capacity(if spec.raw { n * px * 3 } else { 0 }),
             depth: Vec::with_capacity(if spec.raw { n * px } else { 0 }),
             png: Vec::with_capacity(if spec.png { n } else { 0 }),
+            deflated: Vec::with_capacity(if spec.deflate { n } else { 0 }),
             stats: Stats::new(3),
         };
         for s in &traj.steps {
             let frame = view.render(&s.frames, &opts).map_err(render_err)?;
-            for p in frame.rgb.chunks_exact(3) {
-                cf.stats.push(p.iter().map(|&c| f64::from(c)));
+            if spec.stats {
+                for p in frame.rgb.chunks_exact(3) {
+                    cf.stats.push(p.iter().map(|&c| f64::from(c)));
+                }
             }
             if spec.png {
                 cf.png.push(frame.png().map_err(render_err)?);
+            }
+            if spec.deflate {
+                cf.deflated
+                    .push(DeflatedFrame::new(&frame.rgb, &frame.depth));
             }
             if spec.raw {
                 cf.rgb.extend_from_slice(&frame.rgb);

@@ -13,6 +13,7 @@
 //! Output is built in a hidden staging folder next to `out` and renamed into place at the end,
 //! so a failed or interrupted export never leaves a half-written dataset at `out`.
 
+mod direct_chunk;
 mod error;
 mod frames;
 pub mod lerobot;
@@ -26,7 +27,7 @@ use std::time::Instant;
 use dexfly_core::Task;
 
 pub use error::{ExportError, Result};
-pub use frames::{CameraFrames, FrameSpec};
+pub use frames::{CameraFrames, DEFLATE_LEVEL, DeflatedFrame, FrameSpec};
 pub use source::{Episode, find_trajectories};
 
 /// File name of the HDF5 export inside an output directory.
@@ -144,7 +145,9 @@ pub fn export_files(
         cameras: options.cameras.clone(),
         image_size: options.image_size,
         png: format == Format::LeRobot,
-        raw: format == Format::Hdf5,
+        raw: false,
+        deflate: format == Format::Hdf5,
+        stats: format == Format::LeRobot,
     };
     let mut sink: Option<Box<dyn Sink>> = None;
     let mut task = None;

@@ -6,8 +6,11 @@
 //!   `obs/<key>` and `next_obs/<key>` (T, d; the last next_obs repeats the last obs)
 //! - `mask/train`, `mask/valid`: demo names, a 90/10 split shuffled with a fixed, recorded seed.
 //!
-//! With cameras, `obs/<camera>_image` (uint8, T × H × W × 3) and `obs/<camera>_depth` (float32
-//! metres, T × H × W × 1), chunked per frame and deflated, in `obs` and `next_obs`.
+//! With cameras, `obs/<camera>_image` (uint8, T × H × W × 3, deflated) and `obs/<camera>_depth`
+//! (float32 metres, T × H × W × 1, shuffled and deflated), chunked per frame, in `obs` and
+//! `next_obs`. The frames
+//! come deflated from the reader threads (`frames.rs`) and are stored with HDF5's direct chunk
+//! write; `next_obs` reuses the same compressed frames shifted by one step.
 //!
 //! Obs keys follow robomimic's robosuite names so stock low-dim configs find them: `object`
 //! (every object's 13-float state), and per arm `robot{i}_joint_pos`, `robot{i}_joint_vel`,
@@ -26,6 +29,8 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use serde_json::json;
 
+use crate::direct_chunk;
+use crate::frames::DEFLATE_LEVEL;
 use crate::source::Episode;
 use crate::{ExportError, Result, Sink};
 
@@ -90,26 +95,35 @@ fn scalar_attr<T: H5Type>(loc: &Location, name: &str, value: T) -> Result<()> {
     Ok(())
 }
 
-/// `values` as an `n × h × w × c` dataset, one chunk per frame, deflate level 1 (images are
-/// most of an export's bytes; h5py and robomimic read the filter transparently).
-fn frames<T: H5Type>(group: &Group, name: &str, shape: [usize; 4], values: &[T]) -> Result<()> {
-    let view = ndarray::ArrayView4::from_shape(shape, values)
-        .map_err(|e| hdf5::Error::from(e.to_string()))?;
-    let [_, h, w, c] = shape;
-    group
-        .new_dataset_builder()
-        .chunk((1, h, w, c))
-        .deflate(1)
-        .with_data(view)
-        .create(name)?;
+/// An `n × h × w × c` dataset of `T`, one chunk per frame, deflate level [`DEFLATE_LEVEL`] after
+/// HDF5's byte shuffle when `shuffled` (images are most of an export's bytes; h5py and robomimic
+/// read both filters transparently), whose chunk `t` is `chunks[t]`: frames compressed on the
+/// reader threads for exactly this pipeline ([`crate::DeflatedFrame`]), written as they are.
+fn compressed_frames<'a, T: H5Type>(
+    group: &Group,
+    name: &str,
+    shape: [usize; 4],
+    shuffled: bool,
+    chunks: impl ExactSizeIterator<Item = &'a [u8]>,
+) -> Result<()> {
+    let [n, h, w, c] = shape;
+    debug_assert_eq!(chunks.len(), n);
+    let mut builder = group.new_dataset::<T>();
+    builder = builder.chunk((1, h, w, c));
+    if shuffled {
+        builder = builder.shuffle();
+    }
+    let dataset = builder.deflate(DEFLATE_LEVEL).shape(shape).create(name)?;
+    for (t, chunk) in chunks.enumerate() {
+        direct_chunk::write_chunk(&dataset, &[t as u64, 0, 0, 0], chunk)?;
+    }
     Ok(())
 }
 
-/// The same frames shifted by one step: `next[t] = frames[t + 1]`, the last repeated.
-fn shifted<T: Clone>(values: &[T], per_frame: usize) -> Vec<T> {
-    let mut next = values[per_frame.min(values.len())..].to_vec();
-    next.extend_from_slice(&values[values.len().saturating_sub(per_frame)..]);
-    next
+/// Frame indices of `next_obs`: `next[t] = frames[t + 1]`, the last repeated (the episode ends
+/// without a further observation). Each deflated frame is written twice, compressed once.
+fn next_frames(n: usize) -> impl ExactSizeIterator<Item = usize> {
+    (0..n).map(move |t| (t + 1).min(n.saturating_sub(1)))
 }
 
 fn matrix(group: &Group, name: &str, rows: usize, cols: usize, values: &[f32]) -> Result<()> {
@@ -267,17 +281,25 @@ impl Sink for RobomimicWriter {
         // `<camera>_image`, depth (metres) N × H × W × 1 under `<camera>_depth`.
         for cam in &ep.cameras {
             let (h, w) = (cam.height as usize, cam.width as usize);
+            let frames = &cam.deflated;
+            if frames.len() != n {
+                return Err(ExportError::Hdf5(hdf5::Error::from(format!(
+                    "camera `{}`: {} deflated frames for {n} steps",
+                    cam.name,
+                    frames.len()
+                ))));
+            }
+            let rgb = |t: usize| frames[t].rgb.as_slice();
+            let depth = |t: usize| frames[t].depth.as_slice();
             let image = format!("{}_image", cam.name);
-            let depth = format!("{}_depth", cam.name);
-            frames(&obs, &image, [n, h, w, 3], &cam.rgb)?;
-            frames(
-                &next_obs,
-                &image,
-                [n, h, w, 3],
-                &shifted(&cam.rgb, h * w * 3),
-            )?;
-            frames(&obs, &depth, [n, h, w, 1], &cam.depth)?;
-            frames(&next_obs, &depth, [n, h, w, 1], &shifted(&cam.depth, h * w))?;
+            let depth_key = format!("{}_depth", cam.name);
+            let (image_shape, depth_shape) = ([n, h, w, 3], [n, h, w, 1]);
+            compressed_frames::<u8>(&obs, &image, image_shape, false, (0..n).map(rgb))?;
+            let next = next_frames(n).map(rgb);
+            compressed_frames::<u8>(&next_obs, &image, image_shape, false, next)?;
+            compressed_frames::<f32>(&obs, &depth_key, depth_shape, true, (0..n).map(depth))?;
+            let next = next_frames(n).map(depth);
+            compressed_frames::<f32>(&next_obs, &depth_key, depth_shape, true, next)?;
         }
         self.total += n as u64;
         self.demos.push(name);

@@ -348,3 +348,97 @@ fn camera_frames_are_the_same_for_any_reader_thread_count() {
     assert!(e.to_string().contains("no camera `top`"), "{e}");
     assert!(!out.exists());
 }
+
+/// HDF5's camera frames are deflated on the reader threads and stored with libhdf5's direct chunk
+/// write, past its filter pipeline: read back through that pipeline they must be exactly the frames
+/// `dexfly-render` draws (next_obs shifted by one step, the last repeated), in ordinary
+/// deflate-filtered datasets chunked per frame, and the same for one and two reader threads.
+#[test]
+fn hdf5_camera_frames_read_back_as_the_rendered_frames_for_any_thread_count() {
+    use dexfly_render::{CameraCatalog, Looks, RenderOptions, TrajectoryView};
+    use hdf5::filters::Filter;
+
+    let dir = tmp();
+    let src = dir.path().join("ds");
+    let trajs = dataset(&src, Task::Grasp, &[5, 1, 7]);
+    let size = 32u32;
+    let run = |threads: usize, name: &str| -> PathBuf {
+        let options = ExportOptions {
+            threads,
+            cameras: vec!["front".into()],
+            image_size: size,
+            ..ExportOptions::default()
+        };
+        let r = export(
+            &src,
+            Format::Hdf5,
+            &dir.path().join(name),
+            &options,
+            &no_progress,
+        )
+        .unwrap();
+        assert_eq!(r.frames, 13);
+        r.out
+    };
+    // Every camera dataset of every demo, read through libhdf5 (and so through its inflate).
+    // obs image, obs depth, next_obs image, next_obs depth.
+    type Frames = (Vec<u8>, Vec<f32>, Vec<u8>, Vec<f32>);
+    let read = |path: &Path| -> Vec<Frames> {
+        let f = hdf5::File::open(path).unwrap();
+        (0..trajs.len())
+            .map(|i| {
+                let demo = f.group(&format!("data/demo_{i}")).unwrap();
+                let n = trajs[i].steps.len();
+                let s = size as usize;
+                let ds = |key: &str, c: usize| {
+                    let d = demo.dataset(key).unwrap();
+                    assert_eq!(d.shape(), [n, s, s, c], "{key}");
+                    assert_eq!(d.chunk(), Some(vec![1, s, s, c]), "{key}");
+                    // Depth (float32) is byte-shuffled before the deflate; the images are not.
+                    let filters = match c {
+                        1 => vec![Filter::Shuffle, Filter::Deflate(1)],
+                        _ => vec![Filter::Deflate(1)],
+                    };
+                    assert_eq!(d.filters(), filters, "{key}");
+                    d
+                };
+                let image = ds("obs/front_image", 3);
+                let depth = ds("obs/front_depth", 1);
+                // Compressed chunks, not raw bytes behind a deflate filter.
+                assert!(image.storage_size() < (n * s * s * 3) as u64);
+                (
+                    image.read_raw::<u8>().unwrap(),
+                    depth.read_raw::<f32>().unwrap(),
+                    ds("next_obs/front_image", 3).read_raw::<u8>().unwrap(),
+                    ds("next_obs/front_depth", 1).read_raw::<f32>().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let one = read(&run(1, "one.hdf5"));
+
+    let (cams, looks) = (CameraCatalog::bundled(), Looks::bundled());
+    let bits = |v: &[f32]| v.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+    for (t, (image, depth, next_image, next_depth)) in trajs.iter().zip(&one) {
+        let view = TrajectoryView::new(&t.meta, "front", size, &cams, &looks).unwrap();
+        let frames: Vec<_> = t
+            .steps
+            .iter()
+            .map(|s| view.render(&s.frames, &RenderOptions::default()).unwrap())
+            .collect();
+        let rgb: Vec<u8> = frames.iter().flat_map(|f| f.rgb.iter().copied()).collect();
+        let z: Vec<f32> = frames
+            .iter()
+            .flat_map(|f| f.depth.iter().copied())
+            .collect();
+        assert_eq!(*image, rgb);
+        assert_eq!(bits(depth), bits(&z));
+        assert!(z.iter().any(|&d| d > 0.0), "the camera sees the scene");
+        let (px, n) = (size as usize * size as usize, t.steps.len());
+        let shift = |v: &[u8]| [&v[(3 * px).min(v.len())..], &v[3 * px * (n - 1)..]].concat();
+        assert_eq!(*next_image, shift(&rgb));
+        let next_z = [&z[px.min(z.len())..], &z[px * (n - 1)..]].concat();
+        assert_eq!(bits(next_depth), bits(&next_z));
+    }
+    assert_eq!(one, read(&run(2, "two.hdf5")));
+}

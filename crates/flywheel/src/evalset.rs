@@ -112,6 +112,7 @@ pub fn evaluate_set(
         max_steps: cfg.max_steps,
         n_action_steps,
         threads: cfg.threads,
+        batch: cfg.batch,
         record: false,
     };
     let played = play(catalog, &jobs, base, residual, opts, cancel, &mut |d| {

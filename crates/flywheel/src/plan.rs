@@ -31,8 +31,19 @@ pub struct EvalConfig {
     pub runs: usize,
     /// Episodes are cut here (a failure); the task's horizon unless a smoke run shortens it.
     pub max_steps: u32,
-    /// Worlds stepped side by side.
+    /// Threads stepping the worlds (A_EP's and the residual trainer's too).
     pub threads: usize,
+    /// Worlds played in lockstep by evaluation and rollouts, the policy planning for all of them
+    /// in one batch; results do not depend on it.
+    #[serde(default = "default_batch")]
+    pub batch: usize,
+}
+
+/// Worlds in lockstep unless a run says otherwise (`EvalConfig::batch`).
+pub const DEFAULT_BATCH: usize = 32;
+
+fn default_batch() -> usize {
+    DEFAULT_BATCH
 }
 
 /// Every knob of a run. Serialised into `run.json`; a resumed run must have the same config.
@@ -218,6 +229,7 @@ impl FlywheelConfig {
                 runs: eval.1,
                 max_steps: eval.2,
                 threads: 2,
+                batch: DEFAULT_BATCH,
             },
             oep_seed,
             oep_dev_seed,

@@ -1,13 +1,13 @@
-//! Plays a base (+ residual) policy in simulator worlds, several side by side, through the policy
-//! crate's episode runner: the policy runs on the calling thread (inference is cheap, once per
-//! chunk), the worlds step on scoped threads (physics is the cost). Used by the evaluation sets
+//! Plays a base (+ residual) policy in simulator worlds, many in lockstep, through the policy
+//! crate's episode runner: the policy runs on the calling thread, batched over the worlds, and
+//! the worlds step on a few threads in between (physics is the cost). Used by the evaluation sets
 //! and, with recording on, by the rollout stage that turns successful episodes into `D_O^i`
 //! trajectories; each job's world records its own steps (`JobEnv`).
 
 use dexfly_core::{Action, Layout, Scenario, Source, Step, Trajectory};
 use dexfly_policy::{
-    BaseActor, BaseOnly, Combined, EnvError, Environment, EpisodeSpec, ResidualPolicy,
-    RunnerConfig, StepResult, run_episodes,
+    BaseActor, BaseOnly, Combined, Driver, EnvError, Environment, EpisodeSpec, ResidualPolicy, Row,
+    RunnerConfig, StepResult, Stepped, run_episodes,
 };
 use dexfly_sim::catalog::Catalog;
 use dexfly_sim::episode::{Episode, Provenance, to_trajectory};
@@ -33,7 +33,11 @@ pub struct Job {
 pub struct PlayOptions {
     pub max_steps: u32,
     pub n_action_steps: usize,
+    /// Threads stepping the worlds between two policy calls.
     pub threads: usize,
+    /// Worlds played in lockstep, the policy planning for all of them in one batch. Results do
+    /// not depend on it (nor on `threads`).
+    pub batch: usize,
     /// Keep every step (with link frames for the 3D view) to write the episode as a trajectory.
     pub record: bool,
 }
@@ -51,9 +55,11 @@ pub struct Played {
     pub trajectory: Option<Trajectory>,
 }
 
-/// Plays every job, `opts.threads` at a time; results come back in job order. `cancel` is polled
-/// between batches; `on_done` sees the number of finished jobs. A policy error aborts the call;
-/// a simulator error ends only its episode (a failure with `error` set).
+/// Plays every job, `opts.batch` worlds in lockstep (a world whose episode ends takes the next
+/// job), stepped on `opts.threads` threads; results come back in job order and do not depend on
+/// `batch` or `threads`. `cancel` is polled before every policy call; `on_done` sees the number
+/// of finished jobs. A policy error aborts the call; a simulator error ends only its episode (a
+/// failure with `error` set).
 pub fn play(
     catalog: &Catalog,
     jobs: &[Job],
@@ -63,30 +69,166 @@ pub fn play(
     cancel: &dyn Fn() -> bool,
     on_done: &mut dyn FnMut(usize),
 ) -> Result<Vec<Played>> {
-    let mut out = Vec::with_capacity(jobs.len());
-    for batch in jobs.chunks(opts.threads.max(1)) {
-        if cancel() {
-            return Err(Error::Canceled);
-        }
-        out.extend(play_batch(catalog, batch, base, residual, opts)?);
-        on_done(out.len());
+    if jobs.is_empty() {
+        return Ok(Vec::new());
     }
-    Ok(out)
+    if cancel() {
+        return Err(Error::Canceled);
+    }
+    let cfg = SimConfig::default();
+    // One layout for the call, the first job's (a run plays one task).
+    let layout = Layout::of(jobs[0].scenario.task);
+    let mut envs: Vec<JobEnv<'_>> = (0..opts.batch.clamp(1, jobs.len()))
+        .map(|_| JobEnv {
+            catalog,
+            jobs,
+            layout: layout.clone(),
+            cfg,
+            max_steps: opts.max_steps,
+            record: opts.record,
+            current: None,
+            world: None,
+            steps: Vec::new(),
+            physics_steps: 0,
+            recorded: Vec::new(),
+        })
+        .collect();
+    let specs: Vec<EpisodeSpec> = jobs
+        .iter()
+        .map(|j| EpisodeSpec {
+            env_seed: j.sim_seed,
+            chunk_seed: j.policy_seed,
+        })
+        .collect();
+    let rc = RunnerConfig {
+        max_steps: opts.max_steps as usize,
+        n_action_steps: opts.n_action_steps,
+        plan_after_time_limit: false,
+        threads: opts.threads,
+    };
+    let mut combined = residual.map(Combined);
+    let mut base_only = BaseOnly;
+    let inner: &mut dyn Driver = match &mut combined {
+        Some(c) => c,
+        None => &mut base_only,
+    };
+    let mut watch = Watch {
+        inner,
+        cancel,
+        on_done,
+        done: 0,
+        canceled: false,
+    };
+    let played = match run_episodes(&mut envs, &specs, Some(base), &mut watch, &rc) {
+        Ok(p) => p,
+        Err(_) if watch.canceled => return Err(Error::Canceled),
+        Err(e) => return Err(e.into()),
+    };
+    let mut trajectories: Vec<Option<Trajectory>> = vec![None; jobs.len()];
+    for env in &mut envs {
+        env.finish();
+        for (k, t) in env.recorded.drain(..) {
+            trajectories[k] = Some(t);
+        }
+    }
+    Ok(played
+        .into_iter()
+        .zip(trajectories)
+        .map(|(e, trajectory)| {
+            // `Played::steps` counts the steps the world completed; a step that failed did not.
+            let failed_step = matches!(&e.error, Some(err) if !matches!(err, EnvError::Reset(_)));
+            let steps = (e.steps - usize::from(failed_step)) as u32;
+            Played {
+                success: e.success,
+                steps,
+                rnr: residual.map(|_| e.rnr_sum / f64::from(steps.max(1))),
+                error: e.error.map(|err| err.to_string()),
+                trajectory: trajectory.map(|mut t| {
+                    t.meta.success = e.success;
+                    t
+                }),
+            }
+        })
+        .collect())
 }
 
-/// One job's world as an [`Environment`] that can record what it plays: the observation, the
-/// (hand-clamped) command and the link frames of every step, for the trajectory file.
+/// The player's driver around the policy's: polls `cancel` before every policy call and
+/// reports finished episodes.
+struct Watch<'a> {
+    inner: &'a mut dyn Driver,
+    cancel: &'a dyn Fn() -> bool,
+    on_done: &'a mut dyn FnMut(usize),
+    done: usize,
+    canceled: bool,
+}
+
+impl Driver for Watch<'_> {
+    fn act(&mut self, rows: &[Row<'_>]) -> dexfly_policy::Result<Vec<Vec<f32>>> {
+        if (self.cancel)() {
+            self.canceled = true;
+            return Err(dexfly_policy::Error::Invalid("canceled".into()));
+        }
+        self.inner.act(rows)
+    }
+
+    fn after_step(&mut self, stepped: &[Stepped<'_>]) -> dexfly_policy::Result<()> {
+        let ended = stepped.iter().filter(|s| s.ended).count();
+        if ended > 0 {
+            self.done += ended;
+            (self.on_done)(self.done);
+        }
+        self.inner.after_step(stepped)
+    }
+}
+
+/// One lockstep slot's world as an [`Environment`]: it plays the jobs the runner gives it (in
+/// [`Environment::prepare`]) and can record what it plays: the observation, the (hand-clamped)
+/// command and the link frames of every step, for the trajectory file.
 struct JobEnv<'a> {
     catalog: &'a Catalog,
-    scenario: &'a Scenario,
-    perturbation: Perturbation,
+    jobs: &'a [Job],
     layout: Layout,
     cfg: SimConfig,
     max_steps: u32,
     record: bool,
+    /// The job being played.
+    current: Option<usize>,
     world: Option<SimWorld>,
     steps: Vec<Step>,
     physics_steps: u64,
+    /// With `record`: the jobs this world has finished, as trajectories (success stamped by the
+    /// caller from the runner's result).
+    recorded: Vec<(usize, Trajectory)>,
+}
+
+impl JobEnv<'_> {
+    /// Closes the job being played: with `record`, its steps become a trajectory.
+    fn finish(&mut self) {
+        let Some(k) = self.current.take() else {
+            return;
+        };
+        if self.record
+            && let Some(w) = &self.world
+        {
+            let ep = Episode {
+                steps: std::mem::take(&mut self.steps),
+                success: false,
+                physics_steps: self.physics_steps,
+            };
+            let prov = Provenance {
+                source: Source::Rollout,
+                iteration: 0,
+                config_hash: String::new(),
+                sim_seed: 0,
+                subtasks: Vec::new(),
+                parent: None,
+            };
+            self.recorded.push((k, to_trajectory(w, ep, prov)));
+        }
+        self.steps.clear();
+        self.physics_steps = 0;
+        self.world = None;
+    }
 }
 
 impl Environment for JobEnv<'_> {
@@ -98,13 +240,22 @@ impl Environment for JobEnv<'_> {
         self.layout.action_dim()
     }
 
+    fn prepare(&mut self, episode: usize) {
+        self.finish();
+        self.current = Some(episode);
+    }
+
     fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        let job = self
+            .current
+            .and_then(|k| self.jobs.get(k))
+            .ok_or_else(|| EnvError::Reset("no job assigned to this world".into()))?;
         let w = SimWorld::new_perturbed(
             self.catalog,
-            self.scenario,
+            &job.scenario,
             seed,
             self.cfg,
-            &self.perturbation,
+            &job.perturbation,
         )
         .map_err(|e| EnvError::Reset(e.to_string()))?;
         let obs = w.observe().to_vec();
@@ -142,84 +293,4 @@ impl Environment for JobEnv<'_> {
             done: ok || w.steps >= self.max_steps,
         })
     }
-}
-
-fn play_batch(
-    catalog: &Catalog,
-    jobs: &[Job],
-    base: &dyn BaseActor,
-    residual: Option<&ResidualPolicy>,
-    opts: PlayOptions,
-) -> Result<Vec<Played>> {
-    let cfg = SimConfig::default();
-    // One layout for the batch, the first job's (a run plays one task).
-    let task = jobs
-        .first()
-        .map_or(dexfly_core::Task::Grasp, |j| j.scenario.task);
-    let mut envs: Vec<JobEnv<'_>> = jobs
-        .iter()
-        .map(|j| JobEnv {
-            catalog,
-            scenario: &j.scenario,
-            perturbation: j.perturbation,
-            layout: Layout::of(task),
-            cfg,
-            max_steps: opts.max_steps,
-            record: opts.record,
-            world: None,
-            steps: Vec::new(),
-            physics_steps: 0,
-        })
-        .collect();
-    let specs: Vec<EpisodeSpec> = jobs
-        .iter()
-        .map(|j| EpisodeSpec {
-            env_seed: j.sim_seed,
-            chunk_seed: j.policy_seed,
-        })
-        .collect();
-    let rc = RunnerConfig {
-        max_steps: opts.max_steps as usize,
-        n_action_steps: opts.n_action_steps,
-        plan_after_time_limit: false,
-    };
-    let played = match residual {
-        Some(r) => run_episodes(&mut envs, &specs, Some(base), &mut Combined(r), &rc)?,
-        None => run_episodes(&mut envs, &specs, Some(base), &mut BaseOnly, &rc)?,
-    };
-    Ok(envs
-        .into_iter()
-        .zip(played)
-        .map(|(mut env, e)| {
-            // `Played::steps` counts the steps the world completed; a step that failed did not.
-            let failed_step = matches!(&e.error, Some(err) if !matches!(err, EnvError::Reset(_)));
-            let steps = (e.steps - usize::from(failed_step)) as u32;
-            let mut played = Played {
-                success: e.success,
-                steps,
-                rnr: residual.map(|_| e.rnr_sum / f64::from(steps.max(1))),
-                error: e.error.map(|err| err.to_string()),
-                trajectory: None,
-            };
-            if opts.record
-                && let Some(w) = &env.world
-            {
-                let ep = Episode {
-                    steps: std::mem::take(&mut env.steps),
-                    success: played.success,
-                    physics_steps: env.physics_steps,
-                };
-                let prov = Provenance {
-                    source: Source::Rollout,
-                    iteration: 0,
-                    config_hash: String::new(),
-                    sim_seed: 0,
-                    subtasks: Vec::new(),
-                    parent: None,
-                };
-                played.trajectory = Some(to_trajectory(w, ep, prov));
-            }
-            played
-        })
-        .collect())
 }

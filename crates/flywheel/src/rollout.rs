@@ -74,6 +74,7 @@ pub fn rollout(
         max_steps: cfg.max_steps,
         n_action_steps: cfg.n_action_steps,
         plan_after_time_limit: false,
+        threads: 1,
     };
     let mut envs = [env];
     let played = match residual {

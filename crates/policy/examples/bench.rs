@@ -35,12 +35,19 @@ fn main() -> Result<(), dexfly_policy::Error> {
         "base policy (paper preset, obs 100, action 24, batch 256): {steps_per_s:.1} train steps/s"
     );
     println!("base policy 16-step DDIM chunk, batch 1: {infer_ms:.2} ms");
+    let (batched, alone) = dexfly_policy::bench_batched_inference_ms(32)?;
+    println!(
+        "base policy 16-step DDIM chunks for 32 observations: {batched:.2} ms in one call, {alone:.2} ms one call each ({:.1}x)",
+        alone / batched
+    );
     println!(
         "SAC update (paper preset, batch 1024): {single:.1} ms single-arm, {dual:.1} ms dual-arm"
     );
     println!(
-        "{{\"base_train_steps_per_s\": {steps_per_s:.2}, \"base_infer_s\": {:.6}, \"sac_update_s_single_arm\": {:.6}, \"sac_update_s_dual_arm\": {:.6}}}",
+        "{{\"base_train_steps_per_s\": {steps_per_s:.2}, \"base_infer_s\": {:.6}, \"base_infer_32_rows_s\": {:.6}, \"base_infer_32_alone_s\": {:.6}, \"sac_update_s_single_arm\": {:.6}, \"sac_update_s_dual_arm\": {:.6}}}",
         infer_ms / 1e3,
+        batched / 1e3,
+        alone / 1e3,
         single / 1e3,
         dual / 1e3
     );

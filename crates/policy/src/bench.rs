@@ -59,6 +59,39 @@ pub fn bench_figures() -> Result<(f64, f64)> {
     Ok((steps_per_s, infer_ms))
 }
 
+/// Milliseconds per 16-step DDIM call of the `paper()` base planning `rows` observations at
+/// once (each row its own seed and computed on its own, as the episode runner calls it), next
+/// to the same rows planned one call each: `(batched, one at a time)`.
+pub fn bench_batched_inference_ms(rows: usize) -> Result<(f64, f64)> {
+    let (obs_dim, action_dim) = (100, 24);
+    let policy = BasePolicy::new(
+        obs_dim,
+        action_dim,
+        Normalizers::identity(obs_dim, action_dim),
+        &BaseConfig::paper(),
+    )?;
+    let obs: Vec<Vec<f32>> = (0..rows)
+        .map(|r| (0..obs_dim).map(|k| ((r + k) as f32 * 0.1).sin()).collect())
+        .collect();
+    let views: Vec<&[f32]> = obs.iter().map(Vec::as_slice).collect();
+    let seeds: Vec<u64> = (0..rows as u64).collect();
+    policy.act_rows(&views, &seeds)?;
+    let reps = 10;
+    let t0 = Instant::now();
+    for _ in 0..reps {
+        policy.act_rows(&views, &seeds)?;
+    }
+    let batched = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
+    let t0 = Instant::now();
+    for _ in 0..reps {
+        for (o, s) in views.iter().zip(&seeds) {
+            policy.act(o, *s)?;
+        }
+    }
+    let alone = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
+    Ok((batched, alone))
+}
+
 /// Milliseconds per SAC update (critics + actor + entropy + targets) of the `paper()` config at
 /// the given sizes, measured on a buffer of random transitions.
 pub fn bench_residual_update_ms(obs_dim: usize, action_dim: usize) -> Result<f64> {

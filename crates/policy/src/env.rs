@@ -36,6 +36,11 @@ pub enum EnvError {
 pub trait Environment {
     fn obs_dim(&self) -> usize;
     fn action_dim(&self) -> usize;
+    /// Called by the episode runner before [`Environment::reset`] with the index (in the
+    /// runner's `specs`) of the episode this environment plays next. An environment whose
+    /// episodes differ by more than the seed (the flywheel's one world per job) picks it here;
+    /// by default nothing happens.
+    fn prepare(&mut self, _episode: usize) {}
     /// Starts a new episode; the same seed must give the same episode.
     fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError>;
     fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError>;
@@ -51,6 +56,9 @@ macro_rules! forward_environment {
             }
             fn action_dim(&self) -> usize {
                 (**self).action_dim()
+            }
+            fn prepare(&mut self, episode: usize) {
+                (**self).prepare(episode)
             }
             fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
                 (**self).reset(seed)

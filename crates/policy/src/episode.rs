@@ -1,7 +1,8 @@
 //! The one loop that plays a policy in simulated environments. N environments step in lockstep
-//! (each on its own scoped thread when more than one is live); the policy is asked once per step
-//! for the whole batch of live environments (where batched inference will go); every episode
-//! comes back with its return, length, success and residual norm ratio (RNR), computed here only.
+//! (on a few threads between two policy calls), an environment whose episode ends starting the
+//! next one at once; the base plans the chunks of every environment that needs one in one batch
+//! and the driver acts for every live environment in one call; every episode comes back with its
+//! return, length, success and residual norm ratio (RNR), computed here only.
 //! Evaluation, the flywheel's rollouts and players, and the residual trainer's data collection
 //! all run through [`run_episodes`].
 
@@ -26,6 +27,9 @@ pub struct RunnerConfig {
     /// Also plan the base's next action when an episode ends without success: the residual
     /// trainer bootstraps from it at a time limit. Evaluation leaves it off (no wasted chunk).
     pub plan_after_time_limit: bool,
+    /// Threads that step (and reset) the environments between two policy calls; 1 or 0 steps
+    /// them on the calling thread. Results do not depend on it.
+    pub threads: usize,
 }
 
 /// One live environment as the policy sees it at a step.
@@ -138,18 +142,53 @@ pub fn mean_rnr(episodes: &[EpisodeResult]) -> f64 {
     sum / steps.max(1) as f64
 }
 
+/// An episode in progress on one environment.
 struct Slot {
+    /// Index into `specs`.
+    episode: usize,
     obs: Vec<f32>,
     base: Option<Vec<f32>>,
     exec: ChunkExecutor,
-    live: bool,
+    /// The action being stepped (what [`Stepped::action`] shows).
+    action: Vec<f32>,
     result: EpisodeResult,
 }
 
-/// Plays one episode per spec, `envs.len()` at a time (spec `k` of a batch on `envs[k]`);
-/// results come back in spec order. With `base`, each environment's [`ChunkExecutor`] (seeded
-/// by `chunk_seed`) plans the base action the driver sees. A policy error aborts; an environment
-/// error ends only its episode (`error` set); a failed reset is a failed episode of 0 steps.
+/// What an environment does in the next parallel phase.
+enum Work {
+    /// Start episode `specs[k]`.
+    Reset(usize),
+    Step(Vec<f32>),
+}
+
+enum Outcome {
+    Reset(std::result::Result<Vec<f32>, EnvError>),
+    Step(std::result::Result<StepResult, EnvError>),
+}
+
+fn fresh_result(spec: EpisodeSpec) -> EpisodeResult {
+    EpisodeResult {
+        spec,
+        success: false,
+        steps: 0,
+        ret: 0.0,
+        rnr_sum: 0.0,
+        all_actions_finite: true,
+        error: None,
+    }
+}
+
+/// Plays one episode per spec on `envs`, all of them in lockstep: an environment whose episode
+/// ends starts the next spec at the next step, until every spec has been played; results come
+/// back in spec order. Between two policy calls the environments step (or reset) on
+/// `cfg.threads` threads. With `base`, the runner plans the base's chunks of every environment
+/// that needs one at a step in one [`BaseActor::act_chunks`] call (each from its own
+/// [`ChunkExecutor`], seeded by `chunk_seed`), and the driver sees every live environment in one
+/// [`Driver::act`] call. An episode depends only on its spec as long as the base and the driver
+/// compute each row on its own (as [`crate::BasePolicy`] and [`crate::Combined`] do), so
+/// results do not depend on `envs.len()` or the thread count (tested). A policy error aborts; an
+/// environment error ends only its episode (`error` set); a failed reset is a failed episode of
+/// 0 steps.
 pub fn run_episodes<E: Environment + Send>(
     envs: &mut [E],
     specs: &[EpisodeSpec],
@@ -163,214 +202,298 @@ pub fn run_episodes<E: Environment + Send>(
     if cfg.max_steps == 0 {
         return Err(Error::Invalid("episodes need at least one step".into()));
     }
-    let mut run = Run { base, driver, cfg };
-    let mut out = Vec::with_capacity(specs.len());
-    for batch in specs.chunks(envs.len()) {
-        out.extend(run.batch(&mut envs[..batch.len()], batch)?);
-    }
-    Ok(out)
-}
-
-/// What plays every batch of one [`run_episodes`] call.
-struct Run<'a> {
-    base: Option<&'a dyn BaseActor>,
-    driver: &'a mut dyn Driver,
-    cfg: &'a RunnerConfig,
-}
-
-fn plan(
-    exec: &mut ChunkExecutor,
-    base: &dyn BaseActor,
-    obs: &[f32],
-    action_dim: usize,
-) -> Result<Vec<f32>> {
-    let b = exec.next_action(base, obs)?;
-    dim_check("base action", action_dim, b.len())?;
-    Ok(b)
-}
-
-impl Run<'_> {
-    fn batch<E: Environment + Send>(
-        &mut self,
-        envs: &mut [E],
-        specs: &[EpisodeSpec],
-    ) -> Result<Vec<EpisodeResult>> {
-        let (base, cfg) = (self.base, self.cfg);
-        let driver = &mut *self.driver;
-        let mut slots = Vec::with_capacity(specs.len());
-        for (env, spec) in envs.iter_mut().zip(specs) {
-            let mut exec = ChunkExecutor::new(cfg.n_action_steps, spec.chunk_seed);
-            let mut result = EpisodeResult {
-                spec: *spec,
-                success: false,
-                steps: 0,
-                ret: 0.0,
-                rnr_sum: 0.0,
-                all_actions_finite: true,
-                error: None,
-            };
-            let (obs, base_action) = match env.reset(spec.env_seed) {
-                Ok(obs) => {
-                    dim_check("reset observation", env.obs_dim(), obs.len())?;
-                    let b = base
-                        .map(|b| plan(&mut exec, b, &obs, env.action_dim()))
-                        .transpose()?;
-                    (obs, b)
-                }
-                Err(e) => {
-                    result.error = Some(e);
-                    (Vec::new(), None)
-                }
-            };
-            slots.push(Slot {
-                live: result.error.is_none(),
-                obs,
-                base: base_action,
-                exec,
-                result,
-            });
+    let mut results: Vec<Option<EpisodeResult>> = vec![None; specs.len()];
+    let mut slots: Vec<Option<Slot>> = (0..envs.len()).map(|_| None).collect();
+    let mut work: Vec<Option<Work>> = (0..envs.len()).map(|_| None).collect();
+    let mut next = 0usize;
+    loop {
+        for (w, slot) in work.iter_mut().zip(&slots) {
+            if slot.is_none() && w.is_none() && next < specs.len() {
+                *w = Some(Work::Reset(next));
+                next += 1;
+            }
         }
-        loop {
-            let live: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].live).collect();
-            if live.is_empty() {
-                break;
-            }
-            let rows: Vec<Row<'_>> = live
-                .iter()
-                .map(|&i| Row {
-                    env: i,
-                    obs: &slots[i].obs,
-                    base: slots[i].base.as_deref(),
-                })
-                .collect();
-            let chosen = driver.act(&rows)?;
-            if chosen.len() != rows.len() {
-                return Err(Error::Invalid(format!(
-                    "the driver returned {} actions for {} environments",
-                    chosen.len(),
-                    rows.len()
-                )));
-            }
-            let mut actions: Vec<Option<Vec<f32>>> = vec![None; slots.len()];
-            for (&i, a) in live.iter().zip(chosen) {
-                let s = &mut slots[i];
-                if let Some(b) = &s.base {
-                    s.result.rnr_sum += rnr(&a, b);
+        if work.iter().all(Option::is_none) {
+            break;
+        }
+        let outcomes = run_work(envs, &mut work, specs, cfg.threads)?;
+
+        // Resets start slots; steps end or continue them.
+        let mut started = Vec::new();
+        let mut stepped: Vec<(usize, StepResult, Option<EnvError>)> = Vec::new();
+        for (i, o) in outcomes.into_iter().enumerate() {
+            match o {
+                None => {}
+                Some((k, Outcome::Reset(Ok(obs)))) => {
+                    dim_check("reset observation", envs[i].obs_dim(), obs.len())?;
+                    slots[i] = Some(Slot {
+                        episode: k,
+                        obs,
+                        base: None,
+                        exec: ChunkExecutor::new(cfg.n_action_steps, specs[k].chunk_seed),
+                        action: Vec::new(),
+                        result: fresh_result(specs[k]),
+                    });
+                    started.push(i);
                 }
-                s.result.all_actions_finite &= a.iter().all(|x| x.is_finite());
-                actions[i] = Some(a);
-            }
-            let stepped = step_envs(envs, &actions)?;
-            let mut results: Vec<(usize, StepResult, Option<EnvError>)> = Vec::new();
-            for (i, r) in stepped.into_iter().enumerate() {
-                let Some(r) = r else { continue };
-                match r {
-                    Ok(r) => {
-                        dim_check("step observation", envs[i].obs_dim(), r.obs.len())?;
-                        results.push((i, r, None));
-                    }
-                    Err(e) => {
-                        let r = StepResult {
-                            obs: slots[i].obs.clone(),
-                            reward: 0.0,
-                            success: false,
-                            done: true,
-                        };
-                        results.push((i, r, Some(e)));
-                    }
+                Some((k, Outcome::Reset(Err(e)))) => {
+                    let mut r = fresh_result(specs[k]);
+                    r.error = Some(e);
+                    results[k] = Some(r);
+                }
+                Some((_, Outcome::Step(Ok(r)))) => {
+                    dim_check("step observation", envs[i].obs_dim(), r.obs.len())?;
+                    stepped.push((i, r, None));
+                }
+                Some((_, Outcome::Step(Err(e)))) => {
+                    let obs = slots[i].as_ref().map(|s| s.obs.clone()).unwrap_or_default();
+                    let r = StepResult {
+                        obs,
+                        reward: 0.0,
+                        success: false,
+                        done: true,
+                    };
+                    stepped.push((i, r, Some(e)));
                 }
             }
-            let mut ended = Vec::with_capacity(results.len());
-            let mut next_base = Vec::with_capacity(results.len());
-            for (i, r, _) in &results {
-                let s = &mut slots[*i];
-                s.result.steps += 1;
-                s.result.ret += f64::from(r.reward);
-                let end = r.done || s.result.steps >= cfg.max_steps;
-                let wanted = !end || (cfg.plan_after_time_limit && !r.success);
-                next_base.push(match base {
-                    Some(b) if wanted => Some(plan(&mut s.exec, b, &r.obs, envs[*i].action_dim())?),
-                    _ => None,
-                });
-                ended.push(end);
+        }
+        let mut ended = Vec::with_capacity(stepped.len());
+        // Environments that need the base's action for their (next) observation.
+        let mut wants: Vec<(usize, Vec<f32>)> = started
+            .iter()
+            .filter_map(|&i| slots[i].as_ref().map(|s| (i, s.obs.clone())))
+            .collect();
+        for (i, r, _) in &stepped {
+            let s = slots[*i].as_mut().ok_or_else(|| no_slot(*i))?;
+            s.result.steps += 1;
+            s.result.ret += f64::from(r.reward);
+            let end = r.done || s.result.steps >= cfg.max_steps;
+            if !end || (cfg.plan_after_time_limit && !r.success) {
+                wants.push((*i, r.obs.clone()));
             }
-            let views: Vec<Stepped<'_>> = results
+            ended.push(end);
+        }
+        let mut planned: Vec<Option<Vec<f32>>> = vec![None; envs.len()];
+        if let Some(b) = base {
+            let ids: Vec<usize> = wants.iter().map(|w| w.0).collect();
+            let obs: Vec<&[f32]> = wants.iter().map(|w| w.1.as_slice()).collect();
+            for (i, a) in plan_actions(&mut slots, &ids, &obs, b)? {
+                dim_check("base action", envs[i].action_dim(), a.len())?;
+                planned[i] = Some(a);
+            }
+        }
+        for &i in &started {
+            if let Some(s) = slots[i].as_mut() {
+                s.base = planned[i].take();
+            }
+        }
+        if !stepped.is_empty() {
+            let views: Vec<Stepped<'_>> = stepped
                 .iter()
                 .zip(&ended)
-                .zip(&next_base)
-                .map(|(((i, r, e), &end), nb)| Stepped {
-                    env: *i,
-                    obs: &slots[*i].obs,
-                    base: slots[*i].base.as_deref(),
-                    action: actions[*i].as_deref().unwrap_or(&[]),
-                    result: r,
-                    ended: end,
-                    next_base: nb.as_deref(),
-                    error: e.as_ref(),
+                .filter_map(|((i, r, e), &end)| {
+                    let s = slots[*i].as_ref()?;
+                    Some(Stepped {
+                        env: *i,
+                        obs: &s.obs,
+                        base: s.base.as_deref(),
+                        action: &s.action,
+                        result: r,
+                        ended: end,
+                        next_base: planned[*i].as_deref(),
+                        error: e.as_ref(),
+                    })
                 })
                 .collect();
             driver.after_step(&views)?;
-            drop(views);
-            for (((i, r, e), end), nb) in results.into_iter().zip(ended).zip(next_base) {
-                let s = &mut slots[i];
-                if end {
-                    s.live = false;
+        }
+        for ((i, r, e), end) in stepped.into_iter().zip(ended) {
+            if end {
+                if let Some(mut s) = slots[i].take() {
                     s.result.success = r.success;
                     s.result.error = e;
+                    results[s.episode] = Some(s.result);
                 }
+            } else if let Some(s) = slots[i].as_mut() {
                 s.obs = r.obs;
-                s.base = nb;
+                s.base = planned[i].take();
             }
         }
-        Ok(slots.into_iter().map(|s| s.result).collect())
-    }
-}
 
-/// Steps every env that has an action, in parallel threads when more than one does. A panic or
-/// a non-finite observation or reward is an error of the whole call (a bug, not an episode end).
-fn step_envs<E: Environment + Send>(
-    envs: &mut [E],
-    actions: &[Option<Vec<f32>>],
-) -> Result<Vec<Option<Result<StepResult, EnvError>>>> {
-    type Joined = std::thread::Result<Result<StepResult, EnvError>>;
-    let busy = actions.iter().filter(|a| a.is_some()).count();
-    let results: Vec<Option<Joined>> = if busy <= 1 {
-        envs.iter_mut()
-            .zip(actions)
-            .map(|(e, a)| a.as_ref().map(|a| Ok(e.step(a))))
-            .collect()
-    } else {
-        std::thread::scope(|s| {
-            let handles: Vec<_> = envs
-                .iter_mut()
-                .zip(actions)
-                .map(|(e, a)| a.as_ref().map(|a| s.spawn(move || e.step(a))))
+        // The driver chooses the next action of every live environment at once.
+        let live: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].is_some()).collect();
+        if live.is_empty() {
+            continue;
+        }
+        let chosen = {
+            let rows: Vec<Row<'_>> = live
+                .iter()
+                .filter_map(|&i| {
+                    let s = slots[i].as_ref()?;
+                    Some(Row {
+                        env: i,
+                        obs: &s.obs,
+                        base: s.base.as_deref(),
+                    })
+                })
                 .collect();
-            handles.into_iter().map(|h| h.map(|h| h.join())).collect()
-        })
-    };
+            driver.act(&rows)?
+        };
+        if chosen.len() != live.len() {
+            return Err(Error::Invalid(format!(
+                "the driver returned {} actions for {} environments",
+                chosen.len(),
+                live.len()
+            )));
+        }
+        for (&i, a) in live.iter().zip(chosen) {
+            let s = slots[i].as_mut().ok_or_else(|| no_slot(i))?;
+            if let Some(b) = &s.base {
+                s.result.rnr_sum += rnr(&a, b);
+            }
+            s.result.all_actions_finite &= a.iter().all(|x| x.is_finite());
+            work[i] = Some(Work::Step(a.clone()));
+            s.action = a;
+        }
+    }
     results
         .into_iter()
         .enumerate()
-        .map(|(index, r)| match r {
-            None => Ok(None),
-            Some(Ok(Ok(r))) => {
-                if r.reward.is_finite() && r.obs.iter().all(|x| x.is_finite()) {
-                    Ok(Some(Ok(r)))
-                } else {
-                    Err(Error::Env {
-                        index,
-                        reason: "non-finite observation or reward".into(),
-                    })
-                }
-            }
-            Some(Ok(Err(e))) => Ok(Some(Err(e))),
-            Some(Err(_)) => Err(Error::Env {
-                index,
-                reason: "step panicked".into(),
-            }),
-        })
+        .map(|(k, r)| r.ok_or_else(|| Error::Invalid(format!("episode {k} was never played"))))
         .collect()
+}
+
+fn no_slot(i: usize) -> Error {
+    Error::Invalid(format!("environment {i} has no episode in progress"))
+}
+
+/// The base's next action for each of `ids` (at `obs`): environments whose chunk is used up are
+/// planned together in one [`BaseActor::act_chunks`] call.
+fn plan_actions(
+    slots: &mut [Option<Slot>],
+    ids: &[usize],
+    obs: &[&[f32]],
+    base: &dyn BaseActor,
+) -> Result<Vec<(usize, Vec<f32>)>> {
+    let mut rows = Vec::new();
+    let mut seeds = Vec::new();
+    let mut who = Vec::new();
+    for (&i, o) in ids.iter().zip(obs) {
+        let s = slots[i].as_ref().ok_or_else(|| no_slot(i))?;
+        if let Some(seed) = s.exec.wants_chunk() {
+            rows.push(*o);
+            seeds.push(seed);
+            who.push(i);
+        }
+    }
+    if !rows.is_empty() {
+        let chunks = base.act_chunks(&rows, &seeds)?;
+        if chunks.len() != rows.len() {
+            return Err(Error::Invalid(format!(
+                "the base returned {} chunks for {} observations",
+                chunks.len(),
+                rows.len()
+            )));
+        }
+        for (i, c) in who.into_iter().zip(chunks) {
+            slots[i].as_mut().ok_or_else(|| no_slot(i))?.exec.fill(c)?;
+        }
+    }
+    ids.iter()
+        .map(|&i| Ok((i, slots[i].as_mut().ok_or_else(|| no_slot(i))?.exec.pop()?)))
+        .collect()
+}
+
+/// Runs every environment's work (a reset or a step), on `threads` threads taking the next
+/// environment as they finish one. A panic or a non-finite observation or reward is an error of
+/// the whole call (a bug, not an episode end). Returns, per environment, the episode index the
+/// work belonged to (for a reset) and its outcome.
+fn run_work<E: Environment + Send>(
+    envs: &mut [E],
+    work: &mut [Option<Work>],
+    specs: &[EpisodeSpec],
+    threads: usize,
+) -> Result<Vec<Option<(usize, Outcome)>>> {
+    use std::panic::{AssertUnwindSafe, catch_unwind};
+    type Done = (usize, usize, std::thread::Result<Outcome>);
+    let tasks: Vec<(usize, &mut E, Work)> = envs
+        .iter_mut()
+        .zip(work.iter_mut())
+        .enumerate()
+        .filter_map(|(i, (e, w))| w.take().map(|w| (i, e, w)))
+        .collect();
+    let run = |(i, env, w): (usize, &mut E, Work)| -> Done {
+        let k = match w {
+            Work::Reset(k) => k,
+            Work::Step(_) => usize::MAX,
+        };
+        let out = catch_unwind(AssertUnwindSafe(|| match w {
+            Work::Reset(k) => {
+                env.prepare(k);
+                Outcome::Reset(env.reset(specs[k].env_seed))
+            }
+            Work::Step(a) => Outcome::Step(env.step(&a)),
+        }));
+        (i, k, out)
+    };
+    let n = tasks.len();
+    let threads = threads.clamp(1, n.max(1));
+    let done: Vec<Done> = if threads == 1 {
+        tasks.into_iter().map(run).collect()
+    } else {
+        let queue = std::sync::Mutex::new(tasks.into_iter());
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..threads)
+                .map(|_| {
+                    s.spawn(|| {
+                        let mut out = Vec::new();
+                        loop {
+                            let next = queue
+                                .lock()
+                                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                                .next();
+                            match next {
+                                Some(t) => out.push(run(t)),
+                                None => break out,
+                            }
+                        }
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_default())
+                .collect()
+        })
+    };
+    if done.len() != n {
+        return Err(Error::Invalid("an environment worker thread died".into()));
+    }
+    let mut out: Vec<Option<(usize, Outcome)>> = (0..envs.len()).map(|_| None).collect();
+    for (index, k, o) in done {
+        match o {
+            Ok(Outcome::Step(Ok(r)))
+                if !(r.reward.is_finite() && r.obs.iter().all(|x| x.is_finite())) =>
+            {
+                return Err(Error::Env {
+                    index,
+                    reason: "non-finite observation or reward".into(),
+                });
+            }
+            Ok(o) => out[index] = Some((k, o)),
+            Err(_) => {
+                return Err(Error::Env {
+                    index,
+                    reason: if k == usize::MAX {
+                        "step panicked".into()
+                    } else {
+                        "reset panicked".into()
+                    },
+                });
+            }
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -417,16 +540,50 @@ mod tests {
         max_steps: 10,
         n_action_steps: 2,
         plan_after_time_limit: false,
+        threads: 1,
     };
+
+    /// PointReach that logs which episodes it was prepared for.
+    struct Logged(PointReach, Vec<usize>);
+
+    impl Environment for Logged {
+        fn obs_dim(&self) -> usize {
+            self.0.obs_dim()
+        }
+        fn action_dim(&self) -> usize {
+            self.0.action_dim()
+        }
+        fn prepare(&mut self, episode: usize) {
+            self.1.push(episode);
+        }
+        fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+            self.0.reset(seed)
+        }
+        fn step(&mut self, action: &[f32]) -> Result<StepResult, EnvError> {
+            self.0.step(action)
+        }
+    }
 
     #[test]
     fn lockstep_batches_match_one_env_at_a_time() {
         let specs = specs(7);
-        let mut four: Vec<PointReach> = (0..4).map(|_| PointReach::new()).collect();
-        let together = run_episodes(&mut four, &specs, Some(&Scripted), &mut Offset, &CFG).unwrap();
         let mut one = [PointReach::new()];
         let alone = run_episodes(&mut one, &specs, Some(&Scripted), &mut Offset, &CFG).unwrap();
-        assert_eq!(together, alone);
+        for (envs, threads) in [(4, 2), (3, 3), (7, 2), (9, 1)] {
+            let mut many: Vec<Logged> = (0..envs)
+                .map(|_| Logged(PointReach::new(), Vec::new()))
+                .collect();
+            let cfg = RunnerConfig { threads, ..CFG };
+            let together =
+                run_episodes(&mut many, &specs, Some(&Scripted), &mut Offset, &cfg).unwrap();
+            assert_eq!(together, alone, "{envs} envs on {threads} threads");
+            // Every spec was played exactly once, an environment taking the next when free.
+            let mut prepared: Vec<usize> = many.iter().flat_map(|e| e.1.clone()).collect();
+            prepared.sort_unstable();
+            assert_eq!(prepared, (0..7).collect::<Vec<_>>());
+            assert!(many.iter().take(envs.min(7)).all(|e| !e.1.is_empty()));
+        }
+        let together = alone.clone();
         assert_eq!(together.len(), 7);
         assert!(together.iter().all(|e| e.steps > 0 && e.rnr_sum > 0.0));
         assert!(together.iter().any(|e| e.steps < CFG.max_steps));

@@ -17,7 +17,7 @@ pub mod residual;
 
 pub use base::{
     BaseActor, BaseConfig, BaseDataset, BasePolicy, ChunkExecutor, DenoiserKind, Episode,
-    Prediction, TrainProgress, TrainReport, bench_figures,
+    Prediction, TrainProgress, TrainReport, bench_batched_inference_ms, bench_figures,
 };
 pub use ddim::DdimScheduler;
 pub use env::{EnvError, Environment, PointReach, StepResult};

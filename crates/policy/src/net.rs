@@ -24,6 +24,41 @@ impl Activation {
     }
 }
 
+/// How a forward pass treats its batch. `Fused` multiplies the whole batch in one matrix product
+/// (training). `PerRow` computes every row as a product of its own (one `bmm` item per row), so a
+/// row's output is bit-identical whatever else shares the batch: `addmm` does not promise that
+/// (MKL takes a gemv kernel for one row and blocked gemm kernels for more, and they round
+/// differently in the last bits). Inference uses `PerRow`, so an episode's actions do not depend
+/// on how many other episodes are planned with it (tested in `base::policy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Rows {
+    Fused,
+    PerRow,
+}
+
+/// `x·Wᵀ + b` over the last dimension of `x`, batched as `rows` says.
+pub(crate) fn linear(l: &nn::Linear, x: &Tensor, rows: Rows) -> Tensor {
+    match rows {
+        Rows::Fused => l.forward(x),
+        Rows::PerRow => {
+            let mut shape = x.size();
+            let k = shape.last().copied().unwrap_or(1);
+            let n = l.ws.size()[0];
+            let m = x.numel() as i64 / k.max(1);
+            let w = l.ws.transpose(0, 1).unsqueeze(0).expand([m, k, n], false);
+            let y = x.reshape([m, 1, k]).bmm(&w);
+            if let Some(last) = shape.last_mut() {
+                *last = n;
+            }
+            let y = y.reshape(shape.as_slice());
+            match &l.bs {
+                Some(b) => y + b,
+                None => y,
+            }
+        }
+    }
+}
+
 /// `sizes[0] → sizes[1] → … → sizes[n]`, activation between layers, none after the last.
 #[derive(Debug)]
 pub(crate) struct Mlp {
@@ -42,10 +77,14 @@ impl Mlp {
     }
 
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        self.forward_rows(x, Rows::Fused)
+    }
+
+    pub fn forward_rows(&self, x: &Tensor, rows: Rows) -> Tensor {
         let n = self.layers.len();
         let mut h = x.shallow_clone();
         for (i, l) in self.layers.iter().enumerate() {
-            h = l.forward(&h);
+            h = linear(l, &h, rows);
             if i + 1 < n {
                 h = self.act.apply(&h);
             }
@@ -202,6 +241,19 @@ impl Denoiser {
 
     /// Predicts the noise in `x` (`[B, H, A]`) at timesteps `t` (`[B]`) given `cond` (`[B, O]`).
     pub fn forward(&self, x: &Tensor, t: &Tensor, cond: &Tensor, train: bool) -> Tensor {
+        self.forward_rows(x, t, cond, train, Rows::Fused)
+    }
+
+    /// [`Denoiser::forward`] batched as `rows` says.
+    pub fn forward_rows(
+        &self,
+        x: &Tensor,
+        t: &Tensor,
+        cond: &Tensor,
+        train: bool,
+        rows: Rows,
+    ) -> Tensor {
+        let lin = |l: &nn::Linear, x: &Tensor| linear(l, x, rows);
         let (b, h, a) = x.size3().unwrap_or((1, 1, 1));
         match self {
             Denoiser::Mlp {
@@ -211,11 +263,11 @@ impl Denoiser {
                 time_embed,
             } => {
                 let c = Tensor::cat(&[cond.shallow_clone(), sinusoidal(t, *time_embed)], 1);
-                let mut z = input.forward(&Tensor::cat(&[&x.reshape([b, h * a]), &c], 1));
+                let mut z = lin(input, &Tensor::cat(&[&x.reshape([b, h * a]), &c], 1));
                 for (w1, w2) in blocks {
-                    z = &z + w2.forward(&w1.forward(&Tensor::cat(&[&z, &c], 1)).mish());
+                    z = &z + lin(w2, &lin(w1, &Tensor::cat(&[&z, &c], 1)).mish());
                 }
-                output.forward(&z).reshape([b, h, a])
+                lin(output, &z).reshape([b, h, a])
             }
             Denoiser::Transformer {
                 embed,
@@ -230,21 +282,27 @@ impl Denoiser {
                 head,
             } => {
                 let d = *embed as i64;
-                let tt = time_mlp.forward(&sinusoidal(t, *embed)).unsqueeze(1);
-                let ot = obs_in.forward(cond).unsqueeze(1);
-                let at = action_in.forward(x);
+                let tt = time_mlp
+                    .forward_rows(&sinusoidal(t, *embed), rows)
+                    .unsqueeze(1);
+                let ot = lin(obs_in, cond).unsqueeze(1);
+                let at = lin(action_in, x);
                 let mut z = (Tensor::cat(&[tt, ot, at], 1) + pos).dropout(*dropout, train);
                 let nh = *heads as i64;
                 let dh = d / nh;
                 let l = h + 2;
                 for blk in blocks {
                     let y = blk.ln1.forward(&z);
-                    let qkv = blk
-                        .qkv
-                        .forward(&y)
+                    let qkv = lin(&blk.qkv, &y)
                         .reshape([b, l, 3, nh, dh])
                         .permute([2, 0, 3, 1, 4]);
-                    let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2));
+                    // Contiguous heads: a strided view's layout depends on the batch size, and
+                    // the matrix products would then round differently per batch size.
+                    let (q, k, v) = (
+                        qkv.get(0).contiguous(),
+                        qkv.get(1).contiguous(),
+                        qkv.get(2).contiguous(),
+                    );
                     let att = (q.matmul(&k.transpose(-2, -1)) * (1.0 / (dh as f64).sqrt()))
                         .softmax(-1, Kind::Float)
                         .dropout(*dropout, train);
@@ -253,13 +311,11 @@ impl Denoiser {
                         .transpose(1, 2)
                         .contiguous()
                         .reshape([b, l, d]);
-                    z = &z + blk.proj.forward(&y).dropout(*dropout, train);
-                    let y = blk
-                        .fc2
-                        .forward(&blk.fc1.forward(&blk.ln2.forward(&z)).gelu("none"));
+                    z = &z + lin(&blk.proj, &y).dropout(*dropout, train);
+                    let y = lin(&blk.fc2, &lin(&blk.fc1, &blk.ln2.forward(&z)).gelu("none"));
                     z = &z + y.dropout(*dropout, train);
                 }
-                head.forward(&ln_f.forward(&z.narrow(1, 2, h)))
+                lin(head, &ln_f.forward(&z.narrow(1, 2, h)))
             }
         }
     }

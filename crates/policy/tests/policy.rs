@@ -140,17 +140,22 @@ fn bad_shapes_are_errors_not_panics() -> Result<()> {
     Ok(())
 }
 
+/// A 2-layer, 32-wide transformer denoiser: the paper's family at a test's size.
+fn small_transformer() -> dexfly_policy::DenoiserKind {
+    dexfly_policy::DenoiserKind::Transformer {
+        embed: 32,
+        layers: 2,
+        heads: 4,
+        dropout: 0.1,
+    }
+}
+
 #[test]
 fn transformer_denoiser_trains() -> Result<()> {
     threads();
     let data = BaseDataset::from_episodes(demo_episodes())?;
     let cfg = BaseConfig {
-        denoiser: dexfly_policy::DenoiserKind::Transformer {
-            embed: 32,
-            layers: 2,
-            heads: 4,
-            dropout: 0.1,
-        },
+        denoiser: small_transformer(),
         steps: 60,
         log_every: 30,
         ..overfit_config()
@@ -443,5 +448,67 @@ fn base_training_resumes_after_a_kill() -> Result<()> {
         ..cfg.clone()
     };
     assert!(BasePolicy::fit_resumable(&data, &other, &root, 40, &mut |_| {}).is_err());
+    Ok(())
+}
+
+/// Observations of a 100-dim task (the size of a real layout), varied per row.
+fn obs_rows(n: usize, dim: usize) -> Vec<Vec<f32>> {
+    (0..n)
+        .map(|r| {
+            (0..dim)
+                .map(|k| ((r * 31 + k * 7) as f32 * 0.37).sin() * (1.0 + r as f32))
+                .collect()
+        })
+        .collect()
+}
+
+/// Every row of a batched call equals the same row planned alone, bit for bit, at any batch
+/// size and position, for both denoisers and the residual's correction: the property that
+/// makes lockstep evaluation independent of its batch size (the episode runner's and the
+/// flywheel's tests check it end to end).
+#[test]
+fn batched_inference_equals_one_row_at_a_time() -> Result<()> {
+    threads();
+    let (o, a) = (100usize, 24usize);
+    let norm = || dexfly_policy::Normalizers::identity(o, a);
+    let transformer = BaseConfig {
+        denoiser: small_transformer(),
+        ..BaseConfig::smoke()
+    };
+    let obs = obs_rows(33, o);
+    for cfg in [BaseConfig::paper(), transformer] {
+        let policy = BasePolicy::new(o, a, norm(), &cfg)?;
+        let alone: Vec<_> = obs
+            .iter()
+            .enumerate()
+            .map(|(r, x)| policy.act(x, 1000 + r as u64))
+            .collect::<Result<_>>()?;
+        for n in [2usize, 5, 33] {
+            // Rows in reverse order, so every row also changes position.
+            let rows: Vec<&[f32]> = obs[..n].iter().rev().map(Vec::as_slice).collect();
+            let seeds: Vec<u64> = (0..n as u64).rev().map(|r| 1000 + r).collect();
+            let batch = policy.act_chunks(&rows, &seeds)?;
+            for (k, chunk) in batch.iter().enumerate() {
+                assert_eq!(chunk, &alone[n - 1 - k], "batch {n}, row {k}");
+            }
+        }
+        assert_ne!(
+            alone[0], alone[1],
+            "rows must differ for the test to mean anything"
+        );
+    }
+    let residual = dexfly_policy::ResidualPolicy::new(o, a, norm(), &ResidualConfig::paper())?;
+    let alone: Vec<_> = obs
+        .iter()
+        .map(|x| residual.residual(x))
+        .collect::<Result<_>>()?;
+    let rows: Vec<&[f32]> = obs.iter().map(Vec::as_slice).collect();
+    assert_eq!(residual.residuals(&rows)?, alone);
+    assert!(
+        residual
+            .combine_rows(&rows[..2], &[&[0.0; 24][..]])
+            .is_err(),
+        "2 observations for 1 base action"
+    );
     Ok(())
 }

@@ -28,7 +28,7 @@ pub use camera::{CAMERAS_JSON, Camera, CameraCatalog, CameraSpec, Jitter};
 pub use dexfly_core::Look;
 pub use looks::{ENVIRONMENTS_JSON, EnvironmentLook, Looks};
 pub use raster::{Frame, RenderOptions, render};
-pub use scene::Scene;
+pub use scene::{Material, Part, Scene};
 pub use view::TrajectoryView;
 
 use dexfly_core::Task;

@@ -12,16 +12,18 @@ use crate::mesh::{Tri, tessellate};
 
 /// What a surface is drawn as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Material {
+pub enum Material {
     /// Its own colour.
     Solid,
     /// The environment's table colour and texture.
     Table,
 }
 
-/// One shape, tessellated in its own frame: shared corners and indexed triangles.
+/// One shape, tessellated in its own frame: shared corners and indexed triangles. Public
+/// read-only (through [`Scene::placed`]) so that another engine can draw the very same
+/// triangles (the wgpu study, `wgpu-study/`).
 #[derive(Debug, Clone)]
-pub(crate) struct Part {
+pub struct Part {
     /// Index into the step's frames; `None` for `world`.
     pub frame: Option<usize>,
     pub local: Isometry3<f32>,
@@ -183,7 +185,7 @@ impl Scene {
     }
 
     /// The parts, each with its pose in the world given `frames` (one pose per frame name).
-    pub(crate) fn placed(
+    pub fn placed(
         &self,
         frames: &[Pose],
     ) -> Result<impl Iterator<Item = (&Part, Isometry3<f32>)>, Error> {

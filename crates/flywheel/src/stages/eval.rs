@@ -171,18 +171,23 @@ pub(crate) fn residual_gate_reason(
 }
 
 /// Re-evaluates a finished run's policies on a set with `runs` runs (`dexfly eval`). The
-/// iteration defaults to the set's own (`T_O(i)`) or the last one (`T_OEP`).
+/// iteration defaults to the set's own (`T_O(i)`) or the last one (`T_OEP`); `batch` (worlds in
+/// lockstep) defaults to the run's and changes no result.
 pub fn reevaluate(
     catalog: Arc<Catalog>,
     run_dir: &Path,
     set: SetId,
     runs: usize,
     iteration: Option<usize>,
+    batch: Option<usize>,
     hooks: &Hooks,
 ) -> Result<(usize, SetResult, Option<SetResult>)> {
     let m = RunDir::new(run_dir).manifest()?;
     if runs == 0 {
         return Err(Error::Invalid("runs must be at least 1".into()));
+    }
+    if batch == Some(0) {
+        return Err(Error::Invalid("batch must be at least 1".into()));
     }
     let last = (1..=m.config.iterations)
         .rev()
@@ -225,6 +230,7 @@ pub fn reevaluate(
     }
     let eval = EvalConfig {
         runs,
+        batch: batch.unwrap_or(m.config.eval.batch),
         ..m.config.eval.clone()
     };
     let measure = SetRun {

@@ -54,6 +54,7 @@ pub(crate) fn rollout(
             max_steps: ctx.cfg().eval.max_steps,
             n_action_steps: base.config().n_action_steps,
             threads: ctx.cfg().eval.threads,
+            batch: ctx.cfg().eval.batch,
             record: true,
         };
         let cfg_hash = ctx.config_hash().to_string();

@@ -86,19 +86,29 @@ fn smoke_flywheel_runs_resumes_and_reports() {
     };
     assert!(dexfly_flywheel::run(catalog(), &other, &seed, &out, &Hooks::none()).is_err());
 
-    // Re-evaluation of the finished run.
+    // Re-evaluation of the finished run, in lockstep batches of another size: the same worlds
+    // and seeds as the run's own first evaluation run, so the same outcomes.
     let (i, base, comb) = dexfly_flywheel::reevaluate(
         catalog(),
         &out,
         dexfly_flywheel::SetId::Oep,
         1,
         None,
+        Some(1),
         &Hooks::none(),
     )
     .unwrap();
     assert_eq!(i, cfg.iterations);
     assert_eq!(base.per_run.len(), 1);
     assert!(comb.is_some(), "iteration 2 has a residual");
+    let last = rep.iterations.last().unwrap();
+    let own = last.oep.as_ref().unwrap();
+    let played = match (&comb, &last.residual_gate) {
+        (Some(c), None) => c,
+        _ => &base,
+    };
+    assert_eq!(played.per_run_success[0], own.per_run_success[0]);
+    assert_eq!(played.configs, own.configs);
 
     // A baseline under baselines/ shows up in the run's comparison rows.
     let bcfg = FlywheelConfig::preset(Task::Grasp, RunKind::HumanDemoDefault, Preset::Smoke);
@@ -330,6 +340,7 @@ fn evaluation_runs_are_different_worlds_on_grasp() {
         runs: 4,
         max_steps: Task::Grasp.max_steps(),
         threads: 1,
+        batch: 1,
     };
     let eval = |seed| {
         evaluate_set(
@@ -379,6 +390,7 @@ fn recorded_rollouts_are_valid_trajectory_files() {
         max_steps: Task::Grasp.max_steps(),
         n_action_steps: 8,
         threads: 1,
+        batch: 1,
         record: true,
     };
     let played = play(&cat, &jobs, &actor, None, opts, &|| false, &mut |_| {}).unwrap();
@@ -394,4 +406,88 @@ fn recorded_rollouts_are_valid_trajectory_files() {
         dexfly_dataset::read_trajectory(&p).unwrap().steps.len(),
         t.steps.len()
     );
+}
+
+/// Issue 22: lockstep play does not depend on its batch size or thread count. An untrained base
+/// (normalised on the seed's own data, so its actions stay in the seed's range) and an
+/// untrained residual play 5 perturbed grasp jobs one at a time (batch 1, 1 thread) and 3 in
+/// lockstep on 2 threads: every recorded trajectory is the same, action for action.
+#[test]
+fn lockstep_play_does_not_depend_on_batch_or_threads() {
+    use dexfly_policy::{
+        BaseConfig, BaseDataset, BasePolicy, Normalizers, ResidualConfig, ResidualPolicy,
+    };
+    dexfly_policy::set_torch_threads(1);
+    let cat = catalog();
+    let traj = dexfly_dataset::read_trajectory(seeds_dir().join("grasp.mcap")).unwrap();
+    let data =
+        BaseDataset::from_episodes(vec![dexfly_flywheel::env::episode_from_trajectory(&traj)])
+            .unwrap();
+    let norm: Normalizers = data.fit_normalizers().unwrap();
+    let layout = dexfly_core::Layout::of(Task::Grasp);
+    let (o, a) = (layout.obs_dim(), layout.action_dim());
+    let base = BasePolicy::new(o, a, norm.clone(), &BaseConfig::smoke()).unwrap();
+    let residual = ResidualPolicy::new(o, a, norm, &ResidualConfig::smoke()).unwrap();
+    let obj = cat.seed_object(Task::Grasp).id.clone();
+    let jobs: Vec<Job> = (0..5u32)
+        .map(|k| Job {
+            scenario: dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(k), PoseId(k))
+                .unwrap(),
+            sim_seed: u64::from(k),
+            policy_seed: 100 + u64::from(k),
+            perturbation: dexfly_sim::perturb::Perturbation::draw(u64::from(k)),
+        })
+        .collect();
+    let opts = |batch, threads| PlayOptions {
+        max_steps: 30,
+        n_action_steps: 8,
+        threads,
+        batch,
+        record: true,
+    };
+    let mut done = Vec::new();
+    let alone = play(
+        &cat,
+        &jobs,
+        &base,
+        Some(&residual),
+        opts(1, 1),
+        &|| false,
+        &mut |d| done.push(d),
+    )
+    .unwrap();
+    assert_eq!(done, vec![1, 2, 3, 4, 5]);
+    let together = play(
+        &cat,
+        &jobs,
+        &base,
+        Some(&residual),
+        opts(3, 2),
+        &|| false,
+        &mut |_| {},
+    )
+    .unwrap();
+    let actions = |p: &dexfly_flywheel::player::Played| -> Vec<Vec<f32>> {
+        let t = p.trajectory.as_ref().unwrap();
+        t.steps.iter().map(|s| s.action.to_vec()).collect()
+    };
+    for (k, (x, y)) in alone.iter().zip(&together).enumerate() {
+        assert_eq!(
+            (x.success, x.steps, x.rnr),
+            (y.success, y.steps, y.rnr),
+            "job {k}"
+        );
+        assert!(x.steps > 0 && x.error.is_none(), "job {k}: {:?}", x.error);
+        assert_eq!(actions(x), actions(y), "job {k}");
+        let (tx, ty) = (
+            x.trajectory.as_ref().unwrap(),
+            y.trajectory.as_ref().unwrap(),
+        );
+        assert_eq!(tx.meta.scenario, jobs[k].scenario);
+        assert_eq!(tx.steps.last().unwrap().obs, ty.steps.last().unwrap().obs);
+    }
+    assert_ne!(actions(&alone[0]), actions(&alone[1]));
+    // Canceled before the first policy call of the batch: nothing is played.
+    let err = play(&cat, &jobs, &base, None, opts(3, 2), &|| true, &mut |_| {});
+    assert!(matches!(err, Err(dexfly_flywheel::Error::Canceled)));
 }

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use tch::{Tensor, nn};
 
 use crate::Result;
-pub use crate::bench::bench_figures;
+pub use crate::bench::{bench_batched_inference_ms, bench_figures};
 pub use crate::net::DenoiserKind;
 use crate::net::sorted_vars;
 use crate::normalize::Normalizers;
@@ -27,6 +27,15 @@ pub(crate) use train::Trainer;
 pub trait BaseActor {
     /// A chunk of actions (raw units) for `obs`; the same seed gives the same chunk.
     fn act_chunk(&self, obs: &[f32], seed: u64) -> Result<Vec<Vec<f32>>>;
+    /// One chunk per `(obs, seed)` row, as [`BaseActor::act_chunk`] gives it for that row alone
+    /// (an implementation may batch, but a row's chunk must not depend on the other rows). The
+    /// episode runner plans every environment that needs a chunk at a step in one call.
+    fn act_chunks(&self, obs: &[&[f32]], seeds: &[u64]) -> Result<Vec<Vec<Vec<f32>>>> {
+        obs.iter()
+            .zip(seeds)
+            .map(|(o, s)| self.act_chunk(o, *s))
+            .collect()
+    }
     /// The normalizers that define the [-1, 1] action space the residual is scaled in.
     fn normalizers(&self) -> Option<&Normalizers> {
         None

@@ -12,7 +12,7 @@ use super::config::BaseConfig;
 use super::{BaseActor, seeded_init};
 use crate::checkpoint::{read_json, write_dir_atomically, write_json};
 use crate::ddim::DdimScheduler;
-use crate::net::{Denoiser, normal_tensor, param_count, sorted_vars, to_vec};
+use crate::net::{Denoiser, Rows, normal_vec, param_count, sorted_vars, to_vec};
 use crate::normalize::Normalizers;
 use crate::{Error, Result, check_shapes, default_device};
 
@@ -120,11 +120,20 @@ impl BasePolicy {
     /// A chunk of H de-normalised actions for `obs`, sampled with DDIM from noise seeded by
     /// `seed` with the EMA weights.
     pub fn act(&self, obs: &[f32], seed: u64) -> Result<Vec<Vec<f32>>> {
-        Ok(self.act_batch(&[obs], seed)?.remove(0))
+        Ok(self.act_rows(&[obs], &[seed])?.remove(0))
     }
 
-    /// [`BasePolicy::act`] for several observations in one batch (one seed for the batch).
-    pub fn act_batch(&self, obs: &[&[f32]], seed: u64) -> Result<Vec<Vec<Vec<f32>>>> {
+    /// [`BasePolicy::act`] for several observations in one batch, each row from the noise of its
+    /// own seed. The denoiser computes every row on its own (`net::Rows::PerRow`), so a row's
+    /// chunk is bit-identical to the one [`BasePolicy::act`] gives it alone, whatever the batch.
+    pub fn act_rows(&self, obs: &[&[f32]], seeds: &[u64]) -> Result<Vec<Vec<Vec<f32>>>> {
+        if obs.len() != seeds.len() {
+            return Err(Error::Invalid(format!(
+                "{} observations for {} seeds",
+                obs.len(),
+                seeds.len()
+            )));
+        }
         if obs.is_empty() {
             return Ok(Vec::new());
         }
@@ -141,12 +150,19 @@ impl BasePolicy {
         let cond = Tensor::from_slice(&flat)
             .reshape([b, self.obs_dim as i64])
             .to_device(device);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let x = normal_tensor(&mut rng, &[b, h, a], device);
+        let mut noise = Vec::with_capacity((b * h * a) as usize);
+        for &seed in seeds {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            noise.extend(normal_vec(&mut rng, (h * a) as usize));
+        }
+        let x = Tensor::from_slice(&noise)
+            .reshape([b, h, a])
+            .to_device(device);
         let out = tch::no_grad(|| {
             self.sched.sample(x, self.cfg.prediction, |x, t| {
                 let tt = Tensor::full([b], t as i64, (Kind::Int64, device));
-                self.ema_net.forward(x, &tt, &cond, false)
+                self.ema_net
+                    .forward_rows(x, &tt, &cond, false, Rows::PerRow)
             })
         });
         let v = to_vec(&out)?;
@@ -209,6 +225,10 @@ impl BasePolicy {
 impl BaseActor for BasePolicy {
     fn act_chunk(&self, obs: &[f32], seed: u64) -> Result<Vec<Vec<f32>>> {
         self.act(obs, seed)
+    }
+
+    fn act_chunks(&self, obs: &[&[f32]], seeds: &[u64]) -> Result<Vec<Vec<Vec<f32>>>> {
+        self.act_rows(obs, seeds)
     }
 
     fn normalizers(&self) -> Option<&Normalizers> {

@@ -31,16 +31,17 @@ pub struct Combined<'a>(pub &'a ResidualPolicy);
 
 impl Driver for Combined<'_> {
     fn act(&mut self, rows: &[Row<'_>]) -> Result<Vec<Vec<f32>>> {
-        // One actor forward per row, not one per batch: a batched matmul may round differently
-        // in the last bit, and evaluation results are pinned. Batched inference goes here.
-        rows.iter()
+        // One forward pass for the batch, every row computed on its own (`Rows::PerRow`): the
+        // actions do not depend on which other episodes share the batch.
+        let obs: Vec<&[f32]> = rows.iter().map(|r| r.obs).collect();
+        let base = rows
+            .iter()
             .map(|r| {
-                let b = r.base.ok_or_else(|| {
-                    crate::Error::Invalid("the combined policy needs a base".into())
-                })?;
-                self.0.combine(r.obs, b)
+                r.base
+                    .ok_or_else(|| crate::Error::Invalid("the combined policy needs a base".into()))
             })
-            .collect()
+            .collect::<Result<Vec<_>>>()?;
+        self.0.combine_rows(&obs, &base)
     }
 }
 
@@ -66,19 +67,10 @@ pub fn evaluate(
         max_steps: policy.cfg.max_episode_steps,
         n_action_steps: policy.cfg.n_action_steps,
         plan_after_time_limit: false,
+        threads: envs.len(),
     };
-    let mut base_out = Vec::new();
-    let mut comb_out = Vec::new();
-    for batch in specs.chunks(envs.len()) {
-        base_out.extend(run_episodes(envs, batch, Some(base), &mut BaseOnly, &rc)?);
-        comb_out.extend(run_episodes(
-            envs,
-            batch,
-            Some(base),
-            &mut Combined(policy),
-            &rc,
-        )?);
-    }
+    let base_out = run_episodes(envs, &specs, Some(base), &mut BaseOnly, &rc)?;
+    let comb_out = run_episodes(envs, &specs, Some(base), &mut Combined(policy), &rc)?;
     let n = episodes.max(1) as f64;
     let rate = |v: &[EpisodeResult]| v.iter().filter(|e| e.success).count() as f64 / n;
     let ret = |v: &[EpisodeResult]| v.iter().map(|e| e.ret).sum::<f64>() / n;

@@ -3,7 +3,7 @@
 
 use tch::{Kind, Tensor, nn, nn::Module};
 
-use crate::net::{Activation, Mlp};
+use crate::net::{Activation, Mlp, Rows, linear};
 
 const LOG_STD_MIN: f64 = -5.0;
 const LOG_STD_MAX: f64 = 2.0;
@@ -46,8 +46,11 @@ impl Actor {
         (a, logp)
     }
 
+    /// `tanh(mean)`, every row computed on its own ([`Rows::PerRow`]): the deployed residual's
+    /// correction for an observation does not depend on what else is in the batch.
     pub(super) fn deterministic(&self, obs: &Tensor) -> Tensor {
-        self.heads(obs).0.tanh()
+        let h = self.trunk.forward_rows(obs, Rows::PerRow).relu();
+        linear(&self.mean, &h, Rows::PerRow).tanh()
     }
 }
 

@@ -86,15 +86,48 @@ impl ResidualPolicy {
 
     /// Deterministic correction Δa ∈ (-1, 1)^A (tanh of the Gaussian mean) for `obs`.
     pub fn residual(&self, obs: &[f32]) -> Result<Vec<f32>> {
-        let o = self.normalize_obs(obs)?;
-        let x = rows_tensor(&[&o], self.obs_dim, self.vs.device());
-        to_vec(&tch::no_grad(|| self.actor.deterministic(&x)))
+        Ok(self.residuals(&[obs])?.remove(0))
+    }
+
+    /// [`ResidualPolicy::residual`] for several observations in one forward pass; each row's
+    /// correction is bit-identical to the one it gets alone.
+    pub fn residuals(&self, obs: &[&[f32]]) -> Result<Vec<Vec<f32>>> {
+        if obs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let normalized = obs
+            .iter()
+            .map(|o| {
+                dim_check("observation", self.obs_dim, o.len())?;
+                self.normalize_obs(o)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let rows: Vec<&[f32]> = normalized.iter().map(Vec::as_slice).collect();
+        let x = rows_tensor(&rows, self.obs_dim, self.vs.device());
+        let flat = to_vec(&tch::no_grad(|| self.actor.deterministic(&x)))?;
+        Ok(flat.chunks(self.action_dim).map(<[f32]>::to_vec).collect())
     }
 
     /// `ã` in raw units: `denorm(norm(a_base) + α·Δa)`, i.e. `a_base + α·scale·Δa`.
     pub fn combine(&self, obs: &[f32], base_action: &[f32]) -> Result<Vec<f32>> {
         let da = self.residual(obs)?;
         self.apply(base_action, &da)
+    }
+
+    /// [`ResidualPolicy::combine`] for a batch of (observation, base action) rows.
+    pub fn combine_rows(&self, obs: &[&[f32]], base_actions: &[&[f32]]) -> Result<Vec<Vec<f32>>> {
+        if obs.len() != base_actions.len() {
+            return Err(Error::Invalid(format!(
+                "{} observations for {} base actions",
+                obs.len(),
+                base_actions.len()
+            )));
+        }
+        self.residuals(obs)?
+            .iter()
+            .zip(base_actions)
+            .map(|(da, b)| self.apply(b, da))
+            .collect()
     }
 
     pub(super) fn apply(&self, base_action: &[f32], da: &[f32]) -> Result<Vec<f32>> {

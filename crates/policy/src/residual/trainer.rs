@@ -212,6 +212,7 @@ impl ResidualTrainer {
             max_steps: cfg.max_episode_steps,
             n_action_steps: cfg.n_action_steps,
             plan_after_time_limit: true,
+            threads: envs.len(),
         };
         while self.counters.env_steps < stop_at {
             let round = self.counters.rounds;
