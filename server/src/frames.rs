@@ -588,27 +588,19 @@ async fn dataset_contact_sheet(
 mod tests {
     use axum::http::Request;
     use dexfly_store::{Claimed, Finish, JobKind, NewDataset, NewJob, NewTrajectory};
-    use tower::ServiceExt;
 
     use super::*;
-    use crate::app;
-    use crate::test_support::state;
+    use crate::test_support::{Reply, send, state, write_trajectory};
 
     const GRASP_SEED: &[u8] = include_bytes!("../../assets/seeds/grasp.mcap");
 
-    struct Reply {
-        status: StatusCode,
-        headers: HeaderMap,
-        body: Vec<u8>,
+    /// The body of an image answer.
+    trait Png {
+        /// The body as a PNG: (width, height, RGB bytes).
+        fn png(&self) -> (u32, u32, Vec<u8>);
     }
 
-    impl Reply {
-        fn json(&self) -> serde_json::Value {
-            serde_json::from_slice(&self.body)
-                .unwrap_or_else(|e| panic!("{}: not JSON ({e}): {:?}", self.status, &self.body[..]))
-        }
-
-        /// The body as a PNG: (width, height, RGB bytes).
+    impl Png for Reply {
         fn png(&self) -> (u32, u32, Vec<u8>) {
             assert_eq!(
                 self.status,
@@ -633,29 +625,7 @@ mod tests {
         for (k, v) in headers {
             req = req.header(k, *v);
         }
-        let resp = app::router(st.clone())
-            .oneshot(req.body(Body::empty()).unwrap())
-            .await
-            .unwrap();
-        let status = resp.status();
-        let headers = resp.headers().clone();
-        let body = axum::body::to_bytes(resp.into_body(), usize::MAX)
-            .await
-            .unwrap()
-            .to_vec();
-        Reply {
-            status,
-            headers,
-            body,
-        }
-    }
-
-    /// Writes `traj` under the data directory; (relative path, size, sha256).
-    fn write(st: &AppState, rel: &str, traj: &Trajectory) -> (String, i64, String) {
-        let path = st.settings.data_dir.join(rel);
-        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        let w = dexfly_dataset::write_trajectory(&path, traj).unwrap();
-        (rel.to_owned(), w.size_bytes as i64, w.sha256)
+        send(st, req.body(Body::empty()).unwrap()).await
     }
 
     /// The bundled grasp seed as a stored seed; its id.
@@ -681,7 +651,8 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                let (path, size_bytes, sha256) = write(st, &format!("jobs/{id}/t{i}.mcap"), t);
+                let (path, size_bytes, sha256) =
+                    write_trajectory(st, &format!("jobs/{id}/t{i}.mcap"), t);
                 NewTrajectory {
                     name: format!("t{i}"),
                     task: "grasp".into(),

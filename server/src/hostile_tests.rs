@@ -10,28 +10,8 @@ use axum::body::Body;
 use axum::http::{Request, StatusCode, header};
 use tower::ServiceExt;
 
-use crate::app::{self, AppState};
-use crate::test_support::state;
-
-struct Reply {
-    status: StatusCode,
-    json: Option<serde_json::Value>,
-    body: Vec<u8>,
-}
-
-async fn send(st: &AppState, req: Request<Body>) -> Reply {
-    let resp = app::router(st.clone()).oneshot(req).await.unwrap();
-    let status = resp.status();
-    let body = axum::body::to_bytes(resp.into_body(), usize::MAX)
-        .await
-        .unwrap()
-        .to_vec();
-    Reply {
-        status,
-        json: serde_json::from_slice(&body).ok(),
-        body,
-    }
-}
+use crate::app;
+use crate::test_support::{Reply, send, state};
 
 fn post_json(uri: &str, token: &str, body: &str) -> Request<Body> {
     Request::post(uri)
@@ -53,10 +33,7 @@ fn assert_api_error(r: &Reply, what: &str) -> String {
         r.status,
         String::from_utf8_lossy(&r.body)
     );
-    let j = r
-        .json
-        .as_ref()
-        .unwrap_or_else(|| panic!("{what}: not JSON: {}", String::from_utf8_lossy(&r.body)));
+    let j = r.json();
     let code = j["code"].as_str().unwrap_or_else(|| panic!("{what}: {j}"));
     assert!(
         j["message"].as_str().is_some_and(|m| !m.is_empty()),
@@ -233,7 +210,7 @@ async fn a_token_has_a_bounded_number_of_requests_in_flight() {
     loop {
         let r = send(&st, post_json("/api/v1/jobs", &token, "{")).await;
         if r.status == StatusCode::TOO_MANY_REQUESTS {
-            assert_eq!(r.json.as_ref().unwrap()["code"], "too_many_requests");
+            assert_eq!(r.json()["code"], "too_many_requests");
             break;
         }
         assert_eq!(r.status, StatusCode::BAD_REQUEST);
@@ -320,7 +297,7 @@ async fn mutated_uploads_are_refused_cleanly() {
             .unwrap();
         let r = send(&st, req).await;
         if r.status == StatusCode::CREATED {
-            let id = r.json.as_ref().unwrap()["id"].as_i64().unwrap();
+            let id = r.json()["id"].as_i64().unwrap();
             let rec = st.store.seeds().get(id).await.unwrap().unwrap();
             let path = st.settings.data_dir.join(&rec.path);
             dexfly_dataset::read_trajectory(&path)
@@ -364,7 +341,7 @@ async fn a_stalled_upload_times_out_with_408_and_leaves_nothing() {
         .unwrap();
     let r = send(&st, upload).await;
     assert_eq!(r.status, StatusCode::REQUEST_TIMEOUT);
-    assert_eq!(r.json.as_ref().unwrap()["code"], "request_timeout");
+    assert_eq!(r.json()["code"], "request_timeout");
     drop(tx);
     assert!(st.store.seeds().list(10, 0).await.unwrap().is_empty());
     for d in ["tmp", "seeds"] {

@@ -243,11 +243,9 @@ mod tests {
     use axum::body::Body;
     use axum::http::{Request, StatusCode};
     use dexfly_core::Task;
-    use tower::ServiceExt;
 
     use super::*;
-    use crate::app;
-    use crate::test_support::state;
+    use crate::test_support::{send, state};
 
     #[test]
     fn samples_are_capped_and_keep_both_ends() {
@@ -291,15 +289,8 @@ mod tests {
     }
 
     async fn get(st: &AppState, uri: &str) -> (StatusCode, serde_json::Value) {
-        let resp = app::router(st.clone())
-            .oneshot(Request::get(uri).body(Body::empty()).unwrap())
-            .await
-            .unwrap();
-        let status = resp.status();
-        let body = axum::body::to_bytes(resp.into_body(), usize::MAX)
-            .await
-            .unwrap();
-        (status, serde_json::from_slice(&body).unwrap())
+        let r = send(st, Request::get(uri).body(Body::empty()).unwrap()).await;
+        (r.status, r.json())
     }
 
     #[tokio::test]

@@ -4,10 +4,13 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
+use axum::body::Body;
+use axum::http::{HeaderMap, Request, StatusCode};
 use dexfly_core::Trajectory;
 use dexfly_store::{NewSeed, Store, StoreOptions};
+use tower::ServiceExt;
 
-use crate::app::{AppState, Settings};
+use crate::app::{self, AppState, Settings};
 
 /// A store in `dir/t.db`, data in `dir/data`, a `dir/web` holding an `index.html`, and one
 /// request in flight per token.
@@ -42,12 +45,55 @@ pub async fn state(dir: &Path) -> AppState {
     }
 }
 
+/// A router answer read whole.
+#[derive(Debug)]
+pub struct Reply {
+    pub status: StatusCode,
+    pub headers: HeaderMap,
+    pub body: Vec<u8>,
+}
+
+impl Reply {
+    /// The body as JSON (panics, showing the body, when it is not).
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::from_slice(&self.body).unwrap_or_else(|e| {
+            panic!(
+                "{}: not JSON ({e}): {}",
+                self.status,
+                String::from_utf8_lossy(&self.body)
+            )
+        })
+    }
+}
+
+/// `req` through the whole router.
+pub async fn send(st: &AppState, req: Request<Body>) -> Reply {
+    let resp = app::router(st.clone()).oneshot(req).await.unwrap();
+    let status = resp.status();
+    let headers = resp.headers().clone();
+    let body = axum::body::to_bytes(resp.into_body(), usize::MAX)
+        .await
+        .unwrap()
+        .to_vec();
+    Reply {
+        status,
+        headers,
+        body,
+    }
+}
+
+/// Writes `traj` to `rel` under the data directory: (`rel`, size in bytes, sha256).
+pub fn write_trajectory(st: &AppState, rel: &str, traj: &Trajectory) -> (String, i64, String) {
+    let path = st.settings.data_dir.join(rel);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let w = dexfly_dataset::write_trajectory(&path, traj).unwrap();
+    (rel.to_owned(), w.size_bytes as i64, w.sha256)
+}
+
 /// Writes `traj` to `rel` under the data directory and registers it as a seed, as an upload
 /// does; the seed's id.
 pub async fn store_seed(st: &AppState, rel: &str, traj: &Trajectory) -> i64 {
-    let path = st.settings.data_dir.join(rel);
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    let written = dexfly_dataset::write_trajectory(&path, traj).unwrap();
+    let (path, size_bytes, sha256) = write_trajectory(st, rel, traj);
     let (seed, _) = st
         .store
         .seeds()
@@ -60,9 +106,9 @@ pub async fn store_seed(st: &AppState, rel: &str, traj: &Trajectory) -> i64 {
                 pose_id: i64::from(traj.meta.scenario.pose_id.0),
                 steps: traj.steps.len() as i64,
                 recorded_success: traj.meta.success,
-                path: rel.into(),
-                size_bytes: written.size_bytes as i64,
-                sha256: written.sha256,
+                path,
+                size_bytes,
+                sha256,
             },
             0,
         )

@@ -406,17 +406,10 @@ impl LeRobotWriter {
         let list_f64 = DataType::List(Arc::new(Field::new("item", DataType::Float64, true)));
         let list_i64 = DataType::List(Arc::new(Field::new("item", DataType::Int64, true)));
         for (k, name) in feature_names().iter().enumerate() {
-            for stat in ["min", "max", "mean", "std"] {
+            for stat in Stats::NAMES {
                 let mut b = ListBuilder::new(Float64Builder::new());
                 for e in &self.episodes {
-                    let s = &e.stats[k];
-                    let v = match stat {
-                        "min" => s.min(),
-                        "max" => s.max(),
-                        "mean" => s.mean(),
-                        _ => s.std(),
-                    };
-                    b.values().append_slice(&v);
+                    b.values().append_slice(&e.stats[k].named(stat));
                     b.append(true);
                 }
                 fields.push(Field::new(
@@ -442,18 +435,11 @@ impl LeRobotWriter {
         let item = |dt: DataType| Arc::new(Field::new("item", dt, true));
         let nested = DataType::List(item(DataType::List(item(list_f64.clone()))));
         for (k, (name, _, _)) in self.cameras.iter().enumerate() {
-            for stat in ["min", "max", "mean", "std"] {
+            for stat in Stats::NAMES {
                 let mut b =
                     ListBuilder::new(ListBuilder::new(ListBuilder::new(Float64Builder::new())));
                 for e in &self.episodes {
-                    let s = &e.image_stats[k];
-                    let v = match stat {
-                        "min" => s.min(),
-                        "max" => s.max(),
-                        "mean" => s.mean(),
-                        _ => s.std(),
-                    };
-                    for x in v {
+                    for x in e.image_stats[k].named(stat) {
                         b.values().values().values().append_value(x / 255.0);
                         b.values().values().append(true);
                         b.values().append(true);

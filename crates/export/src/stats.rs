@@ -89,6 +89,19 @@ impl Stats {
             .collect()
     }
 
+    /// The per-dimension statistics LeRobot stores beside `count`, by name.
+    pub const NAMES: [&'static str; 4] = ["min", "max", "mean", "std"];
+
+    /// One of [`Stats::NAMES`] (`std` for any other name).
+    pub fn named(&self, name: &str) -> Vec<f64> {
+        match name {
+            "min" => self.min(),
+            "max" => self.max(),
+            "mean" => self.mean(),
+            _ => self.std(),
+        }
+    }
+
     /// `{"min": [...], "max": [...], "mean": [...], "std": [...], "count": [n]}`.
     pub fn to_json(&self) -> Value {
         json!({

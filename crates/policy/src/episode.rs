@@ -155,14 +155,17 @@ struct Slot {
 }
 
 /// What an environment does in the next parallel phase.
+#[derive(Debug, Clone, Copy)]
 enum Work {
     /// Start episode `specs[k]`.
     Reset(usize),
-    Step(Vec<f32>),
+    /// Step with its slot's `action`.
+    Step,
 }
 
 enum Outcome {
-    Reset(std::result::Result<Vec<f32>, EnvError>),
+    /// Episode `specs[k]` started (or failed to).
+    Reset(usize, std::result::Result<Vec<f32>, EnvError>),
     Step(std::result::Result<StepResult, EnvError>),
 }
 
@@ -216,7 +219,11 @@ pub fn run_episodes<E: Environment + Send>(
         if work.iter().all(Option::is_none) {
             break;
         }
-        let outcomes = run_work(envs, &mut work, specs, cfg.threads)?;
+        let actions: Vec<&[f32]> = slots
+            .iter()
+            .map(|s| s.as_ref().map_or(&[][..], |s| s.action.as_slice()))
+            .collect();
+        let outcomes = run_work(envs, &mut work, &actions, specs, cfg.threads)?;
 
         // Resets start slots; steps end or continue them.
         let mut started = Vec::new();
@@ -224,7 +231,7 @@ pub fn run_episodes<E: Environment + Send>(
         for (i, o) in outcomes.into_iter().enumerate() {
             match o {
                 None => {}
-                Some((k, Outcome::Reset(Ok(obs)))) => {
+                Some(Outcome::Reset(k, Ok(obs))) => {
                     dim_check("reset observation", envs[i].obs_dim(), obs.len())?;
                     slots[i] = Some(Slot {
                         episode: k,
@@ -236,16 +243,16 @@ pub fn run_episodes<E: Environment + Send>(
                     });
                     started.push(i);
                 }
-                Some((k, Outcome::Reset(Err(e)))) => {
+                Some(Outcome::Reset(k, Err(e))) => {
                     let mut r = fresh_result(specs[k]);
                     r.error = Some(e);
                     results[k] = Some(r);
                 }
-                Some((_, Outcome::Step(Ok(r)))) => {
+                Some(Outcome::Step(Ok(r))) => {
                     dim_check("step observation", envs[i].obs_dim(), r.obs.len())?;
                     stepped.push((i, r, None));
                 }
-                Some((_, Outcome::Step(Err(e)))) => {
+                Some(Outcome::Step(Err(e))) => {
                     let obs = slots[i].as_ref().map(|s| s.obs.clone()).unwrap_or_default();
                     let r = StepResult {
                         obs,
@@ -258,26 +265,35 @@ pub fn run_episodes<E: Environment + Send>(
             }
         }
         let mut ended = Vec::with_capacity(stepped.len());
-        // Environments that need the base's action for their (next) observation.
-        let mut wants: Vec<(usize, Vec<f32>)> = started
-            .iter()
-            .filter_map(|&i| slots[i].as_ref().map(|s| (i, s.obs.clone())))
-            .collect();
+        // Where each environment needs the base's action: a new episode at its first
+        // observation, a going one (or one the trainer bootstraps from) at the step's.
+        let mut plan_at: Vec<Option<&[f32]>> = vec![None; envs.len()];
         for (i, r, _) in &stepped {
             let s = slots[*i].as_mut().ok_or_else(|| no_slot(*i))?;
             s.result.steps += 1;
             s.result.ret += f64::from(r.reward);
             let end = r.done || s.result.steps >= cfg.max_steps;
             if !end || (cfg.plan_after_time_limit && !r.success) {
-                wants.push((*i, r.obs.clone()));
+                plan_at[*i] = Some(&r.obs);
             }
             ended.push(end);
         }
         let mut planned: Vec<Option<Vec<f32>>> = vec![None; envs.len()];
         if let Some(b) = base {
-            let ids: Vec<usize> = wants.iter().map(|w| w.0).collect();
-            let obs: Vec<&[f32]> = wants.iter().map(|w| w.1.as_slice()).collect();
-            for (i, a) in plan_actions(&mut slots, &ids, &obs, b)? {
+            let due = slots
+                .iter_mut()
+                .enumerate()
+                .filter_map(|(i, s)| {
+                    let Slot { obs, exec, .. } = s.as_mut()?;
+                    let at = if started.contains(&i) {
+                        Some(obs.as_slice())
+                    } else {
+                        plan_at[i]
+                    };
+                    Some((i, exec, at?))
+                })
+                .collect();
+            for (i, a) in plan_actions(due, b)? {
                 dim_check("base action", envs[i].action_dim(), a.len())?;
                 planned[i] = Some(a);
             }
@@ -352,8 +368,8 @@ pub fn run_episodes<E: Environment + Send>(
                 s.result.rnr_sum += rnr(&a, b);
             }
             s.result.all_actions_finite &= a.iter().all(|x| x.is_finite());
-            work[i] = Some(Work::Step(a.clone()));
             s.action = a;
+            work[i] = Some(Work::Step);
         }
     }
     results
@@ -367,27 +383,22 @@ fn no_slot(i: usize) -> Error {
     Error::Invalid(format!("environment {i} has no episode in progress"))
 }
 
-/// The base's next action for each of `ids` (at `obs`): environments whose chunk is used up are
-/// planned together in one [`BaseActor::act_chunks`] call.
+/// The base's next action for each `(env, executor, observation)`: executors whose chunk is
+/// used up are planned together in one [`BaseActor::act_chunks`] call.
 fn plan_actions(
-    slots: &mut [Option<Slot>],
-    ids: &[usize],
-    obs: &[&[f32]],
+    mut due: Vec<(usize, &mut ChunkExecutor, &[f32])>,
     base: &dyn BaseActor,
 ) -> Result<Vec<(usize, Vec<f32>)>> {
-    let mut rows = Vec::new();
-    let mut seeds = Vec::new();
-    let mut who = Vec::new();
-    for (&i, o) in ids.iter().zip(obs) {
-        let s = slots[i].as_ref().ok_or_else(|| no_slot(i))?;
-        if let Some(seed) = s.exec.wants_chunk() {
-            rows.push(*o);
-            seeds.push(seed);
-            who.push(i);
-        }
-    }
+    let seeds: Vec<Option<u64>> = due.iter().map(|(_, exec, _)| exec.wants_chunk()).collect();
+    let rows: Vec<&[f32]> = due
+        .iter()
+        .zip(&seeds)
+        .filter(|(_, s)| s.is_some())
+        .map(|((_, _, obs), _)| *obs)
+        .collect();
     if !rows.is_empty() {
-        let chunks = base.act_chunks(&rows, &seeds)?;
+        let chunk_seeds: Vec<u64> = seeds.iter().flatten().copied().collect();
+        let chunks = base.act_chunks(&rows, &chunk_seeds)?;
         if chunks.len() != rows.len() {
             return Err(Error::Invalid(format!(
                 "the base returned {} chunks for {} observations",
@@ -395,27 +406,29 @@ fn plan_actions(
                 rows.len()
             )));
         }
-        for (i, c) in who.into_iter().zip(chunks) {
-            slots[i].as_mut().ok_or_else(|| no_slot(i))?.exec.fill(c)?;
+        let wanting = due.iter_mut().zip(&seeds).filter(|(_, s)| s.is_some());
+        for (((_, exec, _), _), c) in wanting.zip(chunks) {
+            exec.fill(c)?;
         }
     }
-    ids.iter()
-        .map(|&i| Ok((i, slots[i].as_mut().ok_or_else(|| no_slot(i))?.exec.pop()?)))
+    due.into_iter()
+        .map(|(i, exec, _)| Ok((i, exec.pop()?)))
         .collect()
 }
 
 /// Runs every environment's work (a reset or a step), on `threads` threads taking the next
 /// environment as they finish one. A panic or a non-finite observation or reward is an error of
-/// the whole call (a bug, not an episode end). Returns, per environment, the episode index the
-/// work belonged to (for a reset) and its outcome.
+/// the whole call (a bug, not an episode end). A step takes `actions[i]`. Returns each
+/// environment's outcome.
 fn run_work<E: Environment + Send>(
     envs: &mut [E],
     work: &mut [Option<Work>],
+    actions: &[&[f32]],
     specs: &[EpisodeSpec],
     threads: usize,
-) -> Result<Vec<Option<(usize, Outcome)>>> {
+) -> Result<Vec<Option<Outcome>>> {
     use std::panic::{AssertUnwindSafe, catch_unwind};
-    type Done = (usize, usize, std::thread::Result<Outcome>);
+    type Done = (usize, Work, std::thread::Result<Outcome>);
     let tasks: Vec<(usize, &mut E, Work)> = envs
         .iter_mut()
         .zip(work.iter_mut())
@@ -423,18 +436,14 @@ fn run_work<E: Environment + Send>(
         .filter_map(|(i, (e, w))| w.take().map(|w| (i, e, w)))
         .collect();
     let run = |(i, env, w): (usize, &mut E, Work)| -> Done {
-        let k = match w {
-            Work::Reset(k) => k,
-            Work::Step(_) => usize::MAX,
-        };
         let out = catch_unwind(AssertUnwindSafe(|| match w {
             Work::Reset(k) => {
                 env.prepare(k);
-                Outcome::Reset(env.reset(specs[k].env_seed))
+                Outcome::Reset(k, env.reset(specs[k].env_seed))
             }
-            Work::Step(a) => Outcome::Step(env.step(&a)),
+            Work::Step => Outcome::Step(env.step(actions[i])),
         }));
-        (i, k, out)
+        (i, w, out)
     };
     let n = tasks.len();
     let threads = threads.clamp(1, n.max(1));
@@ -469,8 +478,8 @@ fn run_work<E: Environment + Send>(
     if done.len() != n {
         return Err(Error::Invalid("an environment worker thread died".into()));
     }
-    let mut out: Vec<Option<(usize, Outcome)>> = (0..envs.len()).map(|_| None).collect();
-    for (index, k, o) in done {
+    let mut out: Vec<Option<Outcome>> = (0..envs.len()).map(|_| None).collect();
+    for (index, w, o) in done {
         match o {
             Ok(Outcome::Step(Ok(r)))
                 if !(r.reward.is_finite() && r.obs.iter().all(|x| x.is_finite())) =>
@@ -480,15 +489,15 @@ fn run_work<E: Environment + Send>(
                     reason: "non-finite observation or reward".into(),
                 });
             }
-            Ok(o) => out[index] = Some((k, o)),
+            Ok(o) => out[index] = Some(o),
             Err(_) => {
+                let what = match w {
+                    Work::Reset(_) => "reset",
+                    Work::Step => "step",
+                };
                 return Err(Error::Env {
                     index,
-                    reason: if k == usize::MAX {
-                        "step panicked".into()
-                    } else {
-                        "reset panicked".into()
-                    },
+                    reason: format!("{what} panicked"),
                 });
             }
         }
