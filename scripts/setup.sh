@@ -23,9 +23,10 @@ if ! "$VPY" -c "import torch, sys; sys.exit(0 if torch.__version__.startswith('$
   "$VPY" -m pip install --quiet --disable-pip-version-check "torch==$TORCH_VERSION"
 fi
 
-# Python test clients (official MCAP reader, pytest).
-PY_TEST_PKGS=(pytest "mcap==1.2.*" "mcap-protobuf-support==0.5.*")
-if ! "$VPY" -c "import pytest, mcap, mcap_protobuf" 2>/dev/null; then
+# Python test clients (official MCAP reader, pytest) and MuJoCo (the MJCF the simulator writes
+# is loaded by the tests; `dexfly bench sim --against mujoco` times it).
+PY_TEST_PKGS=(pytest "mcap==1.2.*" "mcap-protobuf-support==0.5.*" "mujoco==4.2.0")
+if ! "$VPY" -c "import pytest, mcap, mcap_protobuf, mujoco" 2>/dev/null; then
   log "installing python test clients: ${PY_TEST_PKGS[*]}"
   "$VPY" -m pip install --quiet --disable-pip-version-check "${PY_TEST_PKGS[@]}"
 fi
@@ -92,17 +93,21 @@ export LD_LIBRARY_PATH="$TORCH_LIB${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$DEXFLY_CACHE/target}"
 export DEXFLY_PYTHON="$VPY"
 
-# A full disk fails the link step (stop 2's CI did exactly that). The target dir is a cache: when
-# less than 20 GiB is free, drop its incremental state, and if that is not enough, all of it.
+# A full disk fails the link step (stop 2's CI did exactly that). The target dir is a cache, but
+# a cold build of it is an hour on 2 cores and needs ~10 GiB, where rebuilding a changed checkout
+# on a warm one writes 3-5 GiB: so below 20 GiB free drop only the incremental state, and the
+# whole dir only when even a warm rebuild would not fit (stop 30's CI lost its cache to a 20 GiB
+# rule while 10+ GiB were free, and then ran out of time).
 free_gib() { df -Pk "$1" | awk 'NR==2 {print int($4 / 1048576)}'; }
 mkdir -p "$CARGO_TARGET_DIR"
 if [ "$(free_gib "$CARGO_TARGET_DIR")" -lt 20 ]; then
   log "less than 20 GiB free: removing incremental build state under $CARGO_TARGET_DIR"
   rm -rf "$CARGO_TARGET_DIR"/*/incremental
-  if [ "$(free_gib "$CARGO_TARGET_DIR")" -lt 20 ]; then
-    log "still less than 20 GiB free: removing the whole target dir (the build starts clean)"
+  if [ "$(free_gib "$CARGO_TARGET_DIR")" -lt 6 ]; then
+    log "less than 6 GiB free: removing the whole target dir (the build starts clean)"
     rm -rf "${CARGO_TARGET_DIR:?}"/*
   fi
+  log "$(free_gib "$CARGO_TARGET_DIR") GiB free for the build"
 fi
 # CI builds each commit once: incremental state only costs disk there.
 if [ -n "${CI:-}" ]; then export CARGO_INCREMENTAL=0; fi

@@ -4,22 +4,31 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
+# Each stage prints when it starts, so a slow CI log shows where the time went.
+stage() { echo "== $* (at $((SECONDS / 60)) min $((SECONDS % 60)) s)"; }
 
-echo "== cargo fmt --check"
+stage "cargo fmt --check"
 cargo fmt --all --check
-echo "== cargo clippy"
-cargo clippy --workspace --all-targets --locked -- -D warnings
-echo "== cargo doc (warnings denied)"
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
-echo "== cargo test"
+# Every cargo command here uses the test profile, the one `cargo test` must use: cargo names
+# artifacts by profile, so under the dev profile clippy, doc and the binaries below would run the
+# build scripts (libtorch's C++ bindings: 7 minutes; SQLite, zstd) and build every dependency a
+# second time on a cold cache. `cargo build --unit-graph` shows them shared (BENCHMARKS, "CI").
+stage "cargo clippy"
+cargo clippy --profile test --workspace --all-targets --locked -- -D warnings
+stage "cargo doc (warnings denied)"
+RUSTDOCFLAGS="-D warnings" cargo doc --profile test --workspace --no-deps --locked --quiet
+stage "cargo test"
 cargo test --workspace --locked
-echo "== python interop tests"
-cargo build --locked -p dexfly-cli --bin dexfly -p dexfly-dataset --example write_fixture
-cargo build --locked -p dexfly-server -p dexfly-worker
+stage "python interop tests"
+# The whole workspace under the test profile, so features and profile are those of `cargo test
+# --workspace` and every dependency built there is reused (per-package builds under the dev
+# profile rebuilt rapier, torch-sys and the rest: stop 30's CI ran out of time there).
+cargo build --profile test --locked --workspace --bins --examples
 export DEXFLY_SERVER_BIN="$CARGO_TARGET_DIR/debug/dexfly-server"
 export DEXFLY_WORKER_BIN="$CARGO_TARGET_DIR/debug/dexfly-worker"
 export DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly"
 export DEXFLY_DATASET_EXAMPLE="$CARGO_TARGET_DIR/debug/examples/write_fixture"
 python -m pytest -q tests/python
-echo "== dashboard browser tests"
+stage "dashboard browser tests"
 node --test tests/browser/
+stage "done"

@@ -1,7 +1,7 @@
 // The flywheel side of the dashboard in headless Chromium against the real dexfly-server and
 // dexfly-worker: a smoke flywheel job (2 iterations) started from the new-job form and followed to
 // the end on its page, Table 1 with one filled row per iteration, the SR-per-iteration chart drawn,
-// report.html served; the run's dataset archives as LeRobot and HDF5 tars; and an evaluate job of
+// the stage-time bars, report.html served; the run's dataset archives as LeRobot and HDF5 tars; and an evaluate job of
 // the finished run queued with the job page's "Evaluate this run" button, with its result shown.
 // No console errors. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -118,6 +118,20 @@ test("dashboard: flywheel job from the form, Table 1, SR chart, report.html, arc
   const ink = await inked("#chart-sr canvas");
   assert.ok(ink > 0.01, `the SR chart canvas is blank (${(100 * ink).toFixed(2)} % drawn)`);
   assert.match(await page.textContent("#chart-sr"), /T_OEP/);
+
+  // Where the time goes: a bar for the warm-up and one per iteration, a segment per finished
+  // stage sized by its wall time, the widest bar's segments filling it.
+  const bars = await page.$$eval("#stage-times .time-row", (rs) => rs.map((r) => ({
+    iteration: r.dataset.iteration,
+    stages: [...r.querySelectorAll(".time-seg")].map((s) => s.dataset.stage),
+    width: [...r.querySelectorAll(".time-seg")].reduce((a, s) => a + s.getBoundingClientRect().width, 0),
+    full: r.querySelector(".time-bar").getBoundingClientRect().width })));
+  assert.deepEqual(bars.map((b) => b.iteration), ["0", "1", "2"]);
+  assert.deepEqual(bars[0].stages, ["warmup"]);
+  assert.ok(bars[1].stages.includes("train_base") && bars[1].stages.includes("eval_oep"), JSON.stringify(bars[1]));
+  assert.ok(bars[2].stages.includes("train_residual"), JSON.stringify(bars[2]));
+  const widest = Math.max(...bars.map((b) => b.width));
+  assert.ok(Math.abs(widest - bars[0].full) <= 2 + 0.01 * bars[0].full, `the widest bar spans ${widest} of ${bars[0].full} px`);
 
   // report.html: the link is served, a self-contained page with inline SVG plots.
   const reportHref = await page.getAttribute("#job-report-html", "href");

@@ -30,7 +30,8 @@ RUNS = {
 }
 
 # Figures that are measurements of the machine, not results of the run.
-VOLATILE = ("wall_s", "gen_wall_s", "elapsed_s", "seconds_per_trajectory", "seconds_per_success")
+VOLATILE = ("wall_s", "gen_wall_s", "elapsed_s", "seconds_per_trajectory", "seconds_per_success",
+            "share")
 
 
 def dexfly(*args):

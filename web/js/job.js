@@ -84,6 +84,34 @@ function links(job) {
 
 /** Lays the chart specs out (one per row, or two side by side), then draws them: a uPlot drawn
  * before its column narrows would keep the wider size. */
+// Where the time goes (report.json's stage_times): a bar per iteration, the warm-up its own, split
+// by stage and drawn on one scale, each segment titled with its stage, time and share.
+const STAGE_COLORS = { warmup: "#8a94a6", dataset_stats: "#c98a00", train_base: "#2f6fed", train_residual: "#7a4fd6",
+  eval_objects: "#1f9d55", eval_oep: "#0f8a8a", rollout: "#d64545", augment: "#e07b39" };
+
+export function stageTimes(times) {
+  if (!Array.isArray(times) || !times.length) return null;
+  const rows = new Map();
+  for (const t of times) {
+    if (!rows.has(t.iteration)) rows.set(t.iteration, []);
+    rows.get(t.iteration).push(t);
+  }
+  const sum = (ts) => ts.reduce((a, t) => a + t.wall_s, 0);
+  const longest = Math.max(1e-9, ...[...rows.values()].map(sum));
+  const stages = [...new Set(times.map((t) => t.stage))];
+  const color = (st) => STAGE_COLORS[st] || "#555";
+  return h("div.panel#stage-times",
+    [...rows.entries()].map(([i, ts]) => h("div.time-row", { dataset: { iteration: String(i) } },
+      h("span.time-label", i === 0 ? "warm-up" : `i=${i}`),
+      h("div.time-bar", ts.map((t) => h("span.time-seg", {
+        dataset: { stage: t.stage },
+        title: `${t.stage} (${i === 0 ? "warm-up" : `i=${i}`}): ${fmtDuration(t.wall_s)}, ${(100 * t.share).toFixed(1)}% of the run`,
+        style: { width: `${(100 * t.wall_s) / longest}%`, background: color(t.stage) },
+      }))),
+      h("span.time-total.num", fmtDuration(sum(ts))))),
+    h("div.legend", stages.map((st) => h("span", { style: `--c: ${color(st)}` }, st))));
+}
+
 function drawCharts(grid, specs, charts) {
   if (specs.length > 1) grid.classList.add("halves");
   const els = specs.map(([id, title]) => {
@@ -244,6 +272,7 @@ async function reportSection(box, job, charts) {
       comparisons.map((c) => h("tr", h("td", c.label ?? c.kind), h("td.num", fmtPm(c.sr_oep_mean, c.sr_oep_std)),
         h("td.num", fmtPct(c.gen_success_rate, 1)), h("td.num", fmtInt(c.trajectories)), h("td.num", fmtInt(c.objects))))))] : null,
     grid,
+    its && stageTimes(report.stage_times ?? r.stage_times) ? [h("h3", "Where the time goes"), stageTimes(report.stage_times ?? r.stage_times)] : null,
     warnings.length ? h("div.msg.error", warnings.join("; ")) : null,
     h("div", { style: { marginTop: "12px" } }, links(job)),
     its && RUN_KINDS.has(job.kind) ? evaluateForm(job, its) : null);

@@ -33,9 +33,21 @@ pub fn bar(len: u64, msg: &'static str) -> ProgressBar {
     b
 }
 
-pub fn run(what: What, json: bool) -> Result<()> {
+/// A second simulator timed beside rapier on the same model (`dexfly bench sim --against`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Against {
+    /// MuJoCo from its PyPI package, run as a subprocess of `$DEXFLY_PYTHON` (or `python3`).
+    Mujoco,
+}
+
+pub fn run(what: What, against: Option<Against>, json: bool) -> Result<()> {
     let mut out = serde_json::Map::new();
-    if matches!(what, What::Sim | What::All) {
+    if against.is_some() && !matches!(what, What::Sim) {
+        anyhow::bail!("--against compares simulators: use it with `dexfly bench sim`");
+    }
+    if let Some(Against::Mujoco) = against {
+        out.insert("sim".into(), bench_against_mujoco(json)?);
+    } else if matches!(what, What::Sim | What::All) {
         out.insert("sim".into(), bench_sim(json)?);
     }
     if matches!(what, What::Dataset | What::All) {
@@ -84,6 +96,130 @@ fn bench_sim(json: bool) -> Result<serde_json::Value> {
                 best,
                 r.steps,
                 if r.success { "success" } else { "FAILED" }
+            );
+        }
+        per_task.insert(task.as_str().into(), fig);
+        b.inc(1);
+    }
+    b.finish_and_clear();
+    Ok(serde_json::Value::Object(per_task))
+}
+
+/// The python that runs MuJoCo: `$DEXFLY_PYTHON` (scripts/setup.sh sets it), else `python3`.
+fn python() -> String {
+    std::env::var("DEXFLY_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+/// Rapier and MuJoCo on the same model per task: the world of the task's seed scenario written
+/// as MJCF (`dexfly_sim::mjcf`), both driven by the seed's joint targets per control step with
+/// physics alone (no IK or task code on either side), same timestep; best of 3 timed passes on
+/// each side after one untimed pass that counts contacts.
+fn bench_against_mujoco(json: bool) -> Result<serde_json::Value> {
+    let dir = std::env::temp_dir().join(format!("dexfly-bench-mujoco-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let res = against_mujoco_in(&dir, json);
+    std::fs::remove_dir_all(&dir).ok();
+    res
+}
+
+fn against_mujoco_in(dir: &std::path::Path, json: bool) -> Result<serde_json::Value> {
+    use anyhow::Context;
+    use dexfly_sim::mjcf;
+    let cat = Catalog::bundled()?;
+    let cfg = SimConfig::default();
+    let py = python();
+    let script = dir.join("mujoco_bench.py");
+    std::fs::write(&script, include_str!("py/mujoco_bench.py"))?;
+    let mut per_task = serde_json::Map::new();
+    let b = bar(Task::ALL.len() as u64, "bench sim vs mujoco");
+    for task in Task::ALL {
+        let seed = dexfly_sim::seed::record_seed(&cat, task, 0, cfg)?;
+        let trace = mjcf::target_trace(&cat, &seed, cfg)?;
+        let fresh =
+            || dexfly_sim::world::SimWorld::new(&cat, &seed.meta.scenario, seed.meta.sim_seed, cfg);
+        let scene = mjcf::to_mjcf(&fresh()?)?;
+        let xml = dir.join(format!("{}.xml", task.as_str()));
+        std::fs::write(&xml, &scene.xml)?;
+        // Rapier: one untimed pass (contacts, where the object ends), then the timed ones.
+        let mut w = fresh()?;
+        let mut contacts = 0;
+        for c in &trace {
+            mjcf::drive(&mut w, c)?;
+            contacts += mjcf::contact_points(&w);
+        }
+        let object_z = w.object_pose(0).translation.z;
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let mut w = fresh()?;
+            let t0 = Instant::now();
+            for c in &trace {
+                mjcf::drive(&mut w, c)?;
+            }
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        let steps = trace.len() * cfg.physics_per_control();
+        let job = dir.join(format!("{}.json", task.as_str()));
+        std::fs::write(
+            &job,
+            serde_json::to_vec(&json!({
+                "xml": xml,
+                "ctrl": trace,
+                "physics_per_control": cfg.physics_per_control(),
+                "object_body": w.objects[0].name,
+                "passes": 3,
+            }))?,
+        )?;
+        let out = std::process::Command::new(&py)
+            .arg(&script)
+            .arg(&job)
+            .output()
+            .with_context(|| format!("running {py} for MuJoCo"))?;
+        let mj: serde_json::Value = serde_json::from_slice(&out.stdout).with_context(|| {
+            format!(
+                "MuJoCo's bench printed no result (exit {}): {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr).trim()
+            )
+        })?;
+        if let Some(e) = mj.get("error") {
+            anyhow::bail!(
+                "MuJoCo is not available: {} (install it with `{py} -m pip install mujoco`)",
+                e.as_str().unwrap_or_default()
+            );
+        }
+        let rapier_rate = steps as f64 / best;
+        let mujoco_rate = mj["steps_per_s"].as_f64().unwrap_or(f64::NAN);
+        let fig = json!({
+            "physics_steps": steps,
+            "timestep_s": 1.0 / cfg.physics_hz,
+            "hinges": scene.hinges,
+            "actuators": scene.actuators.len(),
+            "free_bodies": scene.free_bodies,
+            "geoms": scene.geoms,
+            "rapier_steps_per_s": rapier_rate,
+            "mujoco_steps_per_s": mujoco_rate,
+            "ratio": rapier_rate / mujoco_rate,
+            "rapier_contacts_per_control_step": contacts as f64 / trace.len().max(1) as f64,
+            "mujoco_contacts_per_control_step": mj["contacts_per_control_step"],
+            "rapier_object_final_z": object_z,
+            "mujoco_object_final_z": mj["object_final_z"],
+            "mujoco": mj,
+        });
+        if !json {
+            println!(
+                "{:<9} rapier {:>7.0} steps/s  mujoco {:>7.0} steps/s  ratio {:.2}  ({} hinges, {} geoms; contacts/step {:.1} vs {:.1})",
+                task.as_str(),
+                rapier_rate,
+                mujoco_rate,
+                rapier_rate / mujoco_rate,
+                scene.hinges,
+                scene.geoms,
+                fig["rapier_contacts_per_control_step"]
+                    .as_f64()
+                    .unwrap_or(0.0),
+                fig["mujoco_contacts_per_control_step"]
+                    .as_f64()
+                    .unwrap_or(0.0),
             );
         }
         per_task.insert(task.as_str().into(), fig);

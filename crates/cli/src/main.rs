@@ -110,6 +110,19 @@ enum Cmd {
     Bench {
         #[arg(value_enum)]
         what: bench::What,
+        /// Time another simulator beside rapier on the same model (with `sim`).
+        #[arg(long, value_enum)]
+        against: Option<bench::Against>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The world of a task's seed scenario as MJCF (MuJoCo's model format), written from the
+    /// rapier world itself: what `dexfly bench sim --against mujoco` times.
+    Mjcf {
+        #[arg(long)]
+        task: Task,
+        #[arg(long)]
+        out: PathBuf,
         #[arg(long)]
         json: bool,
     },
@@ -196,7 +209,44 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Export { args } => export::run(args),
         Cmd::Tables { args } => tables::run(args),
         Cmd::Render { args } => render::run(args),
-        Cmd::Bench { what, json } => bench::run(what, json),
+        Cmd::Bench {
+            what,
+            against,
+            json,
+        } => bench::run(what, against, json),
+        Cmd::Mjcf { task, out, json } => {
+            let cat = catalog()?;
+            let seed = dexfly_sim::seed::record_seed(&cat, task, 0, SimConfig::default())?;
+            let world = dexfly_sim::world::SimWorld::new(
+                &cat,
+                &seed.meta.scenario,
+                seed.meta.sim_seed,
+                SimConfig::default(),
+            )?;
+            let scene = dexfly_sim::mjcf::to_mjcf(&world)?;
+            std::fs::write(&out, &scene.xml)
+                .with_context(|| format!("writing {}", out.display()))?;
+            let figures = json!({
+                "task": task.as_str(),
+                "out": out.display().to_string(),
+                "hinges": scene.hinges,
+                "actuators": scene.actuators,
+                "free_bodies": scene.free_bodies,
+                "geoms": scene.geoms,
+                "qpos0": scene.qpos0,
+            });
+            emit(json, &figures, || {
+                format!(
+                    "{task}: {} hinges, {} actuators, {} free bodies, {} geoms -> {}",
+                    scene.hinges,
+                    scene.actuators.len(),
+                    scene.free_bodies,
+                    scene.geoms,
+                    out.display()
+                )
+            });
+            Ok(())
+        }
         Cmd::Layout { task } => {
             let l = dexfly_core::Layout::of(task);
             println!(

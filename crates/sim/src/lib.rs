@@ -4,6 +4,7 @@
 
 pub mod catalog;
 pub mod episode;
+pub mod mjcf;
 pub mod objects;
 pub mod perturb;
 pub mod robot;
@@ -26,6 +27,8 @@ pub enum Error {
     ObjectNotForTask(String, dexfly_core::Task),
     #[error("action does not fit the robot: {0}")]
     BadAction(String),
+    #[error("MJCF: {0}")]
+    Mjcf(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

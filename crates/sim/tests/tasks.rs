@@ -181,3 +181,57 @@ fn no_step_of_a_seed_earns_more_than_the_tasks_max_step_reward() {
         );
     }
 }
+
+/// The MJCF of each task's world (what the MuJoCo side-by-side times) has the world's hinges,
+/// actuators, free bodies and a geom per collider part; every body closes; the start keyframe
+/// holds the rigs' joint positions; robot links may touch objects but not each other; and
+/// driving the world with a wrong number of targets is an error.
+#[test]
+fn mjcf_of_each_task_has_the_worlds_joints_geoms_and_contact_pairs() {
+    use dexfly_sim::mjcf;
+    use dexfly_sim::robot::ARM_DOF;
+    let cat = catalog();
+    let attr = |tag: &str, name: &str| -> u32 {
+        let at = tag.find(&format!(" {name}=\"")).expect(name) + name.len() + 3;
+        tag[at..tag[at..].find('"').unwrap() + at].parse().unwrap()
+    };
+    for task in Task::ALL {
+        let mut w = seed_world(&cat, task);
+        let m = mjcf::to_mjcf(&w).unwrap();
+        let x = &m.xml;
+        assert_eq!(m.hinges, w.rigs.len() * ARM_DOF, "{task}");
+        assert_eq!(m.actuators.len(), m.hinges);
+        assert_eq!(m.free_bodies, w.objects.len() + w.balls.len());
+        assert_eq!(m.qpos0.len(), m.hinges + 7 * m.free_bodies);
+        let q: Vec<f32> = w
+            .rigs
+            .iter()
+            .flat_map(|r| r.joint_positions(&w.pw))
+            .collect();
+        assert_eq!(&m.qpos0[..m.hinges], &q[..], "{task}");
+        assert_eq!(x.matches("<body ").count(), x.matches("</body>").count());
+        assert_eq!(x.matches("<geom ").count(), m.geoms);
+        assert_eq!(x.matches("<joint ").count(), m.hinges);
+        assert_eq!(x.matches("<freejoint/>").count(), m.free_bodies);
+        assert!(
+            m.geoms >= w.pw.colliders.len(),
+            "{task}: a geom per collider"
+        );
+        assert!(!x.contains("NaN") && !x.contains("inf") && !x.contains("@AFFINITY"));
+        let geoms: Vec<&str> = x.lines().filter(|l| l.starts_with("<geom ")).collect();
+        let robot = geoms
+            .iter()
+            .find(|g| g.contains("name=\"right.link2"))
+            .unwrap();
+        let object = geoms
+            .iter()
+            .find(|g| g.contains(&format!("name=\"{}.c0", w.objects[0].name)))
+            .unwrap();
+        let touch = |a: &str, b: &str| {
+            attr(a, "contype") & attr(b, "conaffinity") != 0
+                || attr(b, "contype") & attr(a, "conaffinity") != 0
+        };
+        assert!(touch(robot, object) && !touch(robot, robot), "{task}");
+        assert!(mjcf::drive(&mut w, &[0.0; 3]).is_err());
+    }
+}

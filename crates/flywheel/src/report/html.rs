@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use super::{ComparisonRow, RunReport};
+use super::{ComparisonRow, RunReport, StageTime};
 use crate::evalset::SetResult;
 use crate::metrics::Interval;
 use crate::plan::RunKind;
@@ -181,6 +181,121 @@ fn svg_bars(title: &str, rows: &[(String, f64, Option<f64>)]) -> String {
     s
 }
 
+/// One colour per stage, in stage order, for the time bars.
+const STAGE_COLORS: [&str; 8] = [
+    "#8a94a6", "#c98a00", "#2f6fed", "#7a4fd6", "#1f9d55", "#0f8a8a", "#d64545", "#e07b39",
+];
+
+fn stage_color(stage: crate::Stage) -> &'static str {
+    STAGE_COLORS[(stage as usize) % STAGE_COLORS.len()]
+}
+
+fn fmt_secs(s: f64) -> String {
+    if s >= 90.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{s:.1} s")
+    }
+}
+
+/// "Where the time goes": a bar per iteration (the warm-up its own), split by stage, all on one
+/// scale, and the table of every stage's wall time and share.
+fn time_section(h: &mut String, times: &[StageTime]) {
+    if times.is_empty() {
+        return;
+    }
+    let mut rows: BTreeMap<usize, Vec<&StageTime>> = BTreeMap::new();
+    for t in times {
+        rows.entry(t.iteration).or_default().push(t);
+    }
+    let longest = rows
+        .values()
+        .map(|r| r.iter().map(|t| t.wall_s).sum::<f64>())
+        .fold(0.0_f64, f64::max)
+        .max(1e-9);
+    let (bar_h, left, right) = (18.0, 80.0, 90.0);
+    let mut stages: Vec<crate::Stage> = Vec::new();
+    for t in times {
+        if !stages.contains(&t.stage) {
+            stages.push(t.stage);
+        }
+    }
+    let height = 40.0 + bar_h * 1.5 * rows.len() as f64 + 22.0;
+    let span = W - left - right;
+    let _ = write!(
+        h,
+        r#"<h2>Where the time goes</h2><svg id="stage-times" xmlns="http://www.w3.org/2000/svg" width="{W}" height="{height}" viewBox="0 0 {W} {height}" role="img"><title>Wall time per iteration, by stage</title><text x="{cx}" y="16" text-anchor="middle" font-size="13">Wall time per iteration, by stage</text>"#,
+        cx = W / 2.0
+    );
+    for (k, (i, parts)) in rows.iter().enumerate() {
+        let y = 30.0 + bar_h * 1.5 * k as f64;
+        let label = if *i == 0 {
+            "warm-up".to_string()
+        } else {
+            format!("i={i}")
+        };
+        let _ = write!(
+            h,
+            r#"<text x="{tx}" y="{ty}" font-size="11" text-anchor="end">{label}</text>"#,
+            tx = left - 6.0,
+            ty = y + 13.0
+        );
+        let mut x = left;
+        for t in parts {
+            let w = span * t.wall_s / longest;
+            let _ = write!(
+                h,
+                r#"<rect class="stage" data-stage="{st}" x="{x:.1}" y="{y}" width="{w:.1}" height="{bar_h}" fill="{c}"><title>{st} (i={i}): {d}, {p:.1}% of the run</title></rect>"#,
+                st = t.stage,
+                c = stage_color(t.stage),
+                d = fmt_secs(t.wall_s),
+                p = 100.0 * t.share
+            );
+            x += w;
+        }
+        let total: f64 = parts.iter().map(|t| t.wall_s).sum();
+        let _ = write!(
+            h,
+            r#"<text x="{vx:.1}" y="{ty}" font-size="11">{d}</text>"#,
+            vx = x + 4.0,
+            ty = y + 13.0,
+            d = fmt_secs(total)
+        );
+    }
+    let mut lx = left;
+    let ly = height - 14.0;
+    for st in &stages {
+        let name = st.to_string();
+        let _ = write!(
+            h,
+            r#"<rect x="{lx:.1}" y="{ry}" width="10" height="10" fill="{c}"/><text x="{tx:.1}" y="{ly}" font-size="10">{name}</text>"#,
+            ry = ly - 9.0,
+            c = stage_color(*st),
+            tx = lx + 13.0
+        );
+        lx += 18.0 + 6.0 * name.len() as f64;
+    }
+    h.push_str("</svg>");
+    h.push_str(
+        "<table><tr><th>Iter.</th><th>stage</th><th>wall time</th><th>share of the run</th></tr>",
+    );
+    for t in times {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1}%</td></tr>",
+            if t.iteration == 0 {
+                "warm-up".to_string()
+            } else {
+                format!("i={}", t.iteration)
+            },
+            t.stage,
+            fmt_secs(t.wall_s),
+            100.0 * t.share
+        );
+    }
+    h.push_str("</table>");
+}
+
 /// The HTML page: tables in the paper's shape and four plots, nothing loaded from elsewhere.
 pub fn html(rep: &RunReport) -> String {
     let mut h = String::new();
@@ -290,6 +405,7 @@ pub fn html(rep: &RunReport) -> String {
         );
     }
     h.push_str("</table>");
+    time_section(&mut h, &rep.stage_times);
 
     let mine = rep.headline();
     let mut rows: Vec<ComparisonRow> = rep.comparisons.clone();

@@ -84,6 +84,18 @@ pub struct IterationReport {
     pub wall_s: f64,
 }
 
+/// One finished stage's wall time, and its share of the run's (the report's "where the time
+/// goes" bars).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageTime {
+    pub stage: Stage,
+    /// The iteration the stage belongs to; 0 for the warm-up (a baseline's generator).
+    pub iteration: usize,
+    pub wall_s: f64,
+    /// `wall_s` over the sum of every finished stage's (the run's `wall_s`).
+    pub share: f64,
+}
+
 /// Another run's headline, for the comparison tables.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ComparisonRow {
@@ -157,6 +169,9 @@ pub struct RunReport {
     pub comparisons: Vec<ComparisonRow>,
     /// Sum of the stages' wall times (a resumed run counts each stage once).
     pub wall_s: f64,
+    /// Every finished stage's wall time and share: the warm-up, then iteration by iteration.
+    #[serde(default)]
+    pub stage_times: Vec<StageTime>,
     pub stages_done: Vec<String>,
 }
 
@@ -231,6 +246,7 @@ impl RunReport {
             })).collect::<Vec<_>>(),
             "schedule_notes": self.schedule_notes,
             "stage_wall_s": self.wall_s,
+            "stage_times": self.stage_times,
         })
     }
 
@@ -275,10 +291,9 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
     let cfg = &m.config;
     let marker = |stage: Stage, i: usize| StageKey::new(stage, i);
     let mut iterations = Vec::new();
-    let mut wall = 0.0;
-    let warm: Option<DataOut> = dir.read_marker(marker(Stage::Warmup, 0));
-    wall += warm.as_ref().map_or(0.0, |w| w.wall_s);
     let n_iter = cfg.reported_iterations();
+    let stage_times = stage_times(dir, n_iter);
+    let wall = stage_times.iter().map(|s| s.wall_s).sum();
     let training_configs = stage_configs(dir, n_iter)?;
     for i in 1..=n_iter {
         let Some(ds) = dir.read_marker::<DatasetOut>(marker(Stage::DatasetStats, i)) else {
@@ -301,8 +316,6 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
         it_wall += res.as_ref().map_or(0.0, |b| b.wall_s);
         it_wall += to.as_ref().map_or(0.0, |b| b.wall_s);
         it_wall += oep.as_ref().map_or(0.0, |b| b.wall_s);
-        // The warm-up's time is counted in D_1's generation time.
-        wall += it_wall - if i == 1 { ds.gen_wall_s } else { 0.0 };
         iterations.push(IterationReport {
             iteration: i,
             o: d.o,
@@ -349,16 +362,6 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
             wall_s: it_wall,
         });
     }
-    // Rollouts and A_EP of the last iteration are not part of any D_i listed; count their time.
-    for i in 1..=n_iter {
-        if i + 1 > iterations.len() {
-            for s in [Stage::Rollout, Stage::Augment] {
-                if let Some(d) = dir.read_marker::<DataOut>(marker(s, i)) {
-                    wall += d.wall_s;
-                }
-            }
-        }
-    }
     let oep_seen_in_training = seen_in(&m.oep, &training_configs);
     let oep_dev_seen_in_training = seen_in(&m.oep_dev, &training_configs);
     let complete = iterations.len() == n_iter && iterations.iter().all(|i| i.oep.is_some());
@@ -383,8 +386,70 @@ pub fn build(dir: &RunDir) -> Result<RunReport> {
         iterations,
         comparisons: comparisons(&dir.root, cfg.task, &m.oep)?,
         wall_s: wall,
+        stage_times,
         stages_done: dir.done_stages(),
     })
+}
+
+/// Wall time of every finished stage of the run in `dir`: the warm-up, then per
+/// iteration its statistics, training, evaluations, rollouts and A_EP.
+fn stage_times(dir: &RunDir, n_iter: usize) -> Vec<StageTime> {
+    let mut out = Vec::new();
+    let mut push = |stage: Stage, iteration: usize, wall_s: Option<f64>| {
+        if let Some(wall_s) = wall_s {
+            out.push(StageTime {
+                stage,
+                iteration,
+                wall_s,
+                share: 0.0,
+            });
+        }
+    };
+    let key = StageKey::new;
+    let data = |s: Stage, i: usize| dir.read_marker::<DataOut>(key(s, i)).map(|d| d.wall_s);
+    push(Stage::Warmup, 0, data(Stage::Warmup, 0));
+    for i in 1..=n_iter {
+        let k = |s: Stage| key(s, i);
+        push(
+            Stage::DatasetStats,
+            i,
+            dir.read_marker::<DatasetOut>(k(Stage::DatasetStats))
+                .map(|d| d.wall_s),
+        );
+        push(
+            Stage::TrainBase,
+            i,
+            dir.read_marker::<BaseOut>(k(Stage::TrainBase))
+                .map(|d| d.wall_s),
+        );
+        push(
+            Stage::TrainResidual,
+            i,
+            dir.read_marker::<ResidualOut>(k(Stage::TrainResidual))
+                .map(|d| d.wall_s),
+        );
+        push(
+            Stage::EvalObjects,
+            i,
+            dir.read_marker::<EvalObjectsOut>(k(Stage::EvalObjects))
+                .map(|d| d.wall_s),
+        );
+        push(
+            Stage::EvalOep,
+            i,
+            dir.read_marker::<EvalOepOut>(k(Stage::EvalOep))
+                .map(|d| d.wall_s),
+        );
+        push(Stage::Rollout, i, data(Stage::Rollout, i));
+        push(Stage::Augment, i, data(Stage::Augment, i));
+    }
+    let total: f64 = out.iter().map(|s| s.wall_s).sum();
+    if total > 0.0 {
+        for s in &mut out {
+            s.share = s.wall_s / total;
+        }
+    }
+    out
 }
 
 /// Every configuration a stage of the run trained or collected on, from its markers and

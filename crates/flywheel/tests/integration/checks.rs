@@ -5,8 +5,11 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use dexfly_flywheel::report::StageTime;
 use dexfly_flywheel::stages::Stopped;
-use dexfly_flywheel::{FlywheelConfig, Hooks, Manifest, Progress, RunReport, Stage};
+use dexfly_flywheel::{
+    FlywheelConfig, Hooks, Manifest, Progress, RunDir, RunReport, Stage, StageKey,
+};
 
 use crate::catalog;
 
@@ -119,6 +122,7 @@ pub fn check_report(root: &Path, rep: &RunReport, cfg: &FlywheelConfig) {
             assert_eq!(f.stopped == Stopped::Target, f.reached == f.target, "{f:?}");
         }
     }
+    check_stage_times(root, rep);
     check_scenario_tallies(root);
     assert!(root.join("run.json").is_file() && root.join("report.json").is_file());
     let html = std::fs::read_to_string(root.join("report.html")).unwrap();
@@ -134,6 +138,52 @@ pub fn check_report(root: &Path, rep: &RunReport, cfg: &FlywheelConfig) {
         assert_eq!((a.o, a.e, a.p, a.configs), (b.o, b.e, b.p, b.configs));
         assert_eq!(a.dataset, b.dataset);
     }
+}
+
+/// Where the time goes: one entry per stage marker the run wrote (the report stage aside), each
+/// with the marker's own wall time, shares summing to 1 and the run's wall time their sum; the
+/// HTML draws a segment per entry.
+fn check_stage_times(root: &Path, rep: &RunReport) {
+    let markers: BTreeSet<String> = rep
+        .stages_done
+        .iter()
+        .filter(|s| !s.starts_with("report"))
+        .cloned()
+        .collect();
+    let key = |t: &StageTime| StageKey::new(t.stage, t.iteration);
+    let listed: BTreeSet<String> = rep.stage_times.iter().map(|t| key(t).to_string()).collect();
+    assert_eq!(listed, markers, "a time for every finished stage");
+    let dir = RunDir::new(root);
+    for t in &rep.stage_times {
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.marker(key(t))).unwrap()).unwrap();
+        assert_eq!(m["wall_s"].as_f64(), Some(t.wall_s), "{}", key(t));
+        assert!(t.wall_s >= 0.0 && (0.0..=1.0).contains(&t.share), "{t:?}");
+    }
+    let total: f64 = rep.stage_times.iter().map(|t| t.wall_s).sum();
+    let shares: f64 = rep.stage_times.iter().map(|t| t.share).sum();
+    assert!((rep.wall_s - total).abs() < 1e-9 && (shares - 1.0).abs() < 1e-9);
+    // An iteration's row counts its training and evaluation and the generation of its D_i; its
+    // rollouts and A_EP (which make D_i+1) are in its bar but in the next row's figure.
+    for it in &rep.iterations {
+        let own: f64 = rep
+            .stage_times
+            .iter()
+            .filter(|t| t.iteration == it.iteration)
+            .filter(|t| !matches!(t.stage, Stage::Rollout | Stage::Augment))
+            .map(|t| t.wall_s)
+            .sum();
+        assert!(own <= it.wall_s + 1e-9, "iteration {}", it.iteration);
+    }
+    let html = std::fs::read_to_string(root.join("report.html")).unwrap();
+    assert_eq!(
+        html.matches("<rect class=\"stage\"").count(),
+        rep.stage_times.len()
+    );
+    assert_eq!(
+        rep.figures()["stage_times"].as_array().map(Vec::len),
+        Some(rep.stage_times.len())
+    );
 }
 
 /// A set's record of its runs: each run's outcome and perturbation per configuration, the

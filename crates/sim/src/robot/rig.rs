@@ -474,6 +474,14 @@ impl ArmRig {
             .collect()
     }
 
+    /// Holds `targets` (layout order) with every joint's position motor and no velocity
+    /// feed-forward: driving the model with joint targets alone, as the MuJoCo side-by-side
+    /// drives its position actuators (`dexfly bench sim --against mujoco`).
+    pub fn hold(&mut self, world: &mut PhysicsWorld, targets: &[f32; ARM_DOF]) {
+        self.targets = *targets;
+        self.apply_motors(world, &[0.0; ARM_DOF]);
+    }
+
     /// Sets every joint's position motor to its target with velocity feed-forward `vel`.
     pub(super) fn apply_motors(&self, world: &mut PhysicsWorld, vel: &[f32; ARM_DOF]) {
         let g = self.gains;
