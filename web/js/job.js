@@ -259,6 +259,7 @@ async function reportSection(box, job, charts) {
     }
   }
   const grid = h("div.grid#job-charts", { style: { marginTop: "16px" } });
+  const times = stageTimes(report.stage_times ?? r.stage_times);
   const warnings = [...(Array.isArray(report.warnings) ? report.warnings : []), ...(warning ? [warning] : [])];
   clear(box,
     h("h2", "Report"),
@@ -272,7 +273,7 @@ async function reportSection(box, job, charts) {
       comparisons.map((c) => h("tr", h("td", c.label ?? c.kind), h("td.num", fmtPm(c.sr_oep_mean, c.sr_oep_std)),
         h("td.num", fmtPct(c.gen_success_rate, 1)), h("td.num", fmtInt(c.trajectories)), h("td.num", fmtInt(c.objects))))))] : null,
     grid,
-    its && stageTimes(report.stage_times ?? r.stage_times) ? [h("h3", "Where the time goes"), stageTimes(report.stage_times ?? r.stage_times)] : null,
+    its && times ? [h("h3", "Where the time goes"), times] : null,
     warnings.length ? h("div.msg.error", warnings.join("; ")) : null,
     h("div", { style: { marginTop: "12px" } }, links(job)),
     its && RUN_KINDS.has(job.kind) ? evaluateForm(job, its) : null);

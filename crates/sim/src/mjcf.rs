@@ -104,7 +104,8 @@ struct Writer<'a> {
     assets: String,
     meshes: usize,
     geoms: usize,
-    /// Geoms waiting for their class's conaffinity (known once every class is seen).
+    /// The collision classes seen so far; each geom's conaffinity is written as a placeholder
+    /// and filled in once every class is known.
     classes: ContactClasses,
 }
 
@@ -344,7 +345,7 @@ pub fn to_mjcf(w: &SimWorld) -> Result<Mjcf> {
         wr.body.push_str("</body>\n");
     }
     // Now every class is known: fill in each geom's conaffinity.
-    let mut body = wr.body.clone();
+    let mut body = std::mem::take(&mut wr.body);
     for k in 0..wr.classes.classes.len() {
         body = body.replace(
             &format!("{AFFINITY_MARK}{k}@"),
