@@ -52,7 +52,7 @@ pub struct JobRequest {
     /// Seeds to start from (`/seeds/{id}`).
     #[serde(default, deserialize_with = "int64_list")]
     seed_ids: Vec<i64>,
-    /// smoke or paper (default smoke).
+    /// smoke, quick or paper (default smoke).
     preset: Option<String>,
     /// Kind-specific overrides; for augment the fields of `AugmentOverrides`.
     #[schema(value_type = Option<Object>)]

@@ -87,6 +87,9 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   await page.waitForSelector("#job-form");
   await page.selectOption("#job-kind", "augment");
   await page.selectOption("#job-task", "grasp");
+  // The form offers the quick preset first, and picks it unless told otherwise.
+  assert.equal(await page.$eval("#job-preset", (s) => s.options[0].value), "quick");
+  assert.equal(await page.$eval("#job-preset", (s) => s.value), "quick");
   await page.selectOption("#job-preset", "smoke");
   await page.fill("#job-scenarios", "3");
   await page.fill("#job-overrides", '{"threads": 2}');

@@ -53,7 +53,11 @@ function jobForm(seeds, prefill, onQueued) {
   const msg = h("div", { hidden: true });
   const kind = h("select#job-kind", { name: "kind" }, KINDS.map(([v, l]) => h("option", { value: v }, l)));
   const task = h("select#job-task", { name: "task" }, TASKS.map((t) => h("option", { value: t }, t)));
-  const preset = h("select#job-preset", { name: "preset" }, h("option", { value: "smoke" }, "smoke (minutes)"), h("option", { value: "paper" }, "paper (hours)"));
+  // quick first: the flywheel visibly turning in minutes is the run to try first.
+  const preset = h("select#job-preset", { name: "preset" },
+    h("option", { value: "quick" }, "quick (≈15–20 min on 2 cores, 2 iterations: see the flywheel turn)"),
+    h("option", { value: "smoke" }, "smoke (seconds, a pipeline check: policies do not succeed)"),
+    h("option", { value: "paper" }, "paper (hours, the paper's counts)"));
   const scenarios = h("input#job-scenarios", { type: "number", min: 1, placeholder: "preset default", name: "scenarios" });
   const overrides = h("textarea#job-overrides", { name: "overrides", placeholder: '{"threads": 2}' });
   const seedBox = h("div.checks#job-seeds");

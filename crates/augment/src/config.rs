@@ -154,11 +154,12 @@ impl AugmentConfig {
         }
     }
 
-    /// Preset by name (`smoke` or `paper`).
+    /// Preset by name (`smoke`, or `paper` for both `quick` and `paper`: a quick run is shorter
+    /// in its learning and evaluation, not in how A_EP collects).
     pub fn preset(preset: dexfly_spec::Preset) -> Self {
         match preset {
             dexfly_spec::Preset::Smoke => Self::smoke(),
-            dexfly_spec::Preset::Paper => Self::paper(),
+            dexfly_spec::Preset::Quick | dexfly_spec::Preset::Paper => Self::paper(),
         }
     }
 

@@ -29,7 +29,7 @@ pub struct FlywheelArgs {
     /// The seed demonstration (MCAP), e.g. assets/seeds/grasp.mcap or `dexfly seed`'s output.
     #[arg(long)]
     seed: PathBuf,
-    /// smoke or paper.
+    /// smoke (seconds, tests), quick (2 iterations, about a quarter of an hour) or paper.
     #[arg(long, default_value_t = Preset::Paper)]
     preset: Preset,
     /// Iterations (default: the preset's; the curriculum keeps growing past its schedule).
@@ -89,7 +89,7 @@ pub struct BaselineArgs {
     /// Put it under a flywheel run's `baselines/<kind>` to have the run's report compare it.
     #[arg(long)]
     out: PathBuf,
-    /// smoke or paper.
+    /// smoke (seconds, tests), quick (2 iterations, about a quarter of an hour) or paper.
     #[arg(long, default_value_t = Preset::Paper)]
     preset: Preset,
     /// Seed demonstration (default: the bundled seed of the task).

@@ -104,6 +104,17 @@ pub fn paper_schedule(task: Task) -> Vec<DatasetTarget> {
         .collect()
 }
 
+/// The `quick` preset's base: gradient steps and batch (the paper preset's 20 000 at 256). At
+/// 6 000 steps grasp's first base reached 0 % on T_O(1) and its rollouts collected no new
+/// object; at 10 000, 40 %.
+pub const QUICK_BASE_STEPS: usize = 10_000;
+pub const QUICK_BASE_BATCH: usize = 128;
+/// The `quick` preset's residual: environment transitions (the paper preset's 6 000).
+pub const QUICK_RESIDUAL_STEPS: u64 = 1_500;
+/// The `quick` preset's evaluation and rollout horizon (control steps): grasp's successful
+/// rollouts of a first quick run ended in 73–356 steps, and every failure costs the full horizon.
+pub const QUICK_HORIZON: u32 = 400;
+
 /// The residual's reward for finishing: `r_max / (1 − γ)` of the task's shaped reward (see
 /// `ResidualConfig::success_bonus`). Without it, grasp's best-paid residual training episode
 /// (return 3 892) held the object near the success height for 300 steps and never finished.
@@ -146,6 +157,13 @@ impl FlywheelConfig {
     /// steps) and a residual of 6 000 transitions (episodes cut at 300 steps) instead of 1.5 M —
     /// see crates/flywheel/README.md for what that costs.
     ///
+    /// `quick`: the first real run, minutes on 2 cores: two iterations of the paper's schedule
+    /// (`D_1`, `D_2` of [`paper_schedule`], A_EP as in `paper`), a base of [`QUICK_BASE_STEPS`]
+    /// steps at batch [`QUICK_BASE_BATCH`], a residual of [`QUICK_RESIDUAL_STEPS`] transitions,
+    /// finite mode 6 tries / 3 successes, episodes cut at [`QUICK_HORIZON`], and `T_OEP` of 20
+    /// configurations × 2 runs (both sets). Its figures are a demonstration, not the paper's:
+    /// the report names the preset.
+    ///
     /// `smoke`: every stage with tiny counts, seconds each.
     pub fn preset(task: Task, kind: RunKind, preset: Preset) -> Self {
         // The development set keeps the seed that choices were tuned on; the final set's is new.
@@ -180,6 +198,23 @@ impl FlywheelConfig {
                     300.min(task.max_steps()),
                     (10, 4),
                     (40, 5, task.max_steps()),
+                ),
+                Preset::Quick => (
+                    2,
+                    paper_schedule(task).into_iter().take(2).collect(),
+                    perturbed(AugmentConfig::paper(), (0.002, 0.01), (0.01, 0.1)),
+                    BaseConfig {
+                        steps: QUICK_BASE_STEPS,
+                        batch_size: QUICK_BASE_BATCH,
+                        ..BaseConfig::paper()
+                    },
+                    residual(
+                        ResidualConfig::paper(),
+                        (QUICK_RESIDUAL_STEPS, 300, QUICK_RESIDUAL_STEPS * 2 / 3),
+                    ),
+                    300.min(task.max_steps()),
+                    (6, 3),
+                    (20, 2, QUICK_HORIZON.min(task.max_steps())),
                 ),
                 Preset::Smoke => (
                     2,
@@ -450,6 +485,40 @@ mod tests {
         assert!(RunKind::Flywheel.uses_residual() && RunKind::Flywheel.uses_aep());
         assert!(!RunKind::NoBoth.uses_residual() && !RunKind::NoBoth.uses_aep());
         assert!(!RunKind::ReplayOnlyDefault.is_loop());
+    }
+
+    #[test]
+    fn quick_is_the_papers_first_two_iterations_with_shorter_learning_and_episodes() {
+        let cat = Catalog::bundled().unwrap();
+        for task in Task::ALL {
+            let quick = FlywheelConfig::preset(task, RunKind::Flywheel, Preset::Quick);
+            let paper = FlywheelConfig::preset(task, RunKind::Flywheel, Preset::Paper);
+            quick.validate().unwrap();
+            assert_eq!(quick.iterations, 2, "{task}");
+            assert_eq!(quick.schedule, paper.schedule[..2], "{task}");
+            assert_eq!(
+                quick.augment, paper.augment,
+                "{task}: A_EP collects as in paper"
+            );
+            assert_eq!(quick.eval.max_steps, QUICK_HORIZON.min(task.max_steps()));
+            assert!(quick.eval.max_steps < paper.eval.max_steps, "{task}");
+            assert_eq!(
+                (quick.base.steps, quick.base.batch_size),
+                (QUICK_BASE_STEPS, QUICK_BASE_BATCH)
+            );
+            assert!(quick.base.steps < paper.base.steps);
+            assert_eq!(quick.base.denoiser, paper.base.denoiser, "the same network");
+            assert!(quick.residual.total_steps < paper.residual.total_steps);
+            assert_eq!((quick.eval.oep_size, quick.eval.runs), (20, 2));
+            // The same held-out sets' seeds: a quick run is scored like a paper run, on fewer
+            // configurations.
+            assert_eq!(
+                (quick.oep_seed, quick.oep_dev_seed),
+                (paper.oep_seed, paper.oep_dev_seed)
+            );
+            let seed = cat.seed_object(task).id.clone();
+            Plan::new(&cat, &quick, &seed).unwrap();
+        }
     }
 
     #[test]

@@ -108,6 +108,27 @@ pub fn set_torch_threads(n: usize) {
     tch::set_num_threads(n.clamp(1, i32::MAX as usize) as i32);
 }
 
+/// libtorch's intra-op threads set to `n` until dropped, then back to what they were: for a
+/// stage that runs alone on the machine (the base's training: no physics threads beside it).
+/// Results do not depend on the thread count (`tests/threads.rs`), only the wall time does.
+#[derive(Debug)]
+#[must_use = "the threads go back when this is dropped"]
+pub struct TorchThreads(i32);
+
+impl TorchThreads {
+    pub fn scoped(n: usize) -> Self {
+        let before = tch::get_num_threads();
+        set_torch_threads(n);
+        TorchThreads(before)
+    }
+}
+
+impl Drop for TorchThreads {
+    fn drop(&mut self) {
+        tch::set_num_threads(self.0.max(1));
+    }
+}
+
 /// The device models are placed on: CUDA when libtorch sees a GPU, else CPU.
 pub fn default_device() -> tch::Device {
     tch::Device::cuda_if_available()

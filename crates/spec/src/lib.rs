@@ -180,7 +180,7 @@ mod tests {
         let e = "fast".parse::<Preset>().unwrap_err();
         assert_eq!(
             e.to_string(),
-            "unknown preset `fast` (one of: smoke, paper)"
+            "unknown preset `fast` (one of: smoke, quick, paper)"
         );
         assert_eq!("paper".parse::<Preset>(), Ok(Preset::Paper));
     }

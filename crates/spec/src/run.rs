@@ -70,11 +70,14 @@ vocabulary! {
 }
 
 vocabulary! {
-    /// Run sizes: `smoke` (seconds to minutes, for tests) or `paper` (the paper's counts).
+    /// Run sizes: `smoke` (seconds to minutes, for tests: no policy succeeds), `quick` (a
+    /// 2-iteration flywheel in a quarter of an hour on 2 cores, the first real run to try) or
+    /// `paper` (the paper's counts).
     #[derive(Default)]
     pub enum Preset as "preset" {
         #[default]
         Smoke,
+        Quick,
         Paper,
     }
 }

@@ -52,6 +52,9 @@ pub(crate) fn train_base(ctx: &mut Ctx, i: usize, ds: &DatasetOut) -> Result<Bas
         let ckpt = ctx.abs(&format!("{rel}/ckpt"));
         let every = (cfg.steps / 10).max(cfg.log_every);
         let total = cfg.steps as u64;
+        // Nothing steps physics while the base trains: libtorch gets the stepping threads'
+        // cores (one torch thread everywhere else; the weights are the same either way).
+        let _threads = dexfly_policy::TorchThreads::scoped(ctx.cfg().eval.threads);
         let (policy, report) = BasePolicy::fit_resumable(&data, &cfg, &ckpt, every, &mut |p| {
             ctx.progress(Stage::TrainBase, i, p.step as u64, total)
         })?;
