@@ -18,7 +18,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::error::ApiError;
-use crate::{auth, datasets, environments, frames, jobs, openapi, replay, seeds};
+use crate::{auth, datasets, environments, frames, jobs, objects, openapi, replay, seeds};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -68,6 +68,7 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(replay::router())
         .merge(frames::router())
         .merge(environments::router())
+        .merge(objects::router())
         .fallback(api_not_found)
         .layer(middleware::from_fn_with_state(
             state.clone(),

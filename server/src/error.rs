@@ -62,6 +62,15 @@ pub enum Code {
     /// 422: a stored file that cannot be drawn: no frame poses recorded, or an environment
     /// without a look in the catalog.
     NotRenderable,
+    /// 422: a mesh upload that does not parse, holds no triangles, a non-finite coordinate or
+    /// more triangles than the cap (`POST /objects`).
+    InvalidMesh,
+    /// 422: an object too large or too small for the hand and the table (check the units).
+    ObjectOutOfScale,
+    /// 422: a flat mesh, or a closed one enclosing (almost) no volume.
+    ZeroVolume,
+    /// 422: an object's stated properties (name, category, tasks, mass, friction) do not fit.
+    InvalidObject,
     /// 429: the token already has its maximum of requests in flight.
     TooManyRequests,
     /// 500: anything else; the details are in the server log only.
@@ -72,7 +81,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 27] = [
+    pub const ALL: [Code; 31] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -97,6 +106,10 @@ impl Code {
         Code::UnknownCamera,
         Code::StepOutOfRange,
         Code::NotRenderable,
+        Code::InvalidMesh,
+        Code::ObjectOutOfScale,
+        Code::ZeroVolume,
+        Code::InvalidObject,
         Code::TooManyRequests,
         Code::Internal,
         Code::InsufficientStorage,
@@ -116,7 +129,8 @@ impl Code {
             TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask
             | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | UnknownDataset
             | InvalidOverrides | UnsupportedFormat | EmptyDataset | UnknownCamera
-            | StepOutOfRange | NotRenderable => StatusCode::UNPROCESSABLE_ENTITY,
+            | StepOutOfRange | NotRenderable | InvalidMesh | ObjectOutOfScale | ZeroVolume
+            | InvalidObject => StatusCode::UNPROCESSABLE_ENTITY,
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,

@@ -101,10 +101,13 @@ async fn create_job(
     State(st): State<AppState>,
     ApiJson(req): ApiJson<JobRequest>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
-    if req.kind == JobKind::ReplaySeed {
+    if matches!(req.kind, JobKind::ReplaySeed | JobKind::PrepareObject) {
         return Err(ApiError::new(
             Code::UnsupportedKind,
-            "replay_seed jobs are queued by seed uploads, not by requests",
+            format!(
+                "{} jobs are queued by uploads (POST /seeds, POST /objects), not by requests",
+                req.kind
+            ),
         ));
     }
     let task =
@@ -217,7 +220,7 @@ async fn create_job(
             let job = crate::exports::queue(&st, &ds, o, max_attempts).await?;
             return Ok((StatusCode::ACCEPTED, Json(job)));
         }
-        JobKind::ReplaySeed => {}
+        JobKind::ReplaySeed | JobKind::PrepareObject => {}
     }
     let payload = JobPayload {
         task,

@@ -104,48 +104,12 @@ async fn upload_seed(
         .as_deref()
         .map(|t| Task::from_str(t).map_err(|e| ApiError::new(Code::UnknownTask, e.to_string())))
         .transpose()?;
-    let cap = st.settings.max_upload_bytes;
-    let tmp_dir = st.settings.data_dir.join("tmp");
-    let tmp = tempfile::Builder::new()
-        .prefix("upload-")
-        .suffix(".mcap")
-        .tempfile_in(&tmp_dir)
-        .map_err(|e| ApiError::io("creating the upload temp file", e))?;
-    let file = tmp
-        .as_file()
-        .try_clone()
-        .map_err(|e| ApiError::internal("opening the upload temp file", e))?;
-    let mut file = tokio::fs::File::from_std(file);
-    let (size, sha256) = if is_multipart(req.headers()) {
-        let mut mp = Multipart::from_request(req, &st)
-            .await
-            .map_err(|e| rejection(e.status(), e.body_text()))?;
-        let field = loop {
-            match mp
-                .next_field()
-                .await
-                .map_err(|e| rejection(e.status(), e.body_text()))?
-            {
-                Some(f) if f.file_name().is_some() || f.name() == Some("file") => break f,
-                Some(_) => continue,
-                None => return Err(ApiError::bad_request("the form has no file field")),
-            }
-        };
-        let field = field.map(|r| {
-            r.map_err(|e| rejection(e.status(), format!("reading the upload: {}", e.body_text())))
-        });
-        spool(field, &mut file, cap).await?
-    } else {
-        let body = req
-            .into_body()
-            .into_data_stream()
-            .map(|r| r.map_err(|e| ApiError::bad_request(format!("reading the upload: {e}"))));
-        spool(body, &mut file, cap).await?
-    };
-    file.sync_all()
-        .await
-        .map_err(|e| ApiError::io("syncing the upload", e))?;
-    drop(file);
+    let Upload {
+        tmp, size, sha256, ..
+    } = receive(&st, req, ".mcap").await?;
+    if size == 0 {
+        return Err(ApiError::new(Code::NotMcap, "the upload is empty"));
+    }
 
     // Parse at the edge: the file becomes a validated Trajectory or a typed error.
     let path = tmp.path().to_owned();
@@ -188,7 +152,80 @@ async fn upload_seed(
     Ok((StatusCode::CREATED, Json(seed)))
 }
 
-fn is_multipart(h: &HeaderMap) -> bool {
+/// An upload spooled to a synced temp file under `data/tmp` (deleted when dropped unless
+/// persisted), with what the request said about it.
+pub(crate) struct Upload {
+    pub tmp: tempfile::NamedTempFile,
+    pub size: u64,
+    pub sha256: String,
+    /// The body's media type, or the multipart file field's.
+    pub content_type: Option<String>,
+    /// The multipart file field's name.
+    pub file_name: Option<String>,
+}
+
+/// Reads an upload: the raw body, or the first file field of a multipart form; 413 past the
+/// server's cap, 400 for a form without a file.
+pub(crate) async fn receive(st: &AppState, req: Request, suffix: &str) -> ApiResult<Upload> {
+    let cap = st.settings.max_upload_bytes;
+    let tmp = tempfile::Builder::new()
+        .prefix("upload-")
+        .suffix(suffix)
+        .tempfile_in(st.settings.data_dir.join("tmp"))
+        .map_err(|e| ApiError::io("creating the upload temp file", e))?;
+    let file = tmp
+        .as_file()
+        .try_clone()
+        .map_err(|e| ApiError::internal("opening the upload temp file", e))?;
+    let mut file = tokio::fs::File::from_std(file);
+    let (content_type, file_name, (size, sha256)) = if is_multipart(req.headers()) {
+        let mut mp = Multipart::from_request(req, st)
+            .await
+            .map_err(|e| rejection(e.status(), e.body_text()))?;
+        let field = loop {
+            match mp
+                .next_field()
+                .await
+                .map_err(|e| rejection(e.status(), e.body_text()))?
+            {
+                Some(f) if f.file_name().is_some() || f.name() == Some("file") => break f,
+                Some(_) => continue,
+                None => return Err(ApiError::bad_request("the form has no file field")),
+            }
+        };
+        let (ct, name) = (
+            field.content_type().map(str::to_owned),
+            field.file_name().map(str::to_owned),
+        );
+        let field = field.map(|r| {
+            r.map_err(|e| rejection(e.status(), format!("reading the upload: {}", e.body_text())))
+        });
+        (ct, name, spool(field, &mut file, cap).await?)
+    } else {
+        let ct = req
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_owned);
+        let body = req
+            .into_body()
+            .into_data_stream()
+            .map(|r| r.map_err(|e| ApiError::bad_request(format!("reading the upload: {e}"))));
+        (ct, None, spool(body, &mut file, cap).await?)
+    };
+    file.sync_all()
+        .await
+        .map_err(|e| ApiError::io("syncing the upload", e))?;
+    Ok(Upload {
+        tmp,
+        size,
+        sha256,
+        content_type,
+        file_name,
+    })
+}
+
+pub(crate) fn is_multipart(h: &HeaderMap) -> bool {
     h.get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.starts_with("multipart/form-data"))
@@ -218,9 +255,6 @@ where
         file.write_all(&chunk)
             .await
             .map_err(|e| ApiError::io("writing the upload", e))?;
-    }
-    if size == 0 {
-        return Err(ApiError::new(Code::NotMcap, "the upload is empty"));
     }
     Ok((size, hex::encode(hasher.finalize())))
 }

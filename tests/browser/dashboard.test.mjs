@@ -3,7 +3,8 @@
 // and a free port: token entry, a refused write, seed upload (good and bad), a smoke augment job
 // started from the form and followed to the end, the job's report, a cancel, dataset filters and a
 // download, the dataset's contact sheet, the 3D trajectory viewer drawing non-blank pixels beside
-// the server-rendered camera image of its step, and the environments page's twelve thumbnails.
+// the server-rendered camera image of its step, the environments page's twelve thumbnails, and
+// the objects page (a refused upload, an uploaded box prepared by the worker).
 // No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -195,6 +196,37 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   assert.match(await page.textContent("#environments"), /intensity/);
   await shot("environments");
 
+  // Objects: the built-in catalog listed; a flat mesh refused with the server's reason; a box
+  // of 6 × 4 × 5 cm stored, then prepared by the worker (decomposed, drop-tested) to "ready".
+  await page.click('#nav a[data-route="objects"]');
+  await page.waitForSelector("#object-form");
+  await until("the built-in catalog", async () => (await page.$$("#objects-table tr[data-object-key]")).length > 100);
+  const objFile = (name, text) => { const f = path.join(tmp, name); fs.writeFileSync(f, text); return f; };
+  const flat = objFile("flat.obj", "v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0.02 0.02 0\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n");
+  await page.setInputFiles("#object-file", flat);
+  await page.fill("#object-name", "flat");
+  await page.click("#object-submit");
+  await until("the refusal", async () => /zero_volume.*flat/s.test(await page.textContent("#object-message")));
+  const objectRejected = 1;
+  const [x, y, z] = [0.03, 0.02, 0.025];
+  const corners = [];
+  for (let k = 0; k < 8; k++) corners.push(`v ${k & 1 ? x : -x} ${k & 2 ? y : -y} ${k & 4 ? z : -z}`);
+  const faces = ["1 3 4 2", "5 6 8 7", "1 2 6 5", "3 7 8 4", "1 5 7 3", "2 4 8 6"].map((f) => `f ${f}`);
+  await page.setInputFiles("#object-file", objFile("box.obj", [...corners, ...faces].join("\n") + "\n"));
+  await page.fill("#object-name", "Test box");
+  await page.selectOption("#object-category", "box");
+  await page.click("#object-submit");
+  await page.waitForSelector("#object-message .msg.ok");
+  // The form resets to its defaults for the next upload.
+  assert.equal(await page.inputValue("#object-mass"), "0.2");
+  assert.equal(await page.isChecked('#object-form input[value="grasp"]'), true);
+  const boxRow = '#objects-table tr[data-object-key^="u"]';
+  await page.waitForSelector(boxRow);
+  await until("the object's preparation", async () => (await page.getAttribute(boxRow, "data-status")) !== "pending", 120_000);
+  assert.equal(await page.getAttribute(boxRow, "data-status"), "ready", await page.textContent(boxRow));
+  assert.match(await page.textContent(boxRow), /6\.0 × 4\.0 × 5\.0 cm/);
+  await shot("objects");
+
   // Cancel from the job page reaches a running job (its page follows the job over SSE).
   await page.goto(`${base}/#/jobs?task=grasp&seed=${seedId}`);
   await page.waitForSelector("#job-form");
@@ -212,6 +244,6 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   // Only the two refusals the test provoked reached the console (Chromium logs failed fetches).
   const unexpected = consoleErrors.filter((e) => !/status of (401|422)/.test(e));
   assert.deepEqual(unexpected, []);
-  assert.equal(consoleErrors.length, refused + rejected, consoleErrors.join("\n"));
+  assert.equal(consoleErrors.length, refused + rejected + objectRejected, consoleErrors.join("\n"));
   passed = true;
 });

@@ -208,3 +208,51 @@ def test_render_rejects_bad_requests_with_a_reason(tmp_path, args, reason):
     proc = dexfly("render", "--trajectory", str(SEEDS / "grasp.mcap"), "--out", str(out), *args, check=False)
     assert proc.returncode != 0 and reason in proc.stderr, proc.stderr
     assert not out.exists()
+
+
+def box_obj(x, y, z):
+    """A closed box of x × y × z (in the file's units) as OBJ text."""
+    v = [f"v {x if k & 1 else -x} {y if k & 2 else -y} {z if k & 4 else -z}" for k in range(8)]
+    faces = ["1 3 4 2", "5 6 8 7", "1 2 6 5", "3 7 8 4", "1 5 7 3", "2 4 8 6"]
+    return "\n".join(v + [f"f {f}" for f in faces]) + "\n"
+
+
+def test_object_add_writes_a_catalog_entry_in_metres(tmp_path):
+    mesh = tmp_path / "block.obj"
+    mesh.write_text(box_obj(30, 20, 25))  # millimetres: 6 × 4 × 5 cm
+    out = tmp_path / "objects"
+    proc = dexfly("object", "add", str(mesh), "--name", "Wood block", "--category", "box",
+                  "--tasks", "grasp,lift", "--mass-kg", "0.12", "--units", "mm",
+                  "--preset", "smoke", "--out", str(out), "--json")
+    fig = last_json(proc)
+    assert fig["id"] == "wood_block"
+    assert [round(e, 4) for e in fig["mesh"]["extents_m"]] == [0.06, 0.04, 0.05]
+    assert fig["mesh"]["closed"] is True
+    assert fig["hull_count"] >= 1 and fig["rest"]["rests"] is True
+    assert abs(fig["mass_kg"] - 0.12) < 1e-6
+    assert {s["task"] for s in fig["seeds"]} == {"grasp", "lift"}
+    entry = json.loads((out / "wood_block.json").read_text())
+    assert entry["object"]["geometry"]["type"] == "hulls"
+    assert entry["decomposition"]["resolution"] == 32
+    assert "drop test: rests" in proc.stdout
+
+
+@pytest.mark.parametrize("size, args, reason", [
+    (10_000, [], "20000.000 m across"),     # a 20 km box read as metres
+    (30, ["--units", "furlong"], "unknown units"),
+    (30, ["--tasks", "pour"], "pour needs a container"),
+    (30, ["--category", "plate"], "unknown category"),
+])
+def test_object_add_refuses_with_a_reason_and_writes_nothing(tmp_path, size, args, reason):
+    mesh = tmp_path / "block.obj"
+    mesh.write_text(box_obj(size, 20, 25))
+    out = tmp_path / "objects"
+    base = {"--name": "x", "--category": "box", "--tasks": "grasp", "--mass-kg": "0.1"}
+    for k, v in zip(args[::2], args[1::2]):
+        base[k] = v
+    flat = [a for kv in base.items() for a in kv]
+    proc = dexfly("object", "add", str(mesh), *flat, "--preset", "smoke", "--out", str(out),
+                  check=False)
+    assert proc.returncode != 0
+    assert reason in proc.stderr, proc.stderr
+    assert not out.exists()

@@ -45,6 +45,8 @@ HOOKS = textwrap.dedent('''
             cancel(body["id"])
         elif case.path == "/api/v1/seeds" and body.get("replay_job_id"):
             cancel(body["replay_job_id"])
+        elif case.path == "/api/v1/objects":
+            cancel(body["job"]["id"])
 ''')
 
 CONFIG = textwrap.dedent(f'''

@@ -10,6 +10,7 @@ import * as datasets from "./datasets.js";
 import * as viewer from "./viewer.js";
 import * as seeds from "./seeds.js";
 import * as environments from "./environments.js";
+import * as objects from "./objects.js";
 
 const ROUTES = [
   [/^\/?$/, () => { location.replace("#/jobs"); return null; }],
@@ -21,6 +22,7 @@ const ROUTES = [
   [/^\/seeds$/, (m) => seeds.render(m), "seeds"],
   [/^\/seeds\/(\d+)\/view$/, (m, [id]) => viewer.render(m, { kind: "seed", id: Number(id) }), "seeds"],
   [/^\/environments$/, (m) => environments.render(m), "environments"],
+  [/^\/objects$/, (m) => objects.render(m), "objects"],
 ];
 
 let cleanup = null;

@@ -124,6 +124,7 @@ fn run_pipeline(ctx: &JobCtx, cfg: &FlywheelConfig) -> Result<JobOutput> {
         result,
         dataset,
         seed_replay: None,
+        object_prepared: None,
     })
 }
 
@@ -207,5 +208,6 @@ pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
         result,
         dataset: None,
         seed_replay: None,
+        object_prepared: None,
     })
 }

@@ -5,7 +5,9 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::Result;
-use dexfly_store::{DatasetArtifacts, Job, JobKind, Progress, Seed, SeedReplay};
+use dexfly_store::{
+    DatasetArtifacts, Job, JobKind, ObjectPrepared, Progress, Seed, SeedReplay, UserObject,
+};
 use tokio::sync::watch;
 
 /// What a job runs with (all resolved before the blocking part starts).
@@ -13,6 +15,8 @@ use tokio::sync::watch;
 pub struct JobCtx {
     pub job: Job,
     pub seeds: Vec<Seed>,
+    /// The uploaded object (prepare_object jobs; `None` for the other kinds).
+    pub object: Option<UserObject>,
     pub data_dir: PathBuf,
     /// The stored dataset's trajectory files, relative to `data_dir` (export jobs; empty for
     /// the other kinds).
@@ -46,6 +50,7 @@ pub struct JobOutput {
     pub result: serde_json::Value,
     pub dataset: Option<DatasetArtifacts>,
     pub seed_replay: Option<SeedReplay>,
+    pub object_prepared: Option<ObjectPrepared>,
 }
 
 /// Runs a claimed job to the end (blocking: call from a blocking thread).
@@ -57,5 +62,6 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         JobKind::Baseline => crate::flywheel::run_baseline(ctx),
         JobKind::Evaluate => crate::flywheel::run_evaluate(ctx),
         JobKind::Export => crate::export::run(ctx),
+        JobKind::PrepareObject => crate::objects::run(ctx),
     }
 }

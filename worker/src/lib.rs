@@ -7,6 +7,7 @@ mod export;
 mod fault;
 mod flywheel;
 pub mod jobs;
+mod objects;
 mod replay;
 mod rows;
 pub mod runner;

@@ -44,5 +44,6 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             success: r.success,
             steps: i64::from(r.steps),
         }),
+        object_prepared: None,
     })
 }

@@ -10,7 +10,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use dexfly_store::{
     Claimed, ExportOverrides, Finish, Heartbeat, Job, JobKind, JobPayload, Store, TrajectoryFilter,
-    now_ms,
+    now_ms, spec::PrepareObjectOverrides,
 };
 use tokio::sync::watch;
 
@@ -98,6 +98,7 @@ impl Worker {
                         result: out.result,
                         dataset: out.dataset.map(Box::new),
                         seed_replay: out.seed_replay,
+                        object_prepared: out.object_prepared,
                     };
                     self.finish(id, finish).await?;
                 }
@@ -159,10 +160,24 @@ impl Worker {
                 .map(|t| t.meta.path)
                 .collect();
         }
+        let object = if job.kind == JobKind::PrepareObject {
+            let o =
+                PrepareObjectOverrides::parse(&payload.overrides).map_err(anyhow::Error::msg)?;
+            Some(
+                self.store
+                    .objects()
+                    .get(o.object_id)
+                    .await?
+                    .with_context(|| format!("object {} does not exist", o.object_id))?,
+            )
+        } else {
+            None
+        };
         let (progress, _) = watch::channel(None);
         Ok(JobCtx {
             job,
             seeds,
+            object,
             data_dir: self.data_dir.clone(),
             dataset_files,
             threads: self.threads,

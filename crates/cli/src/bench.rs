@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::ValueEnum;
 use dexfly_core::Task;
 use dexfly_sim::episode::replay;
@@ -19,6 +19,9 @@ pub enum What {
     Dataset,
     /// Camera frames per second per core, per task scene (224², the task's default camera).
     Render,
+    /// Uploaded-object preparation (decomposition time, hull count) on the fixtures, and
+    /// physics steps/s with a decomposed mesh against a box of the same size.
+    Objects,
     All,
 }
 
@@ -55,6 +58,9 @@ pub fn run(what: What, against: Option<Against>, json: bool) -> Result<()> {
     }
     if matches!(what, What::Render | What::All) {
         out.insert("render".into(), bench_render(json)?);
+    }
+    if matches!(what, What::Objects | What::All) {
+        out.insert("objects".into(), bench_objects(json)?);
     }
     if json {
         println!("{}", serde_json::Value::Object(out));
@@ -309,4 +315,113 @@ fn bench_render(json: bool) -> Result<serde_json::Value> {
     }
     b.finish_and_clear();
     Ok(serde_json::Value::Object(per_task))
+}
+
+/// Each fixture prepared with the default and the smoke decomposition (best of 2), then the
+/// grasp seed replayed (best of 3) on the decomposed mug and on a box of the mug's size.
+fn bench_objects(json: bool) -> Result<serde_json::Value> {
+    use dexfly_core::{Category, ObjectId};
+    use dexfly_sim::catalog::{Geometry, Mass, ObjectProperties, ObjectSpec};
+    use dexfly_sim::custom::{Decomposition, prepare};
+    use dexfly_sim::episode::replay_in;
+    let cat = Catalog::bundled()?;
+    let cfg = SimConfig::default();
+    let seed = dexfly_sim::seed::record_seed(&cat, Task::Grasp, 0, cfg)?;
+    let props = ObjectProperties {
+        name: "bench".into(),
+        category: Category::Irregular,
+        mass: Mass::Kg(0.2),
+        friction: 0.9,
+        restitution: 0.1,
+        color: [0.8, 0.3, 0.2, 1.0],
+        tasks: vec![Task::Grasp],
+    };
+    let fixtures = [
+        ("mug", dexfly_mesh::fixtures::mug()),
+        ("l_bracket", dexfly_mesh::fixtures::l_bracket()),
+        ("torus", dexfly_mesh::fixtures::torus(0.05, 0.015, 32, 16)),
+    ];
+    let mut prep = serde_json::Map::new();
+    let mut mug = None;
+    let b = bar(2 * fixtures.len() as u64, "bench objects");
+    for (name, mesh) in &fixtures {
+        let mut per = serde_json::Map::new();
+        for (dname, d) in [
+            ("default", Decomposition::default()),
+            ("smoke", Decomposition::smoke()),
+        ] {
+            let mut best = f64::INFINITY;
+            let mut p = None;
+            for _ in 0..2 {
+                let t0 = Instant::now();
+                let r = prepare(
+                    &cat,
+                    ObjectId::parse(&format!("bench_{name}"))?,
+                    mesh,
+                    &props,
+                    &d,
+                    &[],
+                )?;
+                best = best.min(t0.elapsed().as_secs_f64());
+                p = Some(r);
+            }
+            let p = p.context("prepared")?;
+            if !json {
+                println!(
+                    "object {name} ({} triangles), {dname} decomposition: {} hulls ({} points) in {best:.2} s, rests: {}",
+                    mesh.triangles.len(),
+                    p.hull_count,
+                    p.hull_points,
+                    p.rest.rests
+                );
+            }
+            per.insert(
+                dname.into(),
+                json!({"triangles": mesh.triangles.len(), "hulls": p.hull_count, "hull_points": p.hull_points, "prepare_s": best, "rests": p.rest.rests, "decomposition": p.decomposition}),
+            );
+            if *name == "mug" && dname == "default" {
+                mug = Some(p.object.clone());
+            }
+            b.inc(1);
+        }
+        prep.insert((*name).into(), serde_json::Value::Object(per));
+    }
+    b.finish_and_clear();
+    let mug = mug.context("the mug prepared")?;
+    let e = mug.geometry.extents();
+    let boxed = ObjectSpec::new(
+        ObjectId::parse("bench_box")?,
+        Geometry::Cuboid {
+            half_extents: [e[0] / 2.0, e[1] / 2.0, e[2] / 2.0],
+        },
+        &props,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let with = cat.clone().with_objects([mug.clone(), boxed.clone()])?;
+    let mut rates = serde_json::Map::new();
+    for o in [&mug, &boxed] {
+        let mut scenario = seed.meta.scenario.clone();
+        scenario.object_id = o.id.clone();
+        let mut best = f64::INFINITY;
+        let (mut steps, mut success) = (0, false);
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            let r = replay_in(&with, &scenario, seed.meta.sim_seed, &seed, cfg)?;
+            best = best.min(t0.elapsed().as_secs_f64());
+            (steps, success) = (r.physics_steps, r.success);
+        }
+        let rate = steps as f64 / best;
+        if !json {
+            println!(
+                "grasp seed on {}: {steps} physics steps, {rate:.0} steps/s (the seed {})",
+                o.id,
+                if success { "succeeds" } else { "fails" }
+            );
+        }
+        rates.insert(
+            o.id.to_string(),
+            json!({"physics_steps": steps, "steps_per_s": rate, "seed_success": success}),
+        );
+    }
+    Ok(json!({"prepare": prep, "physics": rates}))
 }

@@ -6,6 +6,7 @@ mod augment;
 mod bench;
 mod export;
 mod flywheel;
+mod object;
 mod render;
 mod tables;
 mod train;
@@ -105,6 +106,12 @@ enum Cmd {
     Render {
         #[command(flatten)]
         args: render::Args,
+    },
+    /// Your own objects: `add` checks a mesh (OBJ, STL, PLY), decomposes it into convex hulls,
+    /// drop-tests it and writes its catalog entry.
+    Object {
+        #[command(subcommand)]
+        cmd: object::Cmd,
     },
     /// Benchmarks (wall-clock figures; not tests).
     Bench {
@@ -209,6 +216,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Export { args } => export::run(args),
         Cmd::Tables { args } => tables::run(args),
         Cmd::Render { args } => render::run(args),
+        Cmd::Object { cmd } => object::run(cmd),
         Cmd::Bench {
             what,
             against,

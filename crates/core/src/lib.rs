@@ -2,6 +2,7 @@
 //! a scenario and a trajectory are. No I/O lives here; files are `dexfly-dataset`'s job and
 //! physics is `dexfly-sim`'s.
 
+mod category;
 pub mod hull;
 mod ids;
 pub mod layout;
@@ -10,6 +11,7 @@ mod pose;
 mod task;
 mod trajectory;
 
+pub use category::Category;
 pub use ids::{EnvId, ObjectId, PoseId, TrajectoryId};
 pub use layout::{ArmLayout, Layout};
 pub use look::{Lighting, Look, Texture};
@@ -31,6 +33,10 @@ pub enum Error {
     UnknownArm(String),
     #[error("unknown robot `{0}`")]
     UnknownRobot(String),
+    #[error(
+        "unknown category `{0}` (expected one of: ball, box, can, bottle, produce, cup, bowl, irregular)"
+    )]
+    UnknownCategory(String),
     #[error("invalid id `{0}`: {1}")]
     InvalidId(String, &'static str),
 }

@@ -3,6 +3,7 @@
 //! scripted seed demonstrations.
 
 pub mod catalog;
+pub mod custom;
 pub mod episode;
 pub mod mjcf;
 pub mod objects;
@@ -27,6 +28,8 @@ pub enum Error {
     ObjectNotForTask(String, dexfly_core::Task),
     #[error("action does not fit the robot: {0}")]
     BadAction(String),
+    #[error("object: {0}")]
+    Object(String),
     #[error("MJCF: {0}")]
     Mjcf(String),
 }

@@ -148,6 +148,17 @@ fn body_parts(geometry: &Geometry) -> Vec<(Pose, Shape)> {
         Geometry::ConvexHull { points } => one(Shape::ConvexHull {
             points: points.clone(),
         }),
+        Geometry::Hulls { hulls } => hulls
+            .iter()
+            .map(|points| {
+                (
+                    Pose::IDENTITY,
+                    Shape::ConvexHull {
+                        points: points.clone(),
+                    },
+                )
+            })
+            .collect(),
         Geometry::Cup(c) | Geometry::Bowl(c) => container_parts(c),
     }
 }

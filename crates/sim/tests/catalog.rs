@@ -6,8 +6,7 @@ use std::time::Instant;
 
 use dexfly_core::{ObjectId, Pose, PoseId, Task};
 use dexfly_sim::catalog::{Catalog, Category, EnvironmentSpec, ObjectSpec};
-use dexfly_sim::objects::{self, TABLE_CENTER_XY};
-use rapier3d::prelude::*;
+use dexfly_sim::custom::{RestCheck, rest_check};
 
 fn catalog() -> Catalog {
     Catalog::bundled().expect("bundled catalog")
@@ -210,71 +209,10 @@ fn pose_sets_run_near_to_far_from_the_seed_pose() {
     }
 }
 
-/// Final state of one object after settling, relative to where it was placed.
-struct Settled {
-    horizontal_m: f32,
-    vertical_m: f32,
-    angle_deg: f32,
-    speed_m_s: f32,
-}
-
-/// `spec` placed 2 mm above its resting pose at the seed position on `env`'s table, in a fresh
-/// world stepped as the tasks step it (240 Hz, 2 substeps) for one second.
-fn settle(spec: &ObjectSpec, env: &EnvironmentSpec) -> Settled {
-    let mut bodies = RigidBodySet::new();
-    let mut colliders = ColliderSet::new();
-    objects::spawn_table(&mut bodies, &mut colliders, env);
-    let mut start = objects::resting_pose(spec, env, TABLE_CENTER_XY, 0.0);
-    start.pos[2] += 0.002;
-    let body = objects::spawn_object(&mut bodies, &mut colliders, spec, &start)
-        .unwrap()
-        .body;
-    let params = IntegrationParameters {
-        dt: 1.0 / 240.0,
-        num_solver_iterations: 2,
-        ..Default::default()
-    };
-    let mut pipeline = PhysicsPipeline::new();
-    let (mut islands, mut broad_phase, mut narrow_phase) = (
-        IslandManager::new(),
-        DefaultBroadPhase::default(),
-        NarrowPhase::new(),
-    );
-    let (mut impulse_joints, mut multibody_joints, mut soft_bodies, mut ccd) = (
-        ImpulseJointSet::new(),
-        MultibodyJointSet::new(),
-        SoftBodySet::new(),
-        CCDSolver::new(),
-    );
-    for _ in 0..240 {
-        pipeline.step(
-            Vector::new(0.0, 0.0, -9.81),
-            &params,
-            &mut islands,
-            &mut broad_phase,
-            &mut narrow_phase,
-            &mut bodies,
-            &mut colliders,
-            &mut impulse_joints,
-            &mut multibody_joints,
-            &mut soft_bodies,
-            &mut ccd,
-            &(),
-            &(),
-        );
-    }
-    let end = objects::body_pose(&bodies, body).unwrap();
-    let d = [
-        end.pos[0] - start.pos[0],
-        end.pos[1] - start.pos[1],
-        end.pos[2] - start.pos[2],
-    ];
-    Settled {
-        horizontal_m: d[0].hypot(d[1]),
-        vertical_m: d[2].abs(),
-        angle_deg: end.distance(&start).1.to_degrees(),
-        speed_m_s: bodies[body].linvel().length(),
-    }
+/// The drop test uploaded objects get (`dexfly_sim::custom::rest_check`): the catalog's own
+/// objects must pass it on every table.
+fn settle(spec: &ObjectSpec, env: &EnvironmentSpec) -> RestCheck {
+    rest_check(spec, env).unwrap()
 }
 
 #[test]
@@ -288,7 +226,7 @@ fn every_object_rests_still_on_every_table() {
         .collect();
     assert_eq!(pairs.len(), c.objects().len() * c.environments().len());
     // One fresh world per (object, env) pair, split over two threads for the two cores.
-    let settled: Vec<Settled> = std::thread::scope(|s| {
+    let settled: Vec<RestCheck> = std::thread::scope(|s| {
         let workers: Vec<_> = pairs
             .chunks(pairs.len().div_ceil(2))
             .map(|chunk| {
@@ -307,11 +245,7 @@ fn every_object_rests_still_on_every_table() {
         for (w, v) in worst.iter_mut().zip(values) {
             *w = w.max(v);
         }
-        if s.horizontal_m >= 0.01
-            || s.vertical_m >= 0.01
-            || s.angle_deg >= 5.0
-            || s.speed_m_s >= 0.01
-        {
+        if !s.rests {
             failures.push(format!(
                 "{} in env {}: moved {:.4} m sideways, {:.4} m vertically, turned {:.2}°, \
                  speed {:.4} m/s",

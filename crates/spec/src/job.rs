@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 use crate::Preset;
 
 vocabulary! {
-    /// Job kinds. `replay_seed` is internal: the server queues it for every uploaded seed.
+    /// Job kinds. `replay_seed` and `prepare_object` are internal: the server queues one for
+    /// every uploaded seed and object.
     pub enum JobKind as "job kind" {
         Flywheel,
         Augment,
@@ -15,6 +16,8 @@ vocabulary! {
         ReplaySeed,
         /// A stored dataset in LeRobot or HDF5 form ([`crate::ExportOverrides`]).
         Export,
+        /// An uploaded mesh made a catalog object ([`PrepareObjectOverrides`]).
+        PrepareObject,
     }
 }
 
@@ -36,4 +39,20 @@ pub struct JobPayload {
     #[serde(default)]
     #[schema(value_type = Object)]
     pub overrides: serde_json::Value,
+}
+
+/// What a `prepare_object` job works on (queued by `POST /objects`, never by a request): the
+/// uploaded object (`/objects/{key}`'s row id). The payload's `preset` picks the decomposition
+/// (`smoke`: coarse, for tests; otherwise the default).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PrepareObjectOverrides {
+    pub object_id: i64,
+}
+
+impl PrepareObjectOverrides {
+    pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
+        serde_json::from_value(v.clone())
+            .map_err(|e| format!("a prepare_object job needs overrides.object_id: {e}"))
+    }
 }

@@ -121,7 +121,7 @@ mod stage;
 
 pub use eval::SetId;
 pub use export::{DEFAULT_IMAGE_SIZE, EXPORT_IMAGE_SIZES, ExportFormat, ExportOverrides};
-pub use job::{JobKind, JobPayload};
+pub use job::{JobKind, JobPayload, PrepareObjectOverrides};
 pub use overrides::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, SourceSelect,
 };

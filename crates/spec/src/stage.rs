@@ -19,5 +19,7 @@ vocabulary! {
         Replay,
         /// An export job (`export`): episodes written of the dataset's trajectories.
         Export,
+        /// A `prepare_object` job: decomposition, drop test, seed replays.
+        PrepareObject,
     }
 }

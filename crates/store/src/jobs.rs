@@ -223,6 +223,8 @@ pub enum Finish {
         /// Registered in the finishing transaction; its id is added to `result` as `dataset_id`.
         dataset: Option<Box<DatasetArtifacts>>,
         seed_replay: Option<SeedReplay>,
+        /// A `prepare_object` job's result, registered on its object.
+        object_prepared: Option<crate::objects::ObjectPrepared>,
     },
     Failed {
         error: String,
@@ -483,9 +485,13 @@ impl Jobs<'_> {
         if let Finish::Succeeded {
             dataset,
             seed_replay,
+            object_prepared,
             ..
         } = finish
         {
+            if let Some(p) = &object_prepared {
+                crate::objects::register_prepared(&mut tx, p, now).await?;
+            }
             if let Some(artifacts) = dataset {
                 let (ds, scenarios, trajectories) = *artifacts;
                 let ds_id =
@@ -507,6 +513,7 @@ impl Jobs<'_> {
             }
         } else {
             end_seed_replay(&mut tx, id, status).await?;
+            crate::objects::end_preparation(&mut tx, id, status.as_str(), error.as_deref()).await?;
         }
         let row =
             sqlx::query_as::<_, JobRow>("UPDATE jobs SET result = ?2 WHERE id = ?1 RETURNING *")
@@ -545,6 +552,7 @@ impl Jobs<'_> {
         let out = if job.status == JobStatus::Canceled {
             events::insert(&mut *tx, id, now, "canceled", &status_event(&job)).await?;
             end_seed_replay(&mut tx, id, job.status).await?;
+            crate::objects::end_preparation(&mut tx, id, job.status.as_str(), None).await?;
             CancelOutcome::Canceled(Box::new(job))
         } else {
             events::insert(&mut *tx, id, now, "cancel_requested", &status_event(&job)).await?;

@@ -6,6 +6,7 @@
 pub mod datasets;
 pub mod events;
 pub mod jobs;
+pub mod objects;
 pub mod seeds;
 pub mod tokens;
 
@@ -23,6 +24,7 @@ pub use jobs::{
     CancelOutcome, Claimed, DatasetArtifacts, Finish, Heartbeat, Job, JobStatus, Jobs, NewJob,
     Progress, SeedReplay,
 };
+pub use objects::{NewObject, ObjectPrepared, Objects, UserObject, object_key};
 pub use seeds::{NewSeed, Seed, Seeds};
 pub use spec::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, ExportOverrides, FlywheelOverrides,
@@ -118,6 +120,10 @@ impl Store {
 
     pub fn seeds(&self) -> Seeds<'_> {
         Seeds { pool: &self.pool }
+    }
+
+    pub fn objects(&self) -> Objects<'_> {
+        Objects { pool: &self.pool }
     }
 
     pub fn datasets(&self) -> Datasets<'_> {

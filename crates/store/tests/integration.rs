@@ -29,6 +29,7 @@ fn succeeded() -> Finish {
         result: json!({}),
         dataset: None,
         seed_replay: None,
+        object_prepared: None,
     }
 }
 
@@ -314,6 +315,7 @@ async fn artifacts_register_with_the_finish_and_only_then() {
             success: true,
             steps: 10,
         }),
+        object_prepared: None,
     };
     q.finish(j.id, "w", 2, fin).await.unwrap().unwrap();
     let s = store.seeds().get(s.id).await.unwrap().unwrap();
@@ -371,6 +373,7 @@ async fn artifacts_register_with_the_finish_and_only_then() {
             vec![traj("a", true), traj("b", false)],
         ))),
         seed_replay: None,
+        object_prepared: None,
     };
     assert!(
         q.finish(aug, "intruder", 4, fin(false))

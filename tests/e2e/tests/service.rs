@@ -198,3 +198,315 @@ async fn an_export_is_built_by_a_worker_job_and_then_streamed() {
         .count();
     assert_eq!(exports, 1, "{jobs}");
 }
+
+/// A multipart form of one file field.
+fn multipart(file_name: &str, bytes: &[u8]) -> (String, Vec<u8>) {
+    let boundary = "dexflyboundary7MA4YWxk";
+    let mut body = format!(
+        "--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"{file_name}\"\r\nContent-Type: application/octet-stream\r\n\r\n"
+    )
+    .into_bytes();
+    body.extend_from_slice(bytes);
+    body.extend_from_slice(format!("\r\n--{boundary}--\r\n").as_bytes());
+    (format!("multipart/form-data; boundary={boundary}"), body)
+}
+
+const MUG_QUERY: &str = "name=Lab%20mug&category=cup&tasks=grasp,lift&mass_kg=0.3&preset=smoke";
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
+    let app = spawn_app().await;
+    let builtin = app.get("/api/v1/objects").await.json();
+    let n_builtin = builtin.as_array().unwrap().len();
+    assert!(n_builtin > 100);
+    assert!(
+        builtin
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|o| o["source"] == "builtin")
+    );
+
+    // The mug as OBJ text in the body, then as binary STL in a multipart form.
+    let mug = dexfly_mesh::fixtures::mug();
+    let obj = mug.to_obj();
+    let r = app
+        .request(
+            "POST",
+            &format!("/api/v1/objects?{MUG_QUERY}"),
+            Some(("model/obj", obj.as_bytes())),
+            true,
+        )
+        .await
+        .unwrap();
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let accepted = r.json();
+    let key = accepted["object"]["key"].as_str().unwrap().to_owned();
+    assert_eq!(key, "u1_lab_mug");
+    assert_eq!(accepted["object"]["status"], "pending");
+    assert_eq!(accepted["object"]["source"], "uploaded");
+    assert_eq!(accepted["job"]["kind"], "prepare_object");
+    assert_eq!(
+        accepted["object"]["upload"]["triangles"],
+        mug.triangles.len()
+    );
+    assert_eq!(accepted["object"]["upload"]["closed"], true);
+    let (ct, form) = multipart("mug.stl", &mug.to_stl());
+    let r = app
+        .request(
+            "POST",
+            &format!("/api/v1/objects?{MUG_QUERY}"),
+            Some((&ct, &form)),
+            true,
+        )
+        .await
+        .unwrap();
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(r.json()["object"]["upload"]["format"], "stl");
+
+    // A cone on its tip: stored, then rejected by the drop test with the reason in words.
+    let cone = dexfly_mesh::fixtures::lathe(&[(0.0, 0.0), (0.04, 0.1), (0.0, 0.1)], 24);
+    let r = app
+        .request(
+            "POST",
+            "/api/v1/objects?name=cone&category=irregular&tasks=grasp&density_kg_m3=600&preset=smoke",
+            Some(("model/ply", cone.to_ply().as_bytes())),
+            true,
+        )
+        .await
+        .unwrap();
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let cone_key = r.json()["object"]["key"].as_str().unwrap().to_owned();
+
+    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 3);
+    let o = app.get(&format!("/api/v1/objects/{key}")).await.json();
+    assert_eq!(o["status"], "ready", "{o}");
+    assert!(o["upload"]["hull_count"].as_i64().unwrap() >= 3, "{o}");
+    assert!((o["mass_kg"].as_f64().unwrap() - 0.3).abs() < 1e-6, "{o}");
+    let job = app
+        .get(&format!("/api/v1/jobs/{}", accepted["job"]["id"]))
+        .await
+        .json();
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["result"]["rest"]["rests"], true, "{job}");
+    let seeds = job["result"]["seeds"].as_array().unwrap();
+    assert_eq!(seeds.len(), 2, "grasp and lift seeds replayed: {job}");
+    let entry = app.data_dir.join(format!(
+        "objects/{}/v1/prepared.json",
+        accepted["object"]["upload"]["id"]
+    ));
+    let prepared: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(entry).unwrap()).unwrap();
+    assert_eq!(prepared["object"]["id"], key.as_str());
+    assert_eq!(prepared["object"]["geometry"]["type"], "hulls");
+
+    let cone = app.get(&format!("/api/v1/objects/{cone_key}")).await.json();
+    assert_eq!(cone["status"], "rejected", "{cone}");
+    assert!(
+        cone["upload"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("does not rest"),
+        "{cone}"
+    );
+
+    // One list: the built-in catalog, then the uploads.
+    let all = app.get("/api/v1/objects").await.json();
+    let all = all.as_array().unwrap();
+    assert_eq!(all.len(), n_builtin + 3);
+    assert_eq!(all[n_builtin]["key"], key.as_str());
+    // The mesh downloads as uploaded, with its SHA-256 as the ETag.
+    let m = app.get(&format!("/api/v1/objects/{key}/mesh")).await;
+    assert_eq!(m.status, 200);
+    assert_eq!(m.body, obj.as_bytes());
+    assert!(m.header("etag").is_some());
+    assert_eq!(
+        app.get("/api/v1/objects/tennis_ball/mesh").await.status,
+        404
+    );
+    assert_eq!(app.get("/api/v1/objects/no_such").await.status, 404);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_object_uploads_get_a_4xx_and_leave_nothing() {
+    let app = spawn_app().await;
+    let cube = dexfly_mesh::fixtures::cuboid([0.05; 3]);
+    let ten_km = dexfly_mesh::fixtures::cuboid([10_000.0, 10.0, 10.0]);
+    let flat = dexfly_mesh::fixtures::flat();
+    let q = "name=x&category=box&tasks=grasp&mass_kg=0.1";
+    // (query, content type, body, status, code, a word the message must hold)
+    type Case = (
+        String,
+        &'static str,
+        Vec<u8>,
+        u16,
+        &'static str,
+        &'static str,
+    );
+    let cases: Vec<Case> = vec![
+        (
+            q.into(),
+            "model/obj",
+            b"v 0 0 0\nv 1 x 0\n".to_vec(),
+            422,
+            "invalid_mesh",
+            "line 2",
+        ),
+        (
+            q.into(),
+            "model/obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n".to_vec(),
+            422,
+            "invalid_mesh",
+            "out of range",
+        ),
+        (
+            q.into(),
+            "model/obj",
+            vec![],
+            422,
+            "invalid_mesh",
+            "no triangles",
+        ),
+        (
+            q.into(),
+            "model/stl",
+            cube.to_stl()[..100].to_vec(),
+            422,
+            "invalid_mesh",
+            "counts 12",
+        ),
+        (
+            q.into(),
+            "model/obj",
+            ten_km.to_obj().into_bytes(),
+            422,
+            "object_out_of_scale",
+            "10000.000 m",
+        ),
+        (
+            q.into(),
+            "model/obj",
+            flat.to_obj().into_bytes(),
+            422,
+            "zero_volume",
+            "flat",
+        ),
+        (
+            q.into(),
+            "application/octet-stream",
+            cube.to_obj().into_bytes(),
+            415,
+            "unsupported_media_type",
+            "model/obj",
+        ),
+        (
+            "name=x&category=bowl&tasks=grasp&mass_kg=0.1".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "bowl",
+        ),
+        (
+            "name=x&category=box&tasks=pour&mass_kg=0.1".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "pour",
+        ),
+        (
+            "name=x&category=box&tasks=fly&mass_kg=0.1".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "unknown_task",
+            "fly",
+        ),
+        (
+            "name=x&category=box&tasks=grasp".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "exactly one",
+        ),
+        (
+            "name=x&category=box&tasks=grasp&mass_kg=50".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "mass_kg",
+        ),
+        // 100 kg in a 5 cm cube: a density no object has.
+        (
+            "name=x&category=box&tasks=grasp&mass_kg=4".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "kg/m³",
+        ),
+        (
+            "name=x&category=box&tasks=grasp&mass_kg=0.1&units=furlong".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "units",
+        ),
+        (
+            "category=box&tasks=grasp&mass_kg=0.1".into(),
+            "model/obj",
+            cube.to_obj().into_bytes(),
+            422,
+            "invalid_object",
+            "name",
+        ),
+    ];
+    for (query, ct, body, status, code, needle) in cases {
+        let r = app
+            .request(
+                "POST",
+                &format!("/api/v1/objects?{query}"),
+                Some((ct, &body)),
+                true,
+            )
+            .await
+            .unwrap();
+        assert_eq!(
+            r.status,
+            status,
+            "{code}: {}",
+            String::from_utf8_lossy(&r.body)
+        );
+        let e = r.json();
+        assert_eq!(e["code"], code, "{e}");
+        assert!(
+            e["message"].as_str().unwrap().contains(needle),
+            "{e} should mention {needle:?}"
+        );
+    }
+    // A job request cannot queue a preparation itself.
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "prepare_object", "task": "grasp", "overrides": {"object_id": 1}}),
+        )
+        .await;
+    assert_eq!(r.status, 422);
+    assert_eq!(r.json()["code"], "unsupported_kind");
+    // Nothing stored: no rows, no mesh files, no temp files, no jobs.
+    let all = app.get("/api/v1/objects").await.json();
+    assert!(
+        all.as_array()
+            .unwrap()
+            .iter()
+            .all(|o| o["source"] == "builtin")
+    );
+    assert_eq!(app.files_in("objects/meshes"), 0);
+    assert_eq!(app.files_in("tmp"), 0);
+    assert_eq!(app.get("/api/v1/jobs").await.json(), json!([]));
+}

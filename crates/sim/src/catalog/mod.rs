@@ -21,8 +21,12 @@ use serde::Deserialize;
 
 pub use dexfly_core::{Lighting, Look, Texture};
 pub use environment::EnvironmentSpec;
-pub use object::{Category, Container, DEFAULT_CONTAINER_SEGMENTS, Geometry, ObjectSpec};
+pub use object::{
+    Category, Container, DEFAULT_CONTAINER_SEGMENTS, Geometry, MAX_HULLS, Mass, ObjectProperties,
+    ObjectSpec,
+};
 pub use poses::{MAX_POSE_OFFSET_M, PoseOffset};
+pub use similarity::category_distance;
 
 use crate::{Error, Result};
 
@@ -212,6 +216,21 @@ impl Catalog {
             }
         }
         Ok(catalog)
+    }
+
+    /// This catalog with `extra` objects after its own (uploaded ones): same checks, ids must
+    /// be new. Built-in objects keep their positions, so samplers over them are unchanged.
+    pub fn with_objects(mut self, extra: impl IntoIterator<Item = ObjectSpec>) -> Result<Catalog> {
+        for mut o in extra {
+            o.prepare()
+                .map_err(|m| Error::Catalog(format!("object `{}`: {m}", o.id)))?;
+            if self.index.contains_key(&o.id) {
+                return Err(Error::Catalog(format!("duplicate object id `{}`", o.id)));
+            }
+            self.index.insert(o.id.clone(), self.objects.len());
+            self.objects.push(o);
+        }
+        Ok(self)
     }
 
     pub fn objects(&self) -> &[ObjectSpec] {

@@ -1,65 +1,17 @@
 //! What the object catalog (O) holds: shape families, geometry in the body frame, mass,
 //! surface and which tasks use an object, each checked when the catalog loads.
 
-use std::fmt;
-
+pub use dexfly_core::Category;
 use dexfly_core::{ObjectId, Task};
 use serde::{Deserialize, Serialize};
 
 use super::checks::{check, positive, unit_interval};
 
+/// Most hulls an uploaded object's decomposition may have (each is a collider part).
+pub const MAX_HULLS: usize = 64;
+
 /// Wall count of a container when the catalog does not give one (DESIGN: a cup of 10 walls).
 pub const DEFAULT_CONTAINER_SEGMENTS: u32 = 10;
-
-/// Shape families. Similarity between objects is judged first by family, then by size.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Category {
-    Ball,
-    Box,
-    Can,
-    Bottle,
-    /// Elongated fruit and vegetables lying on their side.
-    Produce,
-    /// Source containers for pour.
-    Cup,
-    /// Target containers for pour.
-    Bowl,
-    /// Other convex shapes: wedges, prisms, stones.
-    Irregular,
-}
-
-impl Category {
-    pub const ALL: [Category; 8] = [
-        Category::Ball,
-        Category::Box,
-        Category::Can,
-        Category::Bottle,
-        Category::Produce,
-        Category::Cup,
-        Category::Bowl,
-        Category::Irregular,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Category::Ball => "ball",
-            Category::Box => "box",
-            Category::Can => "can",
-            Category::Bottle => "bottle",
-            Category::Produce => "produce",
-            Category::Cup => "cup",
-            Category::Bowl => "bowl",
-            Category::Irregular => "irregular",
-        }
-    }
-}
-
-impl fmt::Display for Category {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
 
 /// A cup or bowl: `segments` vertical wall boxes around a disc bottom, built as ONE compound
 /// collider. The body origin is the centre of the outside bottom.
@@ -105,10 +57,24 @@ impl Container {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Geometry {
-    Cuboid { half_extents: [f32; 3] },
-    Sphere { radius: f32 },
-    Cylinder { radius: f32, half_height: f32 },
-    ConvexHull { points: Vec<[f32; 3]> },
+    Cuboid {
+        half_extents: [f32; 3],
+    },
+    Sphere {
+        radius: f32,
+    },
+    Cylinder {
+        radius: f32,
+        half_height: f32,
+    },
+    ConvexHull {
+        points: Vec<[f32; 3]>,
+    },
+    /// An uploaded mesh's convex decomposition (`crate::custom`): the union of these hulls,
+    /// one compound collider.
+    Hulls {
+        hulls: Vec<Vec<[f32; 3]>>,
+    },
     Cup(Container),
     Bowl(Container),
 }
@@ -123,17 +89,8 @@ impl Geometry {
                 radius: r,
                 half_height: h,
             } => ([-r, -r, -h], [*r, *r, *h]),
-            Geometry::ConvexHull { points } => {
-                let mut lo = [f32::INFINITY; 3];
-                let mut hi = [f32::NEG_INFINITY; 3];
-                for p in points {
-                    for k in 0..3 {
-                        lo[k] = lo[k].min(p[k]);
-                        hi[k] = hi[k].max(p[k]);
-                    }
-                }
-                (lo, hi)
-            }
+            Geometry::ConvexHull { points } => points_aabb(points.iter()),
+            Geometry::Hulls { hulls } => points_aabb(hulls.iter().flatten()),
             Geometry::Cup(c) | Geometry::Bowl(c) => {
                 // Corners sit between the flat faces, at half-segment angles.
                 let n = c.segments;
@@ -170,10 +127,11 @@ impl Geometry {
                 radius: r,
                 half_height: h,
             } => PI * r * r * 2.0 * h,
-            Geometry::ConvexHull { .. } | Geometry::Cup(_) | Geometry::Bowl(_) => {
-                crate::objects::collider_shape(self)
-                    .map_or(0.0, |(_, s)| s.mass_properties(1.0).mass())
-            }
+            Geometry::ConvexHull { .. }
+            | Geometry::Hulls { .. }
+            | Geometry::Cup(_)
+            | Geometry::Bowl(_) => crate::objects::collider_shape(self)
+                .map_or(0.0, |(_, s)| s.mass_properties(1.0).mass()),
         }
     }
 
@@ -183,6 +141,39 @@ impl Geometry {
             _ => None,
         }
     }
+}
+
+/// How an object's mass is stated: in total, or as a density over its volume.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mass {
+    Kg(f32),
+    DensityKgM3(f32),
+}
+
+/// What a user states about an object besides its shape (an upload's form).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectProperties {
+    pub name: String,
+    pub category: Category,
+    pub mass: Mass,
+    pub friction: f32,
+    pub restitution: f32,
+    /// RGBA in 0..1.
+    pub color: [f32; 4],
+    pub tasks: Vec<Task>,
+}
+
+fn points_aabb<'a>(points: impl Iterator<Item = &'a [f32; 3]>) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
 }
 
 /// One catalog object. Mass is given either as a density or as a total mass; the other is
@@ -280,6 +271,36 @@ impl ObjectSpec {
 impl ObjectSpec {
     /// Fills in what is derived at load (the solid volume) and checks the object; the message
     /// names what is wrong.
+    /// An object built outside the catalog files (an upload, `crate::custom`): its size is
+    /// the geometry's largest extent; checked as the catalog checks its own.
+    pub fn new(
+        id: ObjectId,
+        geometry: Geometry,
+        props: &ObjectProperties,
+    ) -> Result<ObjectSpec, String> {
+        let size_m = geometry.extents().into_iter().fold(0.0, f32::max);
+        let (given_mass_kg, given_density_kg_m3) = match props.mass {
+            Mass::Kg(m) => (Some(m), None),
+            Mass::DensityKgM3(d) => (None, Some(d)),
+        };
+        let mut o = ObjectSpec {
+            id,
+            name: props.name.clone(),
+            category: props.category,
+            geometry,
+            size_m,
+            given_density_kg_m3,
+            given_mass_kg,
+            friction: props.friction,
+            restitution: props.restitution,
+            color: props.color,
+            tasks: props.tasks.clone(),
+            volume_m3: 0.0,
+        };
+        o.prepare()?;
+        Ok(o)
+    }
+
     pub(super) fn prepare(&mut self) -> Result<(), String> {
         self.volume_m3 = self.geometry.volume_m3();
         validate(self)
@@ -317,6 +338,26 @@ fn validate(o: &ObjectSpec) -> Result<(), String> {
             })?;
             crate::objects::check_hull_support(points)?;
         }
+        Geometry::Hulls { hulls } => {
+            check(!hulls.is_empty() && hulls.len() <= MAX_HULLS, || {
+                format!(
+                    "a decomposition needs 1..={MAX_HULLS} hulls, got {}",
+                    hulls.len()
+                )
+            })?;
+            for (k, points) in hulls.iter().enumerate() {
+                check(points.len() >= 4, || {
+                    format!("hull {k} needs at least 4 points, got {}", points.len())
+                })?;
+                check(points.iter().flatten().all(|v| v.is_finite()), || {
+                    format!("hull {k}: points must be finite")
+                })?;
+            }
+            let volume = o.volume_m3();
+            check(volume > 1e-9, || {
+                format!("the hulls span no volume ({volume} m³)")
+            })?;
+        }
         Geometry::Cup(c) | Geometry::Bowl(c) => {
             positive(c.radius, "radius")?;
             positive(c.height, "height")?;
@@ -335,6 +376,8 @@ fn validate(o: &ObjectSpec) -> Result<(), String> {
     let category_fits = match &o.geometry {
         Geometry::Cup(_) => o.category == Category::Cup,
         Geometry::Bowl(_) => o.category == Category::Bowl,
+        // A mug or a scanned cup may be a cup for similarity; pour still needs a container.
+        Geometry::Hulls { .. } => o.category != Category::Bowl,
         _ => !matches!(o.category, Category::Cup | Category::Bowl),
     };
     check(category_fits, || {

@@ -7,20 +7,16 @@ use super::Catalog;
 use super::object::{Category, ObjectSpec};
 use crate::Result;
 
-impl Category {
-    /// How differently a hand has to hold the two families, 0 (same) ..= 1 (unrelated).
-    /// Round cross-sections (ball, can, bottle, cup) are near each other; flat faces (box,
-    /// irregular) are near each other; elongated produce sits between balls and cans.
-    pub fn distance(self, other: Category) -> f32 {
-        use Category::*;
-        if self == other {
-            return 0.0;
-        }
-        let (a, b) = if self < other {
-            (self, other)
-        } else {
-            (other, self)
-        };
+/// How differently a hand has to hold the two families, 0 (same) ..= 1 (unrelated).
+/// Round cross-sections (ball, can, bottle, cup) are near each other; flat faces (box,
+/// irregular) are near each other; elongated produce sits between balls and cans.
+pub fn category_distance(x: Category, y: Category) -> f32 {
+    use Category::*;
+    if x == y {
+        return 0.0;
+    }
+    let (a, b) = if x < y { (x, y) } else { (y, x) };
+    {
         match (a, b) {
             (Can, Bottle) => 0.3,
             (Box, Irregular) => 0.4,
@@ -55,7 +51,7 @@ impl Catalog {
             } else {
                 2
             };
-            (rank, size + o.category.distance(seed.category))
+            (rank, size + category_distance(o.category, seed.category))
         };
         let mut out = self.objects_for(task);
         out.sort_by(|a, b| {
