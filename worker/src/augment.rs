@@ -7,7 +7,6 @@ use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use dexfly_augment::{AugmentConfig, AugmentReport, Augmentor, SourceDemo};
-use dexfly_sim::catalog::Catalog;
 use dexfly_store::spec::Stage;
 use dexfly_store::{
     AugmentOverrides, JobPayload, NewDataset, NewScenario, NewTrajectory, Progress,
@@ -22,7 +21,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         serde_json::from_value(ctx.job.payload.clone()).context("reading the job payload")?;
     let ov = AugmentOverrides::parse(&payload.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
     let task = payload.task;
-    let cat = Catalog::bundled().context("loading the bundled catalogs")?;
+    let cat = crate::objects::catalog_with(ctx, ov.objects.as_deref().unwrap_or_default())?;
     let sources = ctx
         .seeds
         .iter()

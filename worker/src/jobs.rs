@@ -17,6 +17,8 @@ pub struct JobCtx {
     pub seeds: Vec<Seed>,
     /// The uploaded object (prepare_object jobs; `None` for the other kinds).
     pub object: Option<UserObject>,
+    /// Every uploaded object, whatever its status (augment jobs; empty for the other kinds).
+    pub uploads: Vec<UserObject>,
     pub data_dir: PathBuf,
     /// The stored dataset's trajectory files, relative to `data_dir` (export jobs; empty for
     /// the other kinds).

@@ -18,6 +18,42 @@ use serde_json::json;
 
 use crate::jobs::{JobCtx, JobOutput};
 
+/// The bundled catalog with the uploaded objects among `named` appended (in the order named),
+/// read from their prepared entries. Only named uploads join: a job that names none sees the
+/// built-in catalog unchanged, so its samplers draw what they drew before any upload. A named
+/// upload that is not `ready` is refused with its status (and reason).
+pub fn catalog_with(ctx: &JobCtx, named: &[String]) -> Result<Catalog> {
+    let cat = Catalog::bundled().context("loading the bundled catalogs")?;
+    let mut extra = Vec::new();
+    for name in named {
+        let Some(o) = ctx.uploads.iter().find(|o| o.object_key == name.trim()) else {
+            continue; // a built-in id, or unknown: the catalog says which
+        };
+        if o.status != "ready" {
+            anyhow::bail!(
+                "object {} is {}{}: only ready objects can be used",
+                o.object_key,
+                o.status,
+                o.reason
+                    .as_deref()
+                    .map(|r| format!(" ({r})"))
+                    .unwrap_or_default()
+            );
+        }
+        let rel = o
+            .prepared_path
+            .as_deref()
+            .with_context(|| format!("object {} has no prepared entry", o.object_key))?;
+        let bytes =
+            std::fs::read(ctx.data_dir.join(rel)).with_context(|| format!("reading {rel}"))?;
+        let p: dexfly_sim::custom::Prepared =
+            serde_json::from_slice(&bytes).with_context(|| format!("parsing {rel}"))?;
+        extra.push(p.object);
+    }
+    cat.with_objects(extra)
+        .context("adding the uploaded objects")
+}
+
 /// The tasks whose seed is replayed on a new object (the single-arm pick-ups).
 const SEED_CHECK_TASKS: [Task; 2] = [Task::Grasp, Task::Lift];
 

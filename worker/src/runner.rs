@@ -160,6 +160,12 @@ impl Worker {
                 .map(|t| t.meta.path)
                 .collect();
         }
+        // Every uploaded object, for jobs that name one (`crate::objects::catalog_with`).
+        let uploads = if job.kind == JobKind::Augment {
+            self.store.objects().list(i64::MAX, 0).await?
+        } else {
+            Vec::new()
+        };
         let object = if job.kind == JobKind::PrepareObject {
             let o =
                 PrepareObjectOverrides::parse(&payload.overrides).map_err(anyhow::Error::msg)?;
@@ -178,6 +184,7 @@ impl Worker {
             job,
             seeds,
             object,
+            uploads,
             data_dir: self.data_dir.clone(),
             dataset_files,
             threads: self.threads,

@@ -278,7 +278,21 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
     assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
     let cone_key = r.json()["object"]["key"].as_str().unwrap().to_owned();
 
-    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 3);
+    // A 5 cm cube, for A_EP below (the hand's top-down grasp takes it; the mug is too wide).
+    let cube = dexfly_mesh::fixtures::cuboid([0.05; 3]);
+    let r = app
+        .request(
+            "POST",
+            "/api/v1/objects?name=cube&category=box&tasks=grasp&mass_kg=0.1&preset=smoke",
+            Some(("model/stl", &cube.to_stl())),
+            true,
+        )
+        .await
+        .unwrap();
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let cube_key = r.json()["object"]["key"].as_str().unwrap().to_owned();
+
+    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 4);
     let o = app.get(&format!("/api/v1/objects/{key}")).await.json();
     assert_eq!(o["status"], "ready", "{o}");
     assert!(o["upload"]["hull_count"].as_i64().unwrap() >= 3, "{o}");
@@ -313,7 +327,7 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
     // One list: the built-in catalog, then the uploads.
     let all = app.get("/api/v1/objects").await.json();
     let all = all.as_array().unwrap();
-    assert_eq!(all.len(), n_builtin + 3);
+    assert_eq!(all.len(), n_builtin + 4);
     assert_eq!(all[n_builtin]["key"], key.as_str());
     // The mesh downloads as uploaded, with its SHA-256 as the ETag.
     let m = app.get(&format!("/api/v1/objects/{key}/mesh")).await;
@@ -325,6 +339,83 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
         404
     );
     assert_eq!(app.get("/api/v1/objects/no_such").await.status, 404);
+
+    // A_EP on uploads: an augment job names them like built-in objects; every scenario it tried
+    // is on the named object, and the cube's kept trajectories draw it as its hulls in the
+    // viewer's replay. A job naming the rejected cone fails with the cone's status.
+    let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
+    let augment = |object: &str| {
+        json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]], "preset": "smoke",
+               "overrides": {"objects": [object], "scenarios": 4, "threads": 1}})
+    };
+    let mut jobs = Vec::new();
+    for k in [&key, &cube_key, &cone_key] {
+        let r = app.post_json("/api/v1/jobs", &augment(k)).await;
+        assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+        jobs.push(r.json()["id"].clone());
+    }
+    app.drain_queue(DEADLINE).await.unwrap();
+    for (k, job) in [&key, &cube_key].into_iter().zip(&jobs) {
+        let done = app.get(&format!("/api/v1/jobs/{job}")).await.json();
+        assert_eq!(done["status"], "succeeded", "{done}");
+        let r = &done["result"];
+        eprintln!(
+            "A_EP on {k}: {} of {} attempts kept",
+            r["successes"], r["attempts"]
+        );
+        let ds = app
+            .get(&format!(
+                "/api/v1/datasets/{}",
+                done["result"]["dataset_id"]
+            ))
+            .await
+            .json();
+        let scenarios = ds["scenarios"].as_array().unwrap();
+        assert_eq!(scenarios.len(), 4, "{ds}");
+        assert!(
+            scenarios.iter().all(|s| s["object_id"] == k.as_str()),
+            "{ds}"
+        );
+        assert!(
+            scenarios.iter().all(|s| s["attempts"].as_i64() > Some(0)),
+            "{ds}"
+        );
+    }
+    let done = app.get(&format!("/api/v1/jobs/{}", jobs[1])).await.json();
+    let trajs = app
+        .get(&format!(
+            "/api/v1/datasets/{}/trajectories",
+            done["result"]["dataset_id"]
+        ))
+        .await
+        .json();
+    let t = trajs
+        .as_array()
+        .unwrap()
+        .first()
+        .unwrap_or_else(|| panic!("A_EP kept nothing on the cube: {done}"));
+    let cube_obj = app.get(&format!("/api/v1/objects/{cube_key}")).await.json();
+    let replay = app
+        .get(&format!("/api/v1/trajectories/{}/replay", t["id"]))
+        .await
+        .json();
+    let hulls = replay["shapes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["frame"] == "object" && s["shape"]["type"] == "convex_hull")
+        .count();
+    assert_eq!(
+        Some(hulls as i64),
+        cube_obj["upload"]["hull_count"].as_i64(),
+        "{replay}"
+    );
+    let failed = app.get(&format!("/api/v1/jobs/{}", jobs[2])).await.json();
+    assert_eq!(failed["status"], "failed", "{failed}");
+    assert!(
+        failed["error"].as_str().unwrap().contains("is rejected"),
+        "{failed}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
