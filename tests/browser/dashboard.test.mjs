@@ -227,6 +227,31 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   assert.match(await page.textContent(boxRow), /6\.0 × 4\.0 × 5\.0 cm/);
   await shot("objects");
 
+  // A_EP onto the uploaded box from its row: the job form comes prefilled with the object, and
+  // one of the job's trajectories opens in the 3D viewer with the box drawn.
+  const boxKey = await page.getAttribute(boxRow, "data-object-key");
+  await page.click(`${boxRow} a:has-text("Augment")`);
+  await page.waitForSelector("#job-form");
+  assert.equal(await page.$eval("#job-kind", (s) => s.value), "augment");
+  assert.deepEqual(JSON.parse(await page.inputValue("#job-overrides")), { objects: [boxKey] });
+  await page.selectOption("#job-preset", "smoke");
+  await page.fill("#job-scenarios", "2");
+  assert.equal(await page.isChecked(`#job-seeds input[value="${seedId}"]`), true);
+  const boxJob = await submitJobForm(page);
+  const api = async (p) => (await fetch(`${base}/api/v1${p}`, { headers: { Authorization: `Bearer ${token}` } })).json();
+  let boxDone;
+  await until("A_EP on the uploaded box", async () => {
+    boxDone = await api(`/jobs/${boxJob}`);
+    if (boxDone.status === "failed" || boxDone.status === "canceled") throw new Error(`job ${boxJob} ${boxDone.status}: ${boxDone.error}`);
+    return boxDone.status === "succeeded";
+  }, JOB_DEADLINE_MS);
+  const boxTrajs = await api(`/datasets/${boxDone.result.dataset_id}/trajectories`);
+  assert.ok(boxTrajs.length > 0, `A_EP kept nothing on the box: ${JSON.stringify(boxDone.result)}`);
+  assert.equal(boxTrajs[0].object_id, boxKey);
+  await page.goto(`${base}/#/trajectories/${boxTrajs[0].id}`);
+  await until("the box trajectory's first frame", async () => Number(await page.getAttribute("#viewer", "data-rendered")) >= 1);
+  await shot("viewer-uploaded-object", page.locator("#viewer"));
+
   // Cancel from the job page reaches a running job (its page follows the job over SSE).
   await page.goto(`${base}/#/jobs?task=grasp&seed=${seedId}`);
   await page.waitForSelector("#job-form");

@@ -101,6 +101,8 @@ function jobForm(seeds, prefill, onQueued) {
   };
   task.addEventListener("change", () => { drawSeeds(); drawRuns(); });
   if (prefill.kind && KINDS.some(([v]) => v === prefill.kind)) kind.value = prefill.kind;
+  // From the objects page: A_EP onto an uploaded object, named in the overrides.
+  if (prefill.objects) overrides.value = JSON.stringify({ objects: prefill.objects.split(",") });
   const kindChanged = () => {
     const k = kind.value;
     scenarios.disabled = k !== "augment";
@@ -172,7 +174,8 @@ function jobForm(seeds, prefill, onQueued) {
 
 export async function render(main) {
   const params = new URLSearchParams(location.hash.split("?")[1] || "");
-  const prefill = { task: params.get("task"), seed: params.get("seed"), kind: params.get("kind"), run: params.get("run") };
+  const prefill = { task: params.get("task"), seed: params.get("seed"), kind: params.get("kind"), run: params.get("run"),
+    objects: params.get("objects") };
   const status = h("select#job-status-filter", h("option", { value: "" }, "all statuses"),
     ["queued", "running", "succeeded", "failed", "canceled"].map((s) => h("option", { value: s }, s)));
   const internal = h("input", { type: "checkbox", checked: true });
@@ -192,7 +195,7 @@ export async function render(main) {
       const running = jobs.filter((j) => j.status === "running").length;
       const queued = jobs.filter((j) => j.status === "queued").length;
       counts.textContent = `${jobs.length} jobs · ${running} running · ${queued} queued`;
-      if (!internal.checked) jobs = jobs.filter((j) => j.kind !== "replay_seed");
+      if (!internal.checked) jobs = jobs.filter((j) => j.kind !== "replay_seed" && j.kind !== "prepare_object");
       if (!alive) return;
       clear(listBox, table(
         ["Job", "Kind", "Task", "Status", "Stage", "Progress", "Created", ""],
@@ -210,7 +213,7 @@ export async function render(main) {
   const seeds = await get("/seeds").catch(() => []);
   clear(main,
     h("div.page-head", h("div", h("h1", "Jobs"), counts),
-      h("div.row", h("label", "Filter", status), h("div.checks", h("label", internal, "seed replays")))),
+      h("div.row", h("label", "Filter", status), h("div.checks", h("label", internal, "uploads' jobs (seed replays, object preparations)")))),
     h("div.grid.two",
       h("section.panel.flush", listBox),
       h("section.panel", h("h2", "New job"), jobForm(seeds, prefill, (j) => { fresh = j.id; refresh(); }))));

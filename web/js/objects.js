@@ -58,6 +58,8 @@ export async function render(main) {
         h("td.num", fmtInt(o.upload.triangles)), h("td.num", fmtBytes(o.upload.size_bytes)),
         h("td.muted", fmtAgo(o.upload.created_at)),
         h("td", h("div.btns",
+          o.status === "ready"
+            ? h("a.btn.small", { href: `#/jobs?kind=augment&task=${o.tasks[0]}&objects=${o.key}` }, "Augment…") : null,
           o.upload.prepare_job_id ? h("a.btn.small.ghost", { href: `#/jobs/${o.upload.prepare_job_id}` }, "Job") : null,
           h("a.btn.small.ghost", { href: url(`/objects/${o.key}/mesh`), download: `${o.key}.${o.upload.format}` }, "⤓"))))),
       { empty: "No uploads yet: add one with the form." }),
