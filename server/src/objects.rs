@@ -275,10 +275,14 @@ fn mesh_error(e: dexfly_mesh::Error) -> ApiError {
     ApiError::new(code, e.to_string())
 }
 
+/// The mesh's format: `?format=`, else the media type, else the file name's extension. When
+/// none says, `unknown` is the code: 415 for a raw body, 422 (`invalid_mesh`) for a multipart
+/// file (the form itself is a supported media type).
 fn format_of(
     explicit: Option<&str>,
     media: Option<&str>,
     file_name: Option<&str>,
+    unknown: Code,
 ) -> ApiResult<Format> {
     if let Some(f) = explicit {
         return Format::from_str(f).map_err(mesh_error);
@@ -288,8 +292,8 @@ fn format_of(
         .or_else(|| file_name.and_then(Format::from_file_name))
         .ok_or_else(|| {
             ApiError::new(
-                Code::UnsupportedMediaType,
-                "send the mesh as model/obj, model/stl or model/ply (or multipart with a .obj, .stl or .ply file name, or ?format=)",
+                unknown,
+                "cannot tell the mesh's format: send it as model/obj, model/stl or model/ply, as a multipart file named .obj, .stl or .ply, or give ?format=",
             )
         })
 }
@@ -326,15 +330,21 @@ async fn upload_object(
 ) -> ApiResult<(StatusCode, Json<ObjectAccepted>)> {
     let s = stated(&q)?;
     let cap = st.settings.max_upload_bytes;
-    let multipart = is_multipart(req.headers());
     // A raw body names its format by its media type: refused before it is read.
-    if !multipart {
+    let raw_format = if is_multipart(req.headers()) {
+        None
+    } else {
         let media = req
             .headers()
             .get(header::CONTENT_TYPE)
             .and_then(|v| v.to_str().ok());
-        format_of(q.format.as_deref(), media, None)?;
-    }
+        Some(format_of(
+            q.format.as_deref(),
+            media,
+            None,
+            Code::UnsupportedMediaType,
+        )?)
+    };
     let Upload {
         tmp,
         size,
@@ -342,23 +352,14 @@ async fn upload_object(
         content_type,
         file_name,
     } = receive(&st, req, ".mesh").await?;
-    let format = if multipart {
-        // The form itself is a supported media type: a file whose format cannot be told is
-        // a mesh problem (422), not an unsupported body (415).
-        format_of(q.format.as_deref(), content_type.as_deref(), file_name.as_deref()).map_err(
-            |e| match e {
-                ApiError::Client {
-                    code: Code::UnsupportedMediaType,
-                    ..
-                } => ApiError::new(
-                    Code::InvalidMesh,
-                    "cannot tell the file's format: name it .obj, .stl or .ply, send it as model/obj, model/stl or model/ply, or give ?format=",
-                ),
-                e => e,
-            },
-        )?
-    } else {
-        format_of(q.format.as_deref(), content_type.as_deref(), None)?
+    let format = match raw_format {
+        Some(f) => f,
+        None => format_of(
+            q.format.as_deref(),
+            content_type.as_deref(),
+            file_name.as_deref(),
+            Code::InvalidMesh,
+        )?,
     };
 
     // Parse at the edge: a mesh in metres that the simulator can take, or a typed refusal.

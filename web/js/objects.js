@@ -4,9 +4,8 @@
 // defaults are attributes, so a reset after an upload restores them.
 
 import { get, post, url } from "./api.js";
-import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table } from "./ui.js";
+import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller } from "./ui.js";
 
-const POLL_MS = 1500;
 const CATEGORIES = ["irregular", "box", "can", "bottle", "cup", "ball", "produce"];
 const OBJECT_TASKS = ["grasp", "lift", "handover"];
 
@@ -37,47 +36,38 @@ export async function render(main) {
     h("p.hint", "Resting as it should stand on the table, 2–30 cm across. Pour needs the catalog's cups and bowls."),
     msg, h("div.btns", submit));
   const listBox = h("div#objects-table");
-  let alive = true;
-  let timer = null;
-
-  const refresh = async () => {
-    const objects = await get("/objects");
-    if (!alive) return;
-    const uploaded = objects.filter((o) => o.source === "uploaded");
-    const builtin = objects.filter((o) => o.source === "builtin");
-    clear(listBox,
-      h("h2", `Your objects (${uploaded.length})`),
-      table(["Object", "Category", "Tasks", "Status", { label: "Size", class: "num" }, { label: "Hulls", class: "num" },
-        { label: "Mass", class: "num" }, { label: "Triangles", class: "num" }, { label: "File", class: "num" }, "Uploaded", ""],
-      uploaded.map((o) => h("tr", { dataset: { objectKey: o.key, status: o.status } },
-        h("td", h("b", o.name), h("div.mono.small", o.key)), h("td", o.category), h("td", o.tasks.join(", ")),
-        h("td", statusCell(o)),
-        h("td.num", o.upload.extents_m.map(cm).join(" × ") + " cm"),
-        h("td.num", o.upload.hull_count ?? "—"),
-        h("td.num", o.mass_kg != null ? `${o.mass_kg.toFixed(3)} kg` : "—"),
-        h("td.num", fmtInt(o.upload.triangles)), h("td.num", fmtBytes(o.upload.size_bytes)),
-        h("td.muted", fmtAgo(o.upload.created_at)),
-        h("td", h("div.btns",
-          o.status === "ready"
-            ? h("a.btn.small", { href: `#/jobs?kind=augment&task=${o.tasks[0]}&objects=${o.key}` }, "Augment…") : null,
-          o.upload.prepare_job_id ? h("a.btn.small.ghost", { href: `#/jobs/${o.upload.prepare_job_id}` }, "Job") : null,
-          h("a.btn.small.ghost", { href: url(`/objects/${o.key}/mesh`), download: `${o.key}.${o.upload.format}` }, "⤓"))))),
-      { empty: "No uploads yet: add one with the form." }),
-      h("h2", `Built-in catalog (${builtin.length})`),
-      table(["Object", "Category", "Tasks", { label: "Size", class: "num" }],
-        builtin.map((o) => h("tr", { dataset: { objectKey: o.key } },
-          h("td", o.name, h("div.mono.small", o.key)), h("td", o.category), h("td", o.tasks.join(", ")),
-          h("td.num", `${cm(o.size_m)} cm`)))));
-    return uploaded;
-  };
-  const poll = async () => {
-    try {
-      const uploaded = await refresh();
-      if (alive && uploaded.some((o) => o.status === "pending")) timer = setTimeout(poll, POLL_MS);
-    } catch (e) {
-      clear(listBox, h("div.msg.error", `Could not list objects: ${e.message}`));
-    }
-  };
+  const lister = listPoller({
+    load: () => get("/objects"),
+    draw: (objects) => {
+      const uploaded = objects.filter((o) => o.source === "uploaded");
+      const builtin = objects.filter((o) => o.source === "builtin");
+      clear(listBox,
+        h("h2", `Your objects (${uploaded.length})`),
+        table(["Object", "Category", "Tasks", "Status", { label: "Size", class: "num" }, { label: "Hulls", class: "num" },
+          { label: "Mass", class: "num" }, { label: "Triangles", class: "num" }, { label: "File", class: "num" }, "Uploaded", ""],
+        uploaded.map((o) => h("tr", { dataset: { objectKey: o.key, status: o.status } },
+          h("td", h("b", o.name), h("div.mono.small", o.key)), h("td", o.category), h("td", o.tasks.join(", ")),
+          h("td", statusCell(o)),
+          h("td.num", o.upload.extents_m.map(cm).join(" × ") + " cm"),
+          h("td.num", o.upload.hull_count ?? "—"),
+          h("td.num", o.mass_kg != null ? `${o.mass_kg.toFixed(3)} kg` : "—"),
+          h("td.num", fmtInt(o.upload.triangles)), h("td.num", fmtBytes(o.upload.size_bytes)),
+          h("td.muted", fmtAgo(o.upload.created_at)),
+          h("td", h("div.btns",
+            o.status === "ready"
+              ? h("a.btn.small", { href: `#/jobs?kind=augment&task=${o.tasks[0]}&objects=${o.key}` }, "Augment…") : null,
+            o.upload.prepare_job_id ? h("a.btn.small.ghost", { href: `#/jobs/${o.upload.prepare_job_id}` }, "Job") : null,
+            h("a.btn.small.ghost", { href: url(`/objects/${o.key}/mesh`), download: `${o.key}.${o.upload.format}` }, "⤓"))))),
+        { empty: "No uploads yet: add one with the form." }),
+        h("h2", `Built-in catalog (${builtin.length})`),
+        table(["Object", "Category", "Tasks", { label: "Size", class: "num" }],
+          builtin.map((o) => h("tr", { dataset: { objectKey: o.key } },
+            h("td", o.name, h("div.mono.small", o.key)), h("td", o.category), h("td", o.tasks.join(", ")),
+            h("td.num", `${cm(o.size_m)} cm`)))));
+    },
+    pending: (objects) => objects.some((o) => o.source === "uploaded" && o.status === "pending"),
+    onError: (e) => clear(listBox, h("div.msg.error", `Could not list objects: ${e.message}`)),
+  });
 
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
@@ -100,8 +90,7 @@ export async function render(main) {
       message(msg, `${o.name} stored as ${o.key} (${fmtInt(o.upload.triangles)} triangles); its preparation is queued.`, "ok");
       toast(`Object ${o.key} uploaded.`, "ok");
       form.reset();
-      clearTimeout(timer);
-      poll();
+      lister.poll();
     } catch (e) {
       message(msg, e);
     } finally {
@@ -113,6 +102,6 @@ export async function render(main) {
   clear(main,
     h("div.page-head", h("div", h("h1", "Objects"), h("span.sub", "The catalog (O) the flywheel draws from, and your own meshes"))),
     h("div.grid.two", h("section.panel.flush", listBox), h("section.panel", h("h2", "Upload an object"), form)));
-  await poll();
-  return () => { alive = false; clearTimeout(timer); };
+  await lister.poll();
+  return lister.stop;
 }

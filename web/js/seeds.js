@@ -2,9 +2,7 @@
 // refuses — and the list with each seed's replay result, 3D view and download.
 
 import { get, post, url } from "./api.js";
-import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, TASKS } from "./ui.js";
-
-const POLL_MS = 1500;
+import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller, TASKS } from "./ui.js";
 
 function replayCell(s) {
   if (s.replay_status === "pending") return badge("replaying…", "running");
@@ -26,13 +24,9 @@ export async function render(main) {
     h("p.hint", "Teleoperated demos or `dexfly seed --task T --out FILE.mcap`. The server checks the file and replays it in a worker."),
     msg, h("div.btns", submit));
   const listBox = h("div#seeds-table");
-  let alive = true;
-  let timer = null;
-
-  const refresh = async () => {
-    const seeds = await get("/seeds");
-    if (!alive) return;
-    clear(listBox, table(
+  const lister = listPoller({
+    load: () => get("/seeds"),
+    draw: (seeds) => clear(listBox, table(
       ["Seed", "Task", "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" }, { label: "Steps", class: "num" },
         "Recorded", "Replay", { label: "Size", class: "num" }, "Uploaded", ""],
       seeds.map((s) => h("tr", { dataset: { seedId: s.id, replay: s.replay_status } },
@@ -43,17 +37,10 @@ export async function render(main) {
           h("a.btn.small", { href: `#/seeds/${s.id}/view` }, "▶ View 3D"),
           h("a.btn.small.ghost", { href: `#/jobs?task=${s.task}&seed=${s.id}` }, "Augment…"),
           h("a.btn.small.ghost", { href: url(`/seeds/${s.id}/file`), download: `seed-${s.id}.mcap` }, "⤓"))))),
-      { empty: "No seeds yet: upload one." }));
-    return seeds;
-  };
-  const poll = async () => {
-    try {
-      const seeds = await refresh();
-      if (alive && seeds.some((s) => s.replay_status === "pending")) timer = setTimeout(poll, POLL_MS);
-    } catch (e) {
-      clear(listBox, h("div.msg.error", `Could not list seeds: ${e.message}`));
-    }
-  };
+      { empty: "No seeds yet: upload one." })),
+    pending: (seeds) => seeds.some((s) => s.replay_status === "pending"),
+    onError: (e) => clear(listBox, h("div.msg.error", `Could not list seeds: ${e.message}`)),
+  });
 
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
@@ -68,8 +55,7 @@ export async function render(main) {
       toast(`Seed #${s.id} uploaded.`, "ok");
       form.reset();
       task.value = s.task;
-      clearTimeout(timer);
-      poll();
+      lister.poll();
     } catch (e) {
       message(msg, e);
     } finally {
@@ -81,6 +67,6 @@ export async function render(main) {
   clear(main,
     h("div.page-head", h("div", h("h1", "Seeds"), h("span.sub", "Demonstrations the flywheel starts from"))),
     h("div.grid.two", h("section.panel.flush", listBox), h("section.panel", h("h2", "Upload a seed"), form)));
-  await poll();
-  return () => { alive = false; clearTimeout(timer); };
+  await lister.poll();
+  return lister.stop;
 }

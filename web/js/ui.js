@@ -129,3 +129,23 @@ export function table(headers, rows, { empty = "Nothing here yet." } = {}) {
 }
 
 export const TASKS = ["grasp", "pour", "lift", "handover"];
+
+/** A list page's refresh loop: `load()` fetches, `draw(list)` shows it, and it runs again every
+ * `ms` while `pending(list)` holds (a replay or preparation still going); a failed fetch shows
+ * `onError(e)`. `poll()` refreshes at once (after an upload); `stop()` ends it with the page. */
+export function listPoller({ load, draw, pending, onError, ms = 1500 }) {
+  let alive = true;
+  let timer = null;
+  const poll = async () => {
+    clearTimeout(timer);
+    try {
+      const list = await load();
+      if (!alive) return;
+      draw(list);
+      if (pending(list)) timer = setTimeout(poll, ms);
+    } catch (e) {
+      if (alive) onError(e);
+    }
+  };
+  return { poll, stop: () => { alive = false; clearTimeout(timer); } };
+}
