@@ -36,6 +36,11 @@ pub struct Replay {
     pub robot: String,
     pub source: String,
     pub object_id: String,
+    /// An uploaded object's upload id, preparation version and mesh SHA-256 (absent for the
+    /// catalog's own objects).
+    #[schema(value_type = Option<Object>)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub object_source: Option<dexfly_core::ObjectSource>,
     /// The trajectory's own success flag (from its metadata).
     pub success: bool,
     /// Control steps in the file.
@@ -139,6 +144,7 @@ impl Replay {
             robot: meta.robot.as_str().into(),
             source: meta.source.as_str().into(),
             object_id: meta.scenario.object_id.to_string(),
+            object_source: meta.object_source.clone(),
             success: meta.success,
             steps: traj.steps.len(),
             stride,

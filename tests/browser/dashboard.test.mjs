@@ -230,6 +230,9 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   // A_EP onto the uploaded box from its row: the job form comes prefilled with the object, and
   // one of the job's trajectories opens in the 3D viewer with the box drawn.
   const boxKey = await page.getAttribute(boxRow, "data-object-key");
+  // Its row also offers a flywheel run that introduces it.
+  assert.equal(await page.getAttribute(`${boxRow} a:has-text("Flywheel")`, "href"),
+    `#/jobs?kind=flywheel&task=grasp&objects=${boxKey}`);
   await page.click(`${boxRow} a:has-text("Augment")`);
   await page.waitForSelector("#job-form");
   assert.equal(await page.$eval("#job-kind", (s) => s.value), "augment");

@@ -237,6 +237,45 @@ def test_object_add_writes_a_catalog_entry_in_metres(tmp_path):
     assert "drop test: rests" in proc.stdout
 
 
+def test_an_object_file_joins_a_flywheel_run_its_replays_and_exports(tmp_path):
+    mesh = tmp_path / "block.obj"
+    mesh.write_text(box_obj(30, 20, 25))
+    objs = tmp_path / "objects"
+    dexfly("object", "add", str(mesh), "--name", "Wood block", "--category", "box", "--tasks", "grasp",
+           "--mass-kg", "0.12", "--units", "mm", "--preset", "smoke", "--out", str(objs))
+    entry = objs / "wood_block.json"
+    prepared = json.loads(entry.read_text())
+    assert prepared["object"]["source"]["version"] == 1
+    assert prepared["object"]["render_mesh"]["triangles"]  # drawn as uploaded: 12 triangles
+    out = tmp_path / "run"
+    dexfly("flywheel", "--task", "grasp", "--seed", str(SEEDS / "grasp.mcap"), "--preset", "smoke",
+           "--iterations", "2", "--aep-objects", "introduced", "--object-file", str(entry),
+           "--out", str(out), "--json")
+    run = json.loads((out / "run.json").read_text())
+    assert run["plan"]["iterations"][0]["new_objects"] == ["wood_block"]
+    assert run["config"]["introduce"][0]["id"] == "wood_block"
+    # D_2's A_EP edited the seed onto it; those files name the object's preparation.
+    on_it = []
+    for rec in (out / "iter-1" / "aep").glob("attempts.jsonl"):
+        on_it += [json.loads(l) for l in rec.read_text().splitlines()]
+    assert any(a["object_id"] == "wood_block" for a in on_it), on_it
+    kept = json.loads((out / "stages" / "iter-1-augment.json").read_text())["files"]
+    files = [out / f["path"] for f in kept if f["object_id"] == "wood_block"]
+    assert files, kept
+    # Replaying one needs the entry; without it the error says so.
+    proc = dexfly("replay", str(files[0]), check=False)
+    assert proc.returncode != 0 and "--object-file" in proc.stderr, proc.stderr
+    fig = last_json(dexfly("replay", str(files[0]), "--object-file", str(entry), "--json"))
+    assert fig["success"] is True
+    # The run re-evaluates from its directory alone; exports carry the object's source.
+    dexfly("eval", "--run", str(out), "--set", "oep", "--runs", "1", "--json")
+    exp = tmp_path / "export"
+    dexfly("export", "--dataset", str(out / "iter-1" / "aep"), "--format", "lerobot", "--out", str(exp))
+    rows = [json.loads(l) for l in (exp / "meta" / "dexfly_episodes.jsonl").read_text().splitlines()]
+    sources = [r["meta"].get("object_source") for r in rows if r["meta"]["scenario"]["object_id"] == "wood_block"]
+    assert sources and all(s == prepared["object"]["source"] for s in sources), rows
+
+
 @pytest.mark.parametrize("size, args, reason", [
     (10_000, [], "20000.000 m across"),     # a 20 km box read as metres
     (30, ["--units", "furlong"], "unknown units"),

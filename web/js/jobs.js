@@ -101,7 +101,8 @@ function jobForm(seeds, prefill, onQueued) {
   };
   task.addEventListener("change", () => { drawSeeds(); drawRuns(); });
   if (prefill.kind && KINDS.some(([v]) => v === prefill.kind)) kind.value = prefill.kind;
-  // From the objects page: A_EP onto an uploaded object, named in the overrides.
+  // From the objects page: A_EP onto an uploaded object, or a flywheel introducing it, named
+  // in the overrides.
   if (prefill.objects) overrides.value = JSON.stringify({ objects: prefill.objects.split(",") });
   const kindChanged = () => {
     const k = kind.value;

@@ -56,6 +56,9 @@ export async function render(main) {
           h("td", h("div.btns",
             o.status === "ready"
               ? h("a.btn.small", { href: `#/jobs?kind=augment&task=${o.tasks[0]}&objects=${o.key}` }, "Augment…") : null,
+            // A flywheel run that introduces it: T_O(1) begins with it, T_OEP draws from it.
+            o.status === "ready"
+              ? h("a.btn.small.ghost", { href: `#/jobs?kind=flywheel&task=${o.tasks[0]}&objects=${o.key}` }, "Flywheel…") : null,
             o.upload.prepare_job_id ? h("a.btn.small.ghost", { href: `#/jobs/${o.upload.prepare_job_id}` }, "Job") : null,
             h("a.btn.small.ghost", { href: url(`/objects/${o.key}/mesh`), download: `${o.key}.${o.upload.format}` }, "⤓"))))),
         { empty: "No uploads yet: add one with the form." }),

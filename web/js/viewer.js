@@ -37,6 +37,14 @@ function geometryOf(shape) {
         return new THREE.BoxGeometry(s.x, s.y, s.z).translate(...box.getCenter(new THREE.Vector3()).toArray());
       }
     }
+    case "mesh": {
+      // An uploaded object's own surface (its collisions use the convex decomposition).
+      const g = new THREE.BufferGeometry();
+      g.setAttribute("position", new THREE.Float32BufferAttribute(shape.vertices.flat(), 3));
+      g.setIndex(shape.triangles.flat());
+      g.computeVertexNormals();
+      return g;
+    }
     default:
       return null;
   }
@@ -65,6 +73,8 @@ function buildScene(scene, replay) {
     const mat = new THREE.MeshStandardMaterial({
       color: new THREE.Color(r, g, b), roughness: 0.65, metalness: 0.05,
       transparent: a < 1, opacity: a, flatShading: o.shape.type === "convex_hull",
+      // A file's winding may be either way round.
+      side: o.shape.type === "mesh" ? THREE.DoubleSide : THREE.FrontSide,
     });
     const mesh = new THREE.Mesh(geom, mat);
     mesh.name = o.name;

@@ -9,7 +9,7 @@ use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result, anyhow, bail};
 use dexfly_flywheel::{FlywheelConfig, Hooks, RunKind, SetId};
-use dexfly_sim::catalog::Catalog;
+use dexfly_sim::catalog::{Catalog, ObjectSpec};
 use dexfly_store::{
     BaselineOverrides, EvaluateOverrides, FlywheelOverrides, JobPayload, NewDataset, NewScenario,
     Progress,
@@ -70,13 +70,31 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
     if let Some(a) = ov.aep_objects {
         cfg.aep_objects = a;
     }
+    cfg.introduce = introduced(ctx, ov.objects.as_deref())?;
     run_pipeline(ctx, &cfg)
+}
+
+/// The uploaded objects a flywheel or baseline job introduces. Every name must be an upload:
+/// built-in objects join a run by their similarity to the seed's.
+fn introduced(ctx: &JobCtx, named: Option<&[String]>) -> Result<Vec<ObjectSpec>> {
+    let named = named.unwrap_or_default();
+    let specs = crate::objects::uploaded(ctx, named)?;
+    if let Some(n) = named
+        .iter()
+        .find(|n| !specs.iter().any(|s| s.id.as_str() == n.trim()))
+    {
+        bail!(
+            "object {n:?} is not an uploaded object (GET /objects lists them); the catalog's own objects join a run by their similarity to the seed's"
+        );
+    }
+    Ok(specs)
 }
 
 pub fn run_baseline(ctx: &JobCtx) -> Result<JobOutput> {
     let p = payload(ctx)?;
     let ov = BaselineOverrides::parse(&p.overrides).map_err(|e| anyhow!("overrides: {e}"))?;
-    let cfg = config(&p, ov.kind.into(), ov.iterations, ov.seed, ov.oep_seed);
+    let mut cfg = config(&p, ov.kind.into(), ov.iterations, ov.seed, ov.oep_seed);
+    cfg.introduce = introduced(ctx, ov.objects.as_deref())?;
     run_pipeline(ctx, &cfg)
 }
 

@@ -8,7 +8,7 @@ use std::str::FromStr;
 use anyhow::{Context, Result};
 use dexfly_core::{Category, ObjectId, Task};
 use dexfly_mesh::{Format, Limits, Units};
-use dexfly_sim::catalog::{Catalog, Mass, ObjectProperties};
+use dexfly_sim::catalog::{Catalog, Mass, ObjectProperties, ObjectSpec};
 use dexfly_sim::custom::{Decomposition, prepare};
 use dexfly_sim::seed::record_seed;
 use dexfly_sim::world::SimConfig;
@@ -24,6 +24,14 @@ use crate::jobs::{JobCtx, JobOutput};
 /// upload that is not `ready` is refused with its status (and reason).
 pub fn catalog_with(ctx: &JobCtx, named: &[String]) -> Result<Catalog> {
     let cat = Catalog::bundled().context("loading the bundled catalogs")?;
+    cat.with_objects(uploaded(ctx, named)?)
+        .context("adding the uploaded objects")
+}
+
+/// The prepared entries of the uploads among `named`, in the order named (built-in ids and
+/// unknown names are skipped: the catalog answers for them). A named upload that is not
+/// `ready` is refused with its status and reason.
+pub fn uploaded(ctx: &JobCtx, named: &[String]) -> Result<Vec<ObjectSpec>> {
     let mut extra = Vec::new();
     for name in named {
         let Some(o) = ctx.uploads.iter().find(|o| o.object_key == name.trim()) else {
@@ -50,8 +58,7 @@ pub fn catalog_with(ctx: &JobCtx, named: &[String]) -> Result<Catalog> {
             serde_json::from_slice(&bytes).with_context(|| format!("parsing {rel}"))?;
         extra.push(p.object);
     }
-    cat.with_objects(extra)
-        .context("adding the uploaded objects")
+    Ok(extra)
 }
 
 /// The tasks whose seed is replayed on a new object (the single-arm pick-ups).
@@ -98,13 +105,19 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         _ => Decomposition::default(),
     };
     let seed_refs: Vec<_> = seeds.iter().collect();
-    let prepared = match prepare(&cat, id, &mesh, &props, &decomposition, &seed_refs) {
+    let mut prepared = match prepare(&cat, id, &mesh, &props, &decomposition, &seed_refs) {
         Ok(p) => p,
         // The object itself cannot be made (no solid part, implausible density, …): rejected.
         Err(dexfly_sim::Error::Object(reason)) => return Ok(rejected(ctx, obj, reason, t0)),
         Err(e) => return Err(e).context("preparing the object"),
     };
     step(1, "writing the catalog entry");
+    // Every trajectory on it records the upload and this preparation's version.
+    prepared.object.source = Some(dexfly_core::ObjectSource {
+        upload_id: Some(obj.id),
+        version: u32::try_from(obj.version).unwrap_or(u32::MAX),
+        mesh_sha256: obj.upload.sha256.clone(),
+    });
     let reason = (!prepared.rest.rests).then(|| {
         format!(
             "it does not rest as uploaded: on the table it moved {:.1} cm and turned {:.0}° in one second (at most {:.0} cm and {:.0}°); upload it in an orientation it rests in",

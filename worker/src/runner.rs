@@ -161,7 +161,10 @@ impl Worker {
                 .collect();
         }
         // Every uploaded object, for jobs that name one (`crate::objects::catalog_with`).
-        let uploads = if job.kind == JobKind::Augment {
+        let uploads = if matches!(
+            job.kind,
+            JobKind::Augment | JobKind::Flywheel | JobKind::Baseline
+        ) {
             self.store.objects().list(i64::MAX, 0).await?
         } else {
             Vec::new()

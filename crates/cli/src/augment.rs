@@ -28,6 +28,10 @@ pub struct Args {
     /// Objects, comma separated (default: the first source's object).
     #[arg(long, value_delimiter = ',', conflicts_with = "new_objects")]
     objects: Vec<String>,
+    /// An object prepared by `dexfly object add` (its `<id>.json`), added to the catalog so
+    /// `--objects` can name its id. Repeatable.
+    #[arg(long = "object-file")]
+    object_files: Vec<PathBuf>,
     /// The K objects most similar to the first source's object, excluding it.
     #[arg(long)]
     new_objects: Option<usize>,
@@ -85,7 +89,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let cat = crate::catalog()?;
+    let cat = crate::catalog()?
+        .with_objects(crate::object::entries(&args.object_files)?)
+        .context("adding the --object-file objects")?;
     let sources = args
         .source
         .iter()

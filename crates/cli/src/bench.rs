@@ -340,6 +340,11 @@ fn bench_objects(json: bool) -> Result<serde_json::Value> {
         ("mug", dexfly_mesh::fixtures::mug()),
         ("l_bracket", dexfly_mesh::fixtures::l_bracket()),
         ("torus", dexfly_mesh::fixtures::torus(0.05, 0.015, 32, 16)),
+        // 51 200 triangles, like a scan: decimated to 20 000 before V-HACD, 2 000 to draw.
+        (
+            "fine_torus",
+            dexfly_mesh::fixtures::torus(0.05, 0.015, 160, 160),
+        ),
     ];
     let mut prep = serde_json::Map::new();
     let mut mug = None;
@@ -367,9 +372,12 @@ fn bench_objects(json: bool) -> Result<serde_json::Value> {
             }
             let p = p.context("prepared")?;
             if !json {
+                let t = p.triangles.context("triangle counts")?;
                 println!(
-                    "object {name} ({} triangles), {dname} decomposition: {} hulls ({} points) in {best:.2} s, rests: {}",
+                    "object {name} ({} triangles; {} decomposed, {} drawn), {dname} decomposition: {} hulls ({} points) in {best:.2} s, rests: {}",
                     mesh.triangles.len(),
+                    t.decomposed,
+                    t.drawn,
                     p.hull_count,
                     p.hull_points,
                     p.rest.rests
@@ -377,7 +385,7 @@ fn bench_objects(json: bool) -> Result<serde_json::Value> {
             }
             per.insert(
                 dname.into(),
-                json!({"triangles": mesh.triangles.len(), "hulls": p.hull_count, "hull_points": p.hull_points, "prepare_s": best, "rests": p.rest.rests, "decomposition": p.decomposition}),
+                json!({"triangles": mesh.triangles.len(), "triangle_counts": p.triangles, "hulls": p.hull_count, "hull_points": p.hull_points, "prepare_s": best, "rests": p.rest.rests, "decomposition": p.decomposition}),
             );
             if *name == "mug" && dname == "default" {
                 mug = Some(p.object.clone());

@@ -54,6 +54,12 @@ pub struct FlywheelArgs {
     /// differ from the development set's). Both sets are held out of every training stage.
     #[arg(long)]
     oep_seed: Option<u64>,
+    /// An object prepared by `dexfly object add` (its `<id>.json`) to introduce: T_O(1)
+    /// begins with it, so iteration 1's policy is tested on it, its rollouts collect it (with
+    /// `--aep-objects introduced`, D_2's A_EP also edits onto it) and T_OEP draws from it.
+    /// Repeat for several, in order.
+    #[arg(long = "object-file")]
+    object_files: Vec<PathBuf>,
     #[arg(long)]
     json: bool,
 }
@@ -100,6 +106,10 @@ pub struct BaselineArgs {
     /// Seed of the final T_OEP: give the flywheel run's, so both are scored on the same set.
     #[arg(long)]
     oep_seed: Option<u64>,
+    /// Objects prepared by `dexfly object add` to introduce, as `dexfly flywheel
+    /// --object-file` does: give the flywheel run's.
+    #[arg(long = "object-file")]
+    object_files: Vec<PathBuf>,
     #[arg(long)]
     json: bool,
 }
@@ -262,6 +272,7 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
         cfg.oep_seed = s;
     }
     cfg.seed = a.run_seed;
+    cfg.introduce = crate::object::entries(&a.object_files)?;
     run_kind(cfg, &a.seed, &a.out, a.json)
 }
 
@@ -276,6 +287,7 @@ pub fn baseline(a: BaselineArgs) -> Result<()> {
     if let Some(s) = a.oep_seed {
         cfg.oep_seed = s;
     }
+    cfg.introduce = crate::object::entries(&a.object_files)?;
     let seed = match a.seed {
         Some(s) => {
             if !s.is_file() {

@@ -58,6 +58,10 @@ enum Cmd {
         env: Option<u32>,
         #[arg(long)]
         pose: Option<u32>,
+        /// An object prepared by `dexfly object add`, added to the catalog: what a trajectory
+        /// on it needs to replay. Repeatable.
+        #[arg(long = "object-file")]
+        object_files: Vec<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -206,8 +210,9 @@ fn run(cli: Cli) -> Result<()> {
             all_objects,
             env,
             pose,
+            object_files,
             json,
-        } => cmd_replay(&file, object, all_objects, env, pose, json),
+        } => cmd_replay(&file, object, all_objects, env, pose, &object_files, json),
         Cmd::Augment { args } => augment::run(args),
         Cmd::Train { cmd } => train::run(cmd),
         Cmd::Flywheel { args } => flywheel::flywheel(args),
@@ -279,13 +284,25 @@ fn cmd_replay(
     all_objects: bool,
     env: Option<u32>,
     pose: Option<u32>,
+    object_files: &[PathBuf],
     json: bool,
 ) -> Result<()> {
-    let cat = catalog()?;
+    let cat = catalog()?
+        .with_objects(object::entries(object_files)?)
+        .context("adding the --object-file objects")?;
     let traj = dexfly_dataset::read_trajectory(file)
         .with_context(|| format!("reading {}", file.display()))?;
     let task = traj.meta.task;
     let rec = &traj.meta.scenario;
+    if let (Err(_), Some(s)) = (cat.object(&rec.object_id), &traj.meta.object_source) {
+        bail!(
+            "{} is on the uploaded object {} (version {}, mesh sha256 {}): give its catalog entry with --object-file (`dexfly object add` writes it; the service keeps it at objects/<id>/v<version>/prepared.json)",
+            file.display(),
+            rec.object_id,
+            s.version,
+            &s.mesh_sha256[..s.mesh_sha256.len().min(12)]
+        );
+    }
     let scenario_for = |obj: &ObjectId| {
         dexfly_sim::tasks::scenario(
             &cat,

@@ -11,11 +11,12 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use dexfly_core::{Category, ObjectId, Task};
 use dexfly_mesh::{Format, Limits, Units};
-use dexfly_sim::catalog::{Catalog, Mass, ObjectProperties};
-use dexfly_sim::custom::{Decomposition, prepare};
+use dexfly_sim::catalog::{Catalog, Mass, ObjectProperties, ObjectSpec};
+use dexfly_sim::custom::{Decomposition, Prepared, prepare};
 use dexfly_sim::seed::record_seed;
 use dexfly_sim::world::SimConfig;
 use serde_json::json;
+use sha2::Digest;
 
 #[derive(Subcommand, Debug)]
 pub enum Cmd {
@@ -66,6 +67,24 @@ pub struct AddArgs {
     out: PathBuf,
     #[arg(long)]
     json: bool,
+}
+
+/// The catalog entries `dexfly object add` wrote (`<id>.json`, a prepared object), as given to
+/// `--object-file`.
+pub fn entries(files: &[PathBuf]) -> Result<Vec<ObjectSpec>> {
+    files
+        .iter()
+        .map(|f| {
+            let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
+            let p: Prepared = serde_json::from_slice(&bytes).with_context(|| {
+                format!(
+                    "{} is not an object entry of `dexfly object add`",
+                    f.display()
+                )
+            })?;
+            Ok(p.object)
+        })
+        .collect()
 }
 
 pub fn run(cmd: Cmd) -> Result<()> {
@@ -130,7 +149,12 @@ fn add(a: AddArgs) -> Result<()> {
         .map(|t| record_seed(&cat, t, 0, SimConfig::default()))
         .collect::<Result<Vec<_>, _>>()?;
     let refs: Vec<_> = seeds.iter().collect();
-    let prepared = prepare(&cat, id.clone(), &mesh, &props, &decomposition, &refs)?;
+    let mut prepared = prepare(&cat, id.clone(), &mesh, &props, &decomposition, &refs)?;
+    prepared.object.source = Some(dexfly_core::ObjectSource {
+        upload_id: None,
+        version: 1,
+        mesh_sha256: hex::encode(sha2::Sha256::digest(&bytes)),
+    });
     let path = a.out.join(format!("{id}.json"));
     if prepared.rest.rests {
         dexfly_infra::fs::write_json(&path, &prepared)

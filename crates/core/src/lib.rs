@@ -18,8 +18,8 @@ pub use look::{Lighting, Look, Texture};
 pub use pose::Pose;
 pub use task::{ArmId, RobotKind, Task};
 pub use trajectory::{
-    Action, ArmAction, ArmProprio, FORMAT_VERSION, ObjectState, Observation, Scenario, SceneObject,
-    SegmentFrame, Shape, Source, Step, Subtask, Trajectory, TrajectoryMeta,
+    Action, ArmAction, ArmProprio, FORMAT_VERSION, ObjectSource, ObjectState, Observation,
+    Scenario, SceneObject, SegmentFrame, Shape, Source, Step, Subtask, Trajectory, TrajectoryMeta,
 };
 
 /// Errors from parsing domain values at the edge (CLI flags, HTTP parameters, file metadata).

@@ -117,6 +117,12 @@ pub enum Shape {
     ConvexHull {
         points: Vec<[f32; 3]>,
     },
+    /// A triangle mesh as uploaded (issue 25): drawn as it is, while the simulator collides
+    /// with its convex decomposition. Each triangle indexes `vertices`.
+    Mesh {
+        vertices: Vec<[f32; 3]>,
+        triangles: Vec<[u32; 3]>,
+    },
 }
 
 /// A piece of geometry attached to a named frame (a link, an object, the world).
@@ -159,6 +165,21 @@ pub struct TrajectoryMeta {
     pub frame_names: Vec<String>,
     /// Static geometry for the 3D view, attached to frames.
     pub scene: Vec<SceneObject>,
+    /// Where the manipulated object came from when it is not one of the catalog's own: the
+    /// upload and the version of its preparation (absent for built-in objects).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_source: Option<ObjectSource>,
+}
+
+/// An uploaded object's identity (issue 25): the upload's id, the version of its preparation
+/// and the SHA-256 of the mesh file (the scenario's `object_id` is its catalog key).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObjectSource {
+    /// The service's object id; absent for an entry `dexfly object add` prepared from a file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upload_id: Option<i64>,
+    pub version: u32,
+    pub mesh_sha256: String,
 }
 
 /// State of one free object: 13 floats.

@@ -74,6 +74,10 @@ pub mod limits {
     pub const MAX_SCENE_OBJECTS: usize = 512;
     /// Most points of one convex hull.
     pub const MAX_HULL_POINTS: usize = 1024;
+    /// Most vertices and triangles of one drawn mesh (an uploaded object's surface, decimated
+    /// to at most 2 000 triangles when it is prepared).
+    pub const MAX_MESH_VERTICES: usize = 20_000;
+    pub const MAX_MESH_TRIANGLES: usize = 20_000;
     /// Most subtask segments.
     pub const MAX_SUBTASKS: usize = 256;
     /// Longest frame or scene-object name, in bytes.

@@ -121,24 +121,40 @@ fn entity(o: &SceneObject, ts: Timestamp) -> SceneEntity {
             }
         }
         Shape::ConvexHull { points } => match dexfly_core::hull::triangulate(points) {
-            Some(tris) => e.triangles.push(TriangleListPrimitive {
-                pose: Some(fox_pose(&o.local)),
-                points: points
-                    .iter()
-                    .map(|p| Point3 {
-                        x: p[0].into(),
-                        y: p[1].into(),
-                        z: p[2].into(),
-                    })
-                    .collect(),
-                color: c,
-                colors: Vec::new(),
-                indices: tris.into_iter().flatten().collect(),
-            }),
+            Some(tris) => e.triangles.push(triangle_list(&o.local, points, &tris, c)),
             None => e.cubes.push(bounding_box(&o.local, points, c)),
         },
+        Shape::Mesh {
+            vertices,
+            triangles,
+        } => e
+            .triangles
+            .push(triangle_list(&o.local, vertices, triangles, c)),
     }
     e
+}
+
+/// Indexed triangles as Foxglove's triangle list.
+fn triangle_list(
+    local: &Pose,
+    points: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+    color: Option<Color>,
+) -> TriangleListPrimitive {
+    TriangleListPrimitive {
+        pose: Some(fox_pose(local)),
+        points: points
+            .iter()
+            .map(|p| Point3 {
+                x: p[0].into(),
+                y: p[1].into(),
+                z: p[2].into(),
+            })
+            .collect(),
+        color,
+        colors: Vec::new(),
+        indices: triangles.iter().flatten().copied().collect(),
+    }
 }
 
 fn sphere(pose: &Pose, radius: f32, color: Option<Color>) -> SpherePrimitive {
@@ -175,6 +191,7 @@ fn shape_name(s: &Shape) -> &'static str {
         Shape::Cylinder { .. } => "cylinder",
         Shape::Capsule { .. } => "capsule",
         Shape::ConvexHull { .. } => "convex_hull",
+        Shape::Mesh { .. } => "mesh",
     }
 }
 

@@ -180,6 +180,7 @@ pub fn synthetic_trajectory(task: Task, steps: u32) -> Trajectory {
         generator: concat!("dexfly-dataset/", env!("CARGO_PKG_VERSION"), " synthetic").into(),
         frame_names: frame_names.clone(),
         scene,
+        object_source: None,
     };
 
     let steps_vec = (0..n)

@@ -132,10 +132,21 @@ pub(crate) fn meta(meta: &TrajectoryMeta) -> Result<()> {
                 limit("convex hull points", points.len(), MAX_HULL_POINTS)?;
                 !points.is_empty() && points.iter().flatten().all(|v| v.is_finite())
             }
+            Shape::Mesh {
+                vertices,
+                triangles,
+            } => {
+                limit("mesh vertices", vertices.len(), MAX_MESH_VERTICES)?;
+                limit("mesh triangles", triangles.len(), MAX_MESH_TRIANGLES)?;
+                let n = vertices.len() as u64;
+                !triangles.is_empty()
+                    && vertices.iter().flatten().all(|v| v.is_finite())
+                    && triangles.iter().flatten().all(|&i| u64::from(i) < n)
+            }
         };
         if !ok {
             return Err(bad(
-                "dimensions must be finite and positive (hull: 1+ finite points)",
+                "dimensions must be finite and positive (hull: 1+ finite points; mesh: 1+ triangles indexing finite vertices)",
             ));
         }
     }

@@ -239,6 +239,14 @@ impl Sink for RobomimicWriter {
         str_attr(&demo, "dexfly_trajectory_id", &ep.id)?;
         str_attr(&demo, "dexfly_file", &ep.file)?;
         str_attr(&demo, "dexfly_object_id", m.scenario.object_id.as_str())?;
+        // An uploaded object: which preparation of which file (absent for built-in objects).
+        if let Some(s) = &m.object_source {
+            scalar_attr(&demo, "dexfly_object_version", s.version)?;
+            str_attr(&demo, "dexfly_object_sha256", &s.mesh_sha256)?;
+            if let Some(u) = s.upload_id {
+                scalar_attr(&demo, "dexfly_object_upload_id", u)?;
+            }
+        }
         scalar_attr(&demo, "dexfly_env_id", m.scenario.env_id.0)?;
         scalar_attr(&demo, "dexfly_pose_id", m.scenario.pose_id.0)?;
         scalar_attr(&demo, "dexfly_sim_seed", m.sim_seed)?;

@@ -79,6 +79,7 @@ impl<'a> Ctx<'a> {
         hooks: &'a Hooks<'a>,
     ) -> Result<Self> {
         cfg.validate()?;
+        let catalog = cfg.catalog(catalog)?;
         let bytes = std::fs::read(seed_file).map_err(rundir::io_err(seed_file))?;
         let seed_sha256 = hex::encode(Sha256::digest(&bytes));
         let traj = dexfly_dataset::read_bytes(&bytes).map_err(|source| Error::Dataset {

@@ -2,10 +2,12 @@
 //! sizes, and the curriculum plan — which objects, environments and poses each iteration covers —
 //! resolved against the catalog before anything runs, so the evaluation sets are fixed up front.
 
+use std::sync::Arc;
+
 use dexfly_augment::{ActionNoise, AugmentConfig, FiniteMode, PoseJitter};
 use dexfly_core::{EnvId, ObjectId, PoseId, Task};
 use dexfly_policy::{BaseConfig, ResidualConfig};
-use dexfly_sim::catalog::Catalog;
+use dexfly_sim::catalog::{Catalog, ObjectSpec};
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
@@ -80,6 +82,14 @@ pub struct FlywheelConfig {
     /// existed are unchanged.
     #[serde(default, skip_serializing_if = "AepObjects::is_collected")]
     pub aep_objects: AepObjects,
+    /// Objects from outside the catalog (uploads, as prepared: hulls, mass, surface, source),
+    /// introduced first: `T_O(1)` begins with them in this order, ahead of the catalog's next
+    /// objects by similarity, so iteration 1's policy is tested on them, its rollouts collect
+    /// them (with `aep_objects: introduced`, `D_2`'s A_EP also edits onto them) and both
+    /// `T_OEP`s draw from them. The run directory keeps them in `run.json`, so it is
+    /// evaluated and resumed without the service. Absent from the JSON when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub introduce: Vec<ObjectSpec>,
 }
 
 /// The paper's Table 1 row of `task` as dataset targets: O, E and P of `D_1`, `D_2`, `D_3`
@@ -269,7 +279,34 @@ impl FlywheelConfig {
             oep_seed,
             oep_dev_seed,
             aep_objects: AepObjects::Collected,
+            introduce: Vec::new(),
         }
+    }
+
+    /// `base` with the run's introduced objects added (`base` itself when there are none).
+    pub fn catalog(&self, base: Arc<Catalog>) -> Result<Arc<Catalog>> {
+        if self.introduce.is_empty() {
+            return Ok(base);
+        }
+        for o in &self.introduce {
+            if !o.used_for(self.task) {
+                return Err(Error::Invalid(format!(
+                    "object {} is not for {} (its tasks: {})",
+                    o.id,
+                    self.task,
+                    o.tasks
+                        .iter()
+                        .map(|t| t.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+        }
+        let with = (*base)
+            .clone()
+            .with_objects(self.introduce.iter().cloned())
+            .map_err(|e| Error::Invalid(format!("introduced objects: {e}")))?;
+        Ok(Arc::new(with))
     }
 
     /// The dataset target of `D_i` (1-based).
@@ -390,7 +427,7 @@ fn schedule_notes(
 impl Plan {
     pub fn new(catalog: &Catalog, cfg: &FlywheelConfig, seed_object: &ObjectId) -> Result<Self> {
         let task = cfg.task;
-        let objects: Vec<ObjectId> = catalog
+        let mut objects: Vec<ObjectId> = catalog
             .objects_by_similarity(task, seed_object)?
             .into_iter()
             .filter(|o| !o.is_pour_target())
@@ -400,6 +437,20 @@ impl Plan {
             return Err(Error::Invalid(format!(
                 "seed object {seed_object} is not a {task} object"
             )));
+        }
+        // The introduced objects come right after the seed's, in their order.
+        for (k, o) in cfg.introduce.iter().enumerate() {
+            let at = objects.iter().position(|x| x == &o.id).ok_or_else(|| {
+                Error::Invalid(format!("introduced object {} is not a {task} object", o.id))
+            })?;
+            if at == 0 {
+                return Err(Error::Invalid(format!(
+                    "introduced object {} is the seed's own",
+                    o.id
+                )));
+            }
+            let id = objects.remove(at);
+            objects.insert(1 + k, id);
         }
         let envs: Vec<EnvId> = catalog.environments().iter().map(|e| e.id).collect();
         let poses: Vec<PoseId> = catalog.pose_set(task).into_iter().map(|p| p.id).collect();
@@ -610,5 +661,59 @@ mod tests {
         assert_eq!(plan.all_objects().len(), 33);
         let sm = FlywheelConfig::preset(Task::Lift, RunKind::NoBoth, Preset::Smoke);
         sm.validate().unwrap();
+    }
+
+    fn upload(id: &str, tasks: Vec<Task>) -> ObjectSpec {
+        use dexfly_sim::catalog::{Category, Geometry, Mass, ObjectProperties};
+        let props = ObjectProperties {
+            name: id.into(),
+            category: Category::Box,
+            mass: Mass::Kg(0.1),
+            friction: 0.8,
+            restitution: 0.1,
+            color: [0.5, 0.5, 0.5, 1.0],
+            tasks,
+        };
+        let geometry = Geometry::Cuboid {
+            half_extents: [0.025; 3],
+        };
+        ObjectSpec::new(ObjectId::parse(id).unwrap(), geometry, &props).unwrap()
+    }
+
+    #[test]
+    fn introduced_objects_come_right_after_the_seeds_and_stay_in_the_run_config() {
+        let base = Arc::new(Catalog::bundled().unwrap());
+        let mut cfg = FlywheelConfig::preset(Task::Grasp, RunKind::Flywheel, Preset::Paper);
+        let seed = base.seed_object(Task::Grasp).id.clone();
+        let plain = Plan::new(&base, &cfg, &seed).unwrap();
+        // No introduced objects: the very same catalog and config JSON as before the field.
+        assert!(Arc::ptr_eq(&cfg.catalog(base.clone()).unwrap(), &base));
+        assert!(!serde_json::to_string(&cfg).unwrap().contains("introduce"));
+        cfg.introduce = vec![
+            upload("u7_block", vec![Task::Grasp]),
+            upload("u8_brick", vec![Task::Grasp, Task::Lift]),
+        ];
+        let cat = cfg.catalog(base.clone()).unwrap();
+        let plan = Plan::new(&cat, &cfg, &seed).unwrap();
+        assert_eq!(plan.objects[0], seed);
+        assert_eq!(plan.objects[1].as_str(), "u7_block");
+        assert_eq!(plan.objects[2].as_str(), "u8_brick");
+        // The catalog's own follow in their order, shifted by two.
+        assert_eq!(plan.objects[3..], plain.objects[1..]);
+        let to1: Vec<&str> = plan.iterations[0]
+            .new_objects
+            .iter()
+            .map(|o| o.as_str())
+            .collect();
+        assert_eq!(to1[..2], ["u7_block", "u8_brick"]);
+        // The run keeps them: its config reads back to the same JSON (so the same hash).
+        let json = serde_json::to_value(&cfg).unwrap();
+        let back: FlywheelConfig = serde_json::from_value(json.clone()).unwrap();
+        assert_eq!(serde_json::to_value(&back).unwrap(), json);
+        assert_eq!(json["introduce"][1]["id"], "u8_brick");
+        // An object made for another task is refused, naming it.
+        cfg.introduce = vec![upload("u9_tray", vec![Task::Lift])];
+        let e = cfg.catalog(base).unwrap_err().to_string();
+        assert!(e.contains("u9_tray is not for grasp"), "{e}");
     }
 }

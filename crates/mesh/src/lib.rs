@@ -9,12 +9,14 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+mod decimate;
 pub mod fixtures;
 mod obj;
 mod ply;
 mod stl;
 mod validate;
 
+pub use decimate::Decimation;
 pub use validate::{MeshReport, check};
 
 /// A triangle mesh: vertices (in the file's units until [`Mesh::scaled`]) and triangles as

@@ -32,6 +32,19 @@ pub(crate) fn tessellate(shape: &Shape) -> Vec<Tri> {
             let centre = pts.iter().fold(Point3::origin(), |c, p| c + p.coords / n);
             (convex_hull(&pts), centre)
         }
+        // A mesh is not convex and a file's winding may be either way: both sides of every
+        // triangle, so back-face culling keeps the one facing the camera.
+        Shape::Mesh {
+            vertices,
+            triangles,
+        } => {
+            let at = |i: u32| vertices.get(i as usize).map(|v| Point3::from(*v));
+            return triangles
+                .iter()
+                .filter_map(|t| Some([at(t[0])?, at(t[1])?, at(t[2])?]))
+                .flat_map(|[a, b, c]| [[a, b, c], [a, c, b]])
+                .collect();
+        }
     };
     tris.into_iter().map(|t| outward(t, centre)).collect()
 }
@@ -205,5 +218,21 @@ mod tests {
                 "{shape:?}: {got} vs {v}"
             );
         }
+    }
+
+    #[test]
+    fn a_mesh_is_drawn_from_both_sides_and_bad_indices_are_skipped() {
+        let shape = Shape::Mesh {
+            vertices: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            triangles: vec![[0, 1, 2], [0, 1, 7]],
+        };
+        let tris = tessellate(&shape);
+        assert_eq!(
+            tris.len(),
+            2,
+            "one triangle, both windings; the bad one dropped"
+        );
+        let n = |t: &Tri| (t[1] - t[0]).cross(&(t[2] - t[0])).z;
+        assert!(n(&tris[0]) * n(&tris[1]) < 0.0);
     }
 }

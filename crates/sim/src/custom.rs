@@ -4,6 +4,8 @@
 //! mass and surface, and checked on the table: it must rest still as uploaded (the drop test,
 //! a gate: a catalog object rests with the identity rotation), and for grasp and lift the
 //! task's seed is replayed unchanged on it (information: whether the seed already reaches it).
+//! A mesh finer than [`DECOMPOSE_MAX_TRIANGLES`] is decimated before the decomposition; the
+//! surface the 3D view draws is cut to [`RENDER_MAX_TRIANGLES`].
 
 use dexfly_core::{ObjectId, Pose, Task, Trajectory};
 use dexfly_mesh::Mesh;
@@ -95,6 +97,21 @@ pub const REST_MAX_VERTICAL_M: f32 = 0.01;
 pub const REST_MAX_ANGLE_DEG: f32 = 5.0;
 pub const REST_MAX_SPEED_M_S: f32 = 0.01;
 
+/// Most triangles V-HACD is given: a finer mesh is decimated first (its voxelization costs
+/// time per triangle and a scan's detail is below the voxels anyway).
+pub const DECOMPOSE_MAX_TRIANGLES: usize = 20_000;
+/// Most triangles of the surface the 3D view and the cameras draw (it travels in every
+/// trajectory's metadata).
+pub const RENDER_MAX_TRIANGLES: usize = 2_000;
+
+/// The triangle counts along the way: as uploaded, as decomposed, as drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Triangles {
+    pub uploaded: usize,
+    pub decomposed: usize,
+    pub drawn: usize,
+}
+
 /// The task's seed replayed, actions unchanged, with the object swapped for this one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SeedCheck {
@@ -112,6 +129,9 @@ pub struct Prepared {
     /// bounding box's centre.
     pub offset_m: [f32; 3],
     pub decomposition: Decomposition,
+    /// Absent in entries prepared before decimation existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub triangles: Option<Triangles>,
     pub hull_count: usize,
     pub hull_points: usize,
     /// Of the hulls (overlaps counted twice).
@@ -134,6 +154,7 @@ impl Prepared {
             "mass_kg": self.mass_kg,
             "density_kg_m3": self.density_kg_m3,
             "decomposition": self.decomposition,
+            "triangles": self.triangles,
             "rest": self.rest,
             "seeds": self.seeds,
         })
@@ -208,10 +229,18 @@ pub fn prepare(
         ));
     }
     let (mesh, offset_m) = centred(mesh)?;
-    let hulls = decompose(&mesh, d)?;
+    let (coarse, _) = mesh.decimated(DECOMPOSE_MAX_TRIANGLES);
+    let hulls = decompose(&coarse, d)?;
+    let (drawn, _) = coarse.decimated(RENDER_MAX_TRIANGLES);
+    let triangles = Triangles {
+        uploaded: mesh.triangles.len(),
+        decomposed: coarse.triangles.len(),
+        drawn: drawn.triangles.len(),
+    };
     let (hull_count, hull_points) = (hulls.len(), hulls.iter().map(Vec::len).sum());
-    let object = ObjectSpec::new(id.clone(), Geometry::Hulls { hulls }, props)
+    let mut object = ObjectSpec::new(id.clone(), Geometry::Hulls { hulls }, props)
         .map_err(|m| Error::Object(format!("object `{id}`: {m}")))?;
+    object.render_mesh = Some(drawn);
     let env = catalog
         .environments()
         .first()
@@ -246,6 +275,7 @@ pub fn prepare(
         object,
         offset_m,
         decomposition: *d,
+        triangles: Some(triangles),
         hull_count,
         hull_points,
         rest,

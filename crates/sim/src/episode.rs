@@ -142,6 +142,11 @@ pub fn to_trajectory(world: &SimWorld, episode: Episode, prov: Provenance) -> Tr
         generator: concat!("dexfly-sim ", env!("CARGO_PKG_VERSION")).to_string(),
         frame_names: world.frame_names(),
         scene: world.scene(),
+        object_source: world
+            .objects
+            .first()
+            .and_then(|o| o.spec.as_ref())
+            .and_then(|s| s.source.clone()),
     };
     Trajectory {
         meta,

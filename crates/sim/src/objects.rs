@@ -126,6 +126,12 @@ fn primitive(shape: &Shape) -> Result<(RPose, SharedShape)> {
             })?;
             (RPose::IDENTITY, hull)
         }
+        // Never a collider part: an uploaded surface collides through its decomposition.
+        Shape::Mesh { .. } => {
+            return Err(Error::Catalog(
+                "a triangle mesh is drawn, not simulated: collide with its hulls".into(),
+            ));
+        }
     })
 }
 

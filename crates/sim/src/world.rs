@@ -432,6 +432,26 @@ impl SimWorld {
             } else {
                 self.object_color(name)
             };
+            // An uploaded object is drawn as its own surface, not its convex decomposition.
+            let render = self
+                .objects
+                .iter()
+                .find(|o| &o.name == name)
+                .and_then(|o| o.spec.as_ref())
+                .and_then(|s| s.render_mesh.as_ref());
+            if let Some(m) = render {
+                out.push(SceneObject {
+                    name: format!("{name}.geom{}", out.len()),
+                    frame: name.clone(),
+                    local: Pose::IDENTITY,
+                    shape: Shape::Mesh {
+                        vertices: m.vertices.clone(),
+                        triangles: m.triangles.clone(),
+                    },
+                    color,
+                });
+                continue;
+            }
             for c in self.pw.bodies[*body].colliders() {
                 let col = &self.pw.colliders[*c];
                 let local = col

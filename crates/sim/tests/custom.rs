@@ -1,12 +1,14 @@
 //! Uploaded meshes made into catalog objects: decomposition, mass, the drop test and the seed
 //! replay, on the project's own fixtures.
 
-use dexfly_core::{ObjectId, Task};
+use dexfly_core::{ObjectId, Shape, Task};
 use dexfly_mesh::{Mesh, fixtures};
 use dexfly_sim::catalog::{Catalog, Category, Geometry, Mass, ObjectProperties};
-use dexfly_sim::custom::{Decomposition, decompose, prepare, rest_check};
+use dexfly_sim::custom::{
+    DECOMPOSE_MAX_TRIANGLES, Decomposition, RENDER_MAX_TRIANGLES, decompose, prepare, rest_check,
+};
 use dexfly_sim::seed::record_seed;
-use dexfly_sim::world::SimConfig;
+use dexfly_sim::world::{SimConfig, SimWorld};
 
 fn props(category: Category, tasks: Vec<Task>) -> ObjectProperties {
     ObjectProperties {
@@ -126,4 +128,53 @@ fn pour_and_bad_decomposition_settings_are_refused() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("resolution"), "{e}");
+}
+
+#[test]
+fn a_fine_mesh_is_decimated_for_the_decomposition_and_drawn_as_its_surface() {
+    let cat = Catalog::bundled().unwrap();
+    let seed = record_seed(&cat, Task::Grasp, 0, SimConfig::default()).unwrap();
+    // 25 600 triangles: over the decomposition's cap.
+    let torus = fixtures::torus(0.04, 0.012, 160, 80);
+    assert!(torus.triangles.len() > DECOMPOSE_MAX_TRIANGLES);
+    let id = ObjectId::parse("u2_ring").unwrap();
+    let p = prepare(
+        &cat,
+        id.clone(),
+        &torus,
+        &props(Category::Irregular, vec![Task::Grasp]),
+        &Decomposition::smoke(),
+        &[],
+    )
+    .unwrap();
+    let t = p.triangles.unwrap();
+    assert_eq!(t.uploaded, torus.triangles.len());
+    assert!(t.decomposed <= DECOMPOSE_MAX_TRIANGLES, "{t:?}");
+    assert!(t.drawn <= RENDER_MAX_TRIANGLES && t.drawn > 100, "{t:?}");
+    let drawn = p.object.render_mesh.clone().unwrap();
+    assert_eq!(drawn.triangles.len(), t.drawn);
+    // The world draws that surface for the object, and collides with the hulls.
+    let with = cat.clone().with_objects([p.object.clone()]).unwrap();
+    let mut scenario = seed.meta.scenario.clone();
+    scenario.object_id = id;
+    let world = SimWorld::new(&with, &scenario, 0, SimConfig::default()).unwrap();
+    let object: Vec<_> = world
+        .scene()
+        .into_iter()
+        .filter(|s| s.frame == "object")
+        .collect();
+    assert_eq!(object.len(), 1);
+    let Shape::Mesh { triangles, .. } = &object[0].shape else {
+        panic!("not a mesh: {:?}", object[0].shape)
+    };
+    assert_eq!(triangles.len(), t.drawn);
+    // A catalog object is still drawn as its colliders.
+    let builtin = SimWorld::new(&cat, &seed.meta.scenario, 0, SimConfig::default()).unwrap();
+    assert!(
+        builtin
+            .scene()
+            .iter()
+            .filter(|s| s.frame == "object")
+            .all(|s| !matches!(s.shape, Shape::Mesh { .. }))
+    );
 }

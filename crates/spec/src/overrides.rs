@@ -108,6 +108,11 @@ pub struct FlywheelOverrides {
     /// Seed of the final `T_OEP` (`dexfly flywheel --oep-seed`; default: the preset's per
     /// task). It must differ from the development set's seed.
     pub oep_seed: Option<u64>,
+    /// Uploaded objects to introduce (their keys, e.g. `u3_mug`; offline, `dexfly flywheel
+    /// --object-file FILE`): `T_O(1)` begins with them, so iteration 1's policy is tested on
+    /// them, its rollouts collect them (with `aep_objects: introduced`, `D_2`'s A_EP also edits
+    /// onto them) and `T_OEP` draws from them. Each must be ready and made for the job's task.
+    pub objects: Option<Vec<String>>,
 }
 
 impl FlywheelOverrides {
@@ -132,6 +137,9 @@ pub struct BaselineOverrides {
     /// Seed of the final `T_OEP` (`dexfly baseline --oep-seed`): give a baseline its flywheel
     /// run's, so both are scored on the same set.
     pub oep_seed: Option<u64>,
+    /// Uploaded objects to introduce, as in a flywheel job's `objects`: give a baseline its
+    /// flywheel run's, so both are scored on the same objects.
+    pub objects: Option<Vec<String>>,
 }
 
 impl BaselineOverrides {

@@ -213,6 +213,29 @@ fn multipart(file_name: &str, bytes: &[u8]) -> (String, Vec<u8>) {
 
 const MUG_QUERY: &str = "name=Lab%20mug&category=cup&tasks=grasp,lift&mass_kg=0.3&preset=smoke";
 
+/// The viewer's replay of the first trajectory on `object` in the dataset job `done` made.
+async fn first_replay_on(
+    app: &dexfly_e2e::TestApp,
+    done: &serde_json::Value,
+    object: &str,
+) -> serde_json::Value {
+    let trajs = app
+        .get(&format!(
+            "/api/v1/datasets/{}/trajectories?object={object}",
+            done["result"]["dataset_id"]
+        ))
+        .await
+        .json();
+    let t = trajs
+        .as_array()
+        .unwrap()
+        .first()
+        .unwrap_or_else(|| panic!("the dataset holds nothing on {object}: {done}"));
+    app.get(&format!("/api/v1/trajectories/{}/replay", t["id"]))
+        .await
+        .json()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
     let app = spawn_app().await;
@@ -382,38 +405,125 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
         );
     }
     let done = app.get(&format!("/api/v1/jobs/{}", jobs[1])).await.json();
-    let trajs = app
-        .get(&format!(
-            "/api/v1/datasets/{}/trajectories",
-            done["result"]["dataset_id"]
-        ))
-        .await
-        .json();
-    let t = trajs
-        .as_array()
-        .unwrap()
-        .first()
-        .unwrap_or_else(|| panic!("A_EP kept nothing on the cube: {done}"));
     let cube_obj = app.get(&format!("/api/v1/objects/{cube_key}")).await.json();
-    let replay = app
-        .get(&format!("/api/v1/trajectories/{}/replay", t["id"]))
-        .await
-        .json();
-    let hulls = replay["shapes"]
+    let replay = first_replay_on(&app, &done, &cube_key).await;
+    // The viewer draws the uploaded surface itself (one mesh, the cube's 12 triangles), not
+    // the hulls it collides with; the trajectory names the upload and its preparation.
+    let drawn: Vec<&serde_json::Value> = replay["shapes"]
         .as_array()
         .unwrap()
         .iter()
-        .filter(|s| s["frame"] == "object" && s["shape"]["type"] == "convex_hull")
-        .count();
+        .filter(|s| s["frame"] == "object")
+        .collect();
+    assert_eq!(drawn.len(), 1, "{replay}");
+    assert_eq!(drawn[0]["shape"]["type"], "mesh", "{replay}");
     assert_eq!(
-        Some(hulls as i64),
-        cube_obj["upload"]["hull_count"].as_i64(),
-        "{replay}"
+        drawn[0]["shape"]["triangles"].as_array().unwrap().len(),
+        cube.triangles.len()
+    );
+    assert!(cube_obj["upload"]["hull_count"].as_i64() >= Some(1));
+    assert_eq!(
+        replay["object_source"]["upload_id"],
+        cube_obj["upload"]["id"]
+    );
+    assert_eq!(replay["object_source"]["version"], 1);
+    assert_eq!(
+        replay["object_source"]["mesh_sha256"],
+        cube_obj["upload"]["sha256"]
     );
     let failed = app.get(&format!("/api/v1/jobs/{}", jobs[2])).await.json();
     assert_eq!(failed["status"], "failed", "{failed}");
     assert!(
         failed["error"].as_str().unwrap().contains("is rejected"),
+        "{failed}"
+    );
+
+    // A smoke flywheel that introduces the cube and the mug, one per iteration as the smoke
+    // schedule brings objects in: T_O(1) is the cube (iteration 1's rollouts try it, and with
+    // `introduced` A_EP, D_2 edits the seed's demos onto it), T_O(2) the mug (iteration 2's
+    // residual trains on it), and both T_OEPs draw from them. A flywheel naming a built-in
+    // object instead fails saying so.
+    let flywheel = |objects: serde_json::Value| {
+        json!({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]], "preset": "smoke",
+               "overrides": {"iterations": 2, "aep_objects": "introduced", "objects": objects}})
+    };
+    let r = app
+        .post_json("/api/v1/jobs", &flywheel(json!([cube_key, key])))
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let fly = r.json()["id"].clone();
+    let r = app
+        .post_json("/api/v1/jobs", &flywheel(json!(["tennis_ball"])))
+        .await;
+    let builtin_fly = r.json()["id"].clone();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{fly}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let run: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(app.data_dir.join(format!("jobs/{fly}/run/run.json"))).unwrap(),
+    )
+    .unwrap();
+    let plan = &run["plan"];
+    assert_eq!(plan["objects"][1], cube_key.as_str(), "{plan}");
+    assert_eq!(plan["objects"][2], key.as_str(), "{plan}");
+    assert_eq!(plan["iterations"][0]["new_objects"], json!([cube_key]));
+    assert_eq!(plan["iterations"][1]["new_objects"], json!([key]));
+    let introduced = run["config"]["introduce"].as_array().unwrap();
+    assert_eq!(introduced.len(), 2);
+    assert_eq!(
+        introduced[0]["source"]["upload_id"],
+        cube_obj["upload"]["id"]
+    );
+    let stage = |name: &str| -> serde_json::Value {
+        let p = app
+            .data_dir
+            .join(format!("jobs/{fly}/run/stages/{name}.json"));
+        serde_json::from_slice(&std::fs::read(&p).unwrap_or_else(|e| panic!("{name}: {e}")))
+            .unwrap()
+    };
+    // The residual of iteration 2 was trained on the mug, and T_O(2) measured on it.
+    stage("iter-2-train_residual");
+    let to2 = stage("iter-2-eval_objects");
+    assert!(to2.to_string().contains(key.as_str()), "{to2}");
+    let oep_objects: Vec<&str> = run["oep"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(run["oep_dev"].as_array().unwrap())
+        .map(|s| s["object"].as_str().unwrap())
+        .collect();
+    assert!(oep_objects.contains(&key.as_str()), "{oep_objects:?}");
+    let rollout = stage("iter-1-rollout");
+    assert!(
+        rollout["per_object"][&cube_key][0].as_u64() >= Some(1),
+        "{rollout}"
+    );
+    let replay = first_replay_on(&app, &done, &cube_key).await;
+    assert_eq!(replay["object_id"], cube_key.as_str());
+    assert_eq!(
+        replay["object_source"]["upload_id"],
+        cube_obj["upload"]["id"]
+    );
+    // The run's policies re-evaluated from its directory alone (the objects are in run.json).
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "evaluate", "task": "grasp", "preset": "smoke",
+                    "overrides": {"run_job": fly, "runs": 1}}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let eval = r.json()["id"].clone();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{eval}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let failed = app.get(&format!("/api/v1/jobs/{builtin_fly}")).await.json();
+    assert_eq!(failed["status"], "failed", "{failed}");
+    assert!(
+        failed["error"]
+            .as_str()
+            .unwrap()
+            .contains("is not an uploaded object"),
         "{failed}"
     );
 }

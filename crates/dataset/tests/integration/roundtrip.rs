@@ -1,13 +1,50 @@
 //! Write -> read equality for every task's layout, atomic writes, checksums, and files that are
 //! valid though not written by us (metadata last, no summary, extra channels).
 
-use dexfly_core::{Task, Trajectory};
+use dexfly_core::{ObjectSource, Pose, SceneObject, Shape, Task, Trajectory};
 use dexfly_dataset::{
     DatasetError, read_bytes, read_meta, read_trajectory, synthetic_trajectory, verify_file,
     write_bytes, write_trajectory,
 };
 
 use crate::common::{BuildOpts, ChannelDef, Msg, Parts, good_bytes, good_trajectory};
+
+#[test]
+fn an_uploaded_objects_surface_and_source_round_trip() {
+    let mut traj = synthetic_trajectory(Task::Grasp, 5);
+    let frame = traj.meta.frame_names.last().unwrap().clone();
+    traj.meta.scene.push(SceneObject {
+        name: "mug.surface".into(),
+        frame,
+        local: Pose::IDENTITY,
+        shape: Shape::Mesh {
+            vertices: vec![
+                [0.0, 0.0, 0.0],
+                [0.05, 0.0, 0.0],
+                [0.0, 0.05, 0.0],
+                [0.0, 0.0, 0.05],
+            ],
+            triangles: vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]],
+        },
+        color: [0.8, 0.3, 0.2, 1.0],
+    });
+    traj.meta.object_source = Some(ObjectSource {
+        upload_id: Some(3),
+        version: 1,
+        mesh_sha256: "ab".repeat(32),
+    });
+    let bytes = write_bytes(&traj).unwrap();
+    assert_eq!(read_bytes(&bytes).unwrap(), traj);
+    // A triangle indexing past the vertices is refused before anything is written.
+    let Shape::Mesh { triangles, .. } = &mut traj.meta.scene.last_mut().unwrap().shape else {
+        unreachable!()
+    };
+    triangles[0] = [0, 1, 9];
+    assert!(matches!(
+        write_bytes(&traj),
+        Err(DatasetError::BadShape { .. })
+    ));
+}
 
 #[test]
 fn every_task_round_trips_through_a_file() {

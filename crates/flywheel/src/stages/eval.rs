@@ -183,6 +183,7 @@ pub fn reevaluate(
     hooks: &Hooks,
 ) -> Result<(usize, SetResult, Option<SetResult>)> {
     let m = RunDir::new(run_dir).manifest()?;
+    let catalog = m.config.catalog(catalog)?;
     if runs == 0 {
         return Err(Error::Invalid("runs must be at least 1".into()));
     }

@@ -207,6 +207,13 @@ pub struct ObjectSpec {
     /// Solid volume, filled in once at load: a hull's volume costs a hull construction.
     #[serde(skip)]
     volume_m3: f32,
+    /// What the 3D view and the cameras draw instead of the colliders (an uploaded object's
+    /// own surface, decimated to [`crate::custom::RENDER_MAX_TRIANGLES`], in the body frame).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub render_mesh: Option<dexfly_mesh::Mesh>,
+    /// The upload and preparation it came from; absent for the catalog's own objects.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<dexfly_core::ObjectSource>,
 }
 
 impl ObjectSpec {
@@ -296,6 +303,8 @@ impl ObjectSpec {
             color: props.color,
             tasks: props.tasks.clone(),
             volume_m3: 0.0,
+            render_mesh: None,
+            source: None,
         };
         o.prepare()?;
         Ok(o)
