@@ -250,8 +250,9 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
             .all(|o| o["source"] == "builtin")
     );
 
-    // The mug as OBJ text in the body, then as binary STL in a multipart form.
-    let mug = dexfly_mesh::fixtures::mug();
+    // The mug as OBJ text in the body, then as binary STL in a multipart form: an espresso
+    // mug (the fixture at 65 %: 5.2 cm across), a size the hand's top-down grasp can take.
+    let mug = dexfly_mesh::fixtures::mug().scaled(0.65);
     let obj = mug.to_obj();
     let r = app
         .request(
@@ -301,7 +302,7 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
     assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
     let cone_key = r.json()["object"]["key"].as_str().unwrap().to_owned();
 
-    // A 5 cm cube, for A_EP below (the hand's top-down grasp takes it; the mug is too wide).
+    // A 5 cm cube, for A_EP and the flywheel below.
     let cube = dexfly_mesh::fixtures::cuboid([0.05; 3]);
     let r = app
         .request(
@@ -364,8 +365,8 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
     assert_eq!(app.get("/api/v1/objects/no_such").await.status, 404);
 
     // A_EP on uploads: an augment job names them like built-in objects; every scenario it tried
-    // is on the named object, and the cube's kept trajectories draw it as its hulls in the
-    // viewer's replay. A job naming the rejected cone fails with the cone's status.
+    // is on the named object, and their kept trajectories draw it in the viewer's replay. A job
+    // naming the rejected cone fails with the cone's status.
     let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
     let augment = |object: &str| {
         json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]], "preset": "smoke",
@@ -404,33 +405,34 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
             "{ds}"
         );
     }
-    let done = app.get(&format!("/api/v1/jobs/{}", jobs[1])).await.json();
+    // The viewer draws each uploaded surface itself (one mesh: the mug's 832 triangles, the
+    // cube's 12), not the hulls it collides with; the trajectory names the upload and its
+    // preparation.
+    for (k, job, mesh) in [(&key, &jobs[0], &mug), (&cube_key, &jobs[1], &cube)] {
+        let done = app.get(&format!("/api/v1/jobs/{job}")).await.json();
+        let obj = app.get(&format!("/api/v1/objects/{k}")).await.json();
+        let replay = first_replay_on(&app, &done, k).await;
+        let drawn: Vec<&serde_json::Value> = replay["shapes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s["frame"] == "object")
+            .collect();
+        assert_eq!(drawn.len(), 1, "{k}: {replay}");
+        assert_eq!(drawn[0]["shape"]["type"], "mesh", "{k}: {replay}");
+        assert_eq!(
+            drawn[0]["shape"]["triangles"].as_array().unwrap().len(),
+            mesh.triangles.len(),
+            "{k}"
+        );
+        assert_eq!(replay["object_source"]["upload_id"], obj["upload"]["id"]);
+        assert_eq!(replay["object_source"]["version"], 1);
+        assert_eq!(
+            replay["object_source"]["mesh_sha256"],
+            obj["upload"]["sha256"]
+        );
+    }
     let cube_obj = app.get(&format!("/api/v1/objects/{cube_key}")).await.json();
-    let replay = first_replay_on(&app, &done, &cube_key).await;
-    // The viewer draws the uploaded surface itself (one mesh, the cube's 12 triangles), not
-    // the hulls it collides with; the trajectory names the upload and its preparation.
-    let drawn: Vec<&serde_json::Value> = replay["shapes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|s| s["frame"] == "object")
-        .collect();
-    assert_eq!(drawn.len(), 1, "{replay}");
-    assert_eq!(drawn[0]["shape"]["type"], "mesh", "{replay}");
-    assert_eq!(
-        drawn[0]["shape"]["triangles"].as_array().unwrap().len(),
-        cube.triangles.len()
-    );
-    assert!(cube_obj["upload"]["hull_count"].as_i64() >= Some(1));
-    assert_eq!(
-        replay["object_source"]["upload_id"],
-        cube_obj["upload"]["id"]
-    );
-    assert_eq!(replay["object_source"]["version"], 1);
-    assert_eq!(
-        replay["object_source"]["mesh_sha256"],
-        cube_obj["upload"]["sha256"]
-    );
     let failed = app.get(&format!("/api/v1/jobs/{}", jobs[2])).await.json();
     assert_eq!(failed["status"], "failed", "{failed}");
     assert!(
