@@ -1,6 +1,6 @@
 //! Objects (issue 25): `GET /objects` lists the built-in catalog (`assets/objects.json`,
 //! compiled in, read without `dexfly-sim`) and the uploaded objects in one list; `POST
-//! /objects` takes a mesh (OBJ, STL or PLY: the raw body with its media type, or the first
+//! /objects` takes a mesh (OBJ, STL, PLY or GLB: the raw body with its media type, or the first
 //! file of a multipart form), checks it at the edge with `dexfly-mesh` (format, caps, units,
 //! scale, volume) and the stated properties, stores it and queues its `prepare_object` job
 //! (202). Every refusal is a 4xx naming the problem, and leaves nothing stored.
@@ -137,7 +137,7 @@ pub struct UploadQuery {
     restitution: Option<f64>,
     /// The file's length unit: m (default), cm, mm, in.
     units: Option<String>,
-    /// obj, stl or ply, when neither the media type nor the file name says.
+    /// obj, stl, ply or glb, when neither the media type nor the file name says.
     format: Option<String>,
     /// `smoke` prepares coarsely (tests); anything else with the default decomposition.
     preset: Option<String>,
@@ -293,7 +293,7 @@ fn format_of(
         .ok_or_else(|| {
             ApiError::new(
                 unknown,
-                "cannot tell the mesh's format: send it as model/obj, model/stl or model/ply, as a multipart file named .obj, .stl or .ply, or give ?format=",
+                "cannot tell the mesh's format: send it as model/obj, model/stl, model/ply or model/gltf-binary, as a multipart file named .obj, .stl, .ply or .glb, or give ?format=",
             )
         })
 }
@@ -310,6 +310,7 @@ fn format_of(
             (Vec<u8> = "model/obj"),
             (Vec<u8> = "model/stl"),
             (Vec<u8> = "model/ply"),
+            (Vec<u8> = "model/gltf-binary"),
             (MeshForm = "multipart/form-data"),
         )
     ),
@@ -317,7 +318,7 @@ fn format_of(
         (status = 202, description = "Stored (status `pending`); its `prepare_object` job is queued", body = ObjectAccepted),
         (status = 400, description = "`bad_request`: a malformed multipart form, or one without a file field", body = ErrorBody),
         (status = 413, description = "`payload_too_large`: larger than `--max-upload-bytes`", body = ErrorBody),
-        (status = 415, description = "`unsupported_media_type`: not OBJ, STL or PLY", body = ErrorBody),
+        (status = 415, description = "`unsupported_media_type`: not OBJ, STL, PLY or GLB", body = ErrorBody),
         (status = 422, description = "`invalid_mesh`, `object_out_of_scale`, `zero_volume`, `invalid_object`, `unknown_task`, `unknown_preset`", body = ErrorBody),
         (status = 507, description = "`insufficient_storage`: the disk is full; nothing was stored", body = ErrorBody),
     ),

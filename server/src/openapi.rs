@@ -199,8 +199,10 @@ fn binary_bodies(op: &mut Value) {
             return;
         };
         for (media, body) in content.iter_mut() {
+            // Mesh uploads and downloads (`model/obj`, `model/gltf-binary`, …) are files too.
             if ["application/octet-stream", "application/x-tar", "image/png"]
                 .contains(&media.as_str())
+                || media.starts_with("model/")
             {
                 body["schema"] = json!({ "type": "string", "format": "binary" });
             }

@@ -36,6 +36,16 @@ HOOKS = textwrap.dedent('''
         c.getresponse().read()
         c.close()
 
+    # Mesh bodies go on the wire as the bytes generated for them (schemathesis has no
+    # serializer of its own for model/*, so it would drop those cases).
+    @schemathesis.serializer("model/obj", "model/stl", "model/ply", "model/gltf-binary")
+    def mesh_bytes(ctx, value):
+        if isinstance(value, (bytes, bytearray)):
+            return bytes(value)
+        if isinstance(value, str):
+            return value.encode()
+        return json.dumps(value).encode()
+
     @schemathesis.hook
     def after_call(context, case, response):
         if case.method.upper() != "POST" or response.status_code not in (201, 202):

@@ -1,4 +1,4 @@
-// Objects: the built-in catalog and your own, in one list; upload a mesh (OBJ, STL or PLY) with
+// Objects: the built-in catalog and your own, in one list; upload a mesh (OBJ, STL, PLY or GLB) with
 // its mass, friction, category and tasks. The server checks it at once and says why when it
 // refuses; a worker then decomposes it into convex hulls and drop-tests it on the table. Form
 // defaults are attributes, so a reset after an upload restores them.
@@ -19,7 +19,7 @@ function statusCell(o) {
 const cm = (m) => (100 * m).toFixed(1);
 
 export async function render(main) {
-  const file = h("input#object-file", { type: "file", name: "file", accept: ".obj,.stl,.ply", required: true });
+  const file = h("input#object-file", { type: "file", name: "file", accept: ".obj,.stl,.ply,.glb", required: true });
   const name = h("input#object-name", { name: "name", required: true, maxlength: 80, placeholder: "Lab mug" });
   const category = h("select#object-category", { name: "category" }, CATEGORIES.map((c) => h("option", { value: c }, c)));
   const units = h("select#object-units", { name: "units" }, ["m", "cm", "mm", "in"].map((u) => h("option", { value: u }, u)));

@@ -56,7 +56,7 @@ pub struct AddArgs {
     /// The file's length unit: m, cm, mm, in.
     #[arg(long, default_value = "m")]
     units: String,
-    /// obj, stl or ply (default: from the file name).
+    /// obj, stl, ply or glb (default: from the file name).
     #[arg(long)]
     format: Option<String>,
     /// `smoke` decomposes coarsely (seconds); `paper` (default) with the default settings.
@@ -104,7 +104,7 @@ fn add(a: AddArgs) -> Result<()> {
             .and_then(Format::from_file_name)
             .with_context(|| {
                 format!(
-                    "{}: cannot tell the format from the name; give --format obj|stl|ply",
+                    "{}: cannot tell the format from the name; give --format obj|stl|ply|glb",
                     a.file.display()
                 )
             })?,

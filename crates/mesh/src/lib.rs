@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 mod decimate;
 pub mod fixtures;
+mod glb;
 mod obj;
 mod ply;
 mod stl;
@@ -154,16 +155,19 @@ pub enum Format {
     Stl,
     /// PLY, ASCII or binary (either byte order).
     Ply,
+    /// Binary glTF 2.0, buffers inside the file.
+    Glb,
 }
 
 impl Format {
-    pub const ALL: [Format; 3] = [Format::Obj, Format::Stl, Format::Ply];
+    pub const ALL: [Format; 4] = [Format::Obj, Format::Stl, Format::Ply, Format::Glb];
 
     pub fn as_str(self) -> &'static str {
         match self {
             Format::Obj => "obj",
             Format::Stl => "stl",
             Format::Ply => "ply",
+            Format::Glb => "glb",
         }
     }
 
@@ -174,7 +178,7 @@ impl Format {
     }
 
     /// The format a media type names: `model/obj`, `model/stl` (and `model/x.stl-binary`,
-    /// `application/sla`), `model/ply` (and `application/ply`, `model/x-ply`).
+    /// `application/sla`), `model/ply` (and `application/ply`, `model/x-ply`), `model/gltf-binary`.
     pub fn from_media_type(media: &str) -> Option<Format> {
         let m = media.split(';').next()?.trim().to_ascii_lowercase();
         match m.as_str() {
@@ -183,6 +187,7 @@ impl Format {
                 Some(Format::Stl)
             }
             "model/ply" | "application/ply" | "model/x-ply" | "text/x-ply" => Some(Format::Ply),
+            "model/gltf-binary" => Some(Format::Glb),
             _ => None,
         }
     }
@@ -202,6 +207,7 @@ impl Format {
             Format::Obj => obj::parse(bytes, limits)?,
             Format::Stl => stl::parse(bytes, limits)?,
             Format::Ply => ply::parse(bytes, limits)?,
+            Format::Glb => glb::parse(bytes, limits)?,
         };
         if mesh.triangles.is_empty() {
             return Err(Error::Empty);
@@ -223,6 +229,7 @@ impl FromStr for Format {
             "obj" => Ok(Format::Obj),
             "stl" => Ok(Format::Stl),
             "ply" => Ok(Format::Ply),
+            "glb" => Ok(Format::Glb),
             _ => Err(Error::UnknownFormat(s.to_owned())),
         }
     }
@@ -321,7 +328,7 @@ pub fn load(
 /// sizes in the units of the check).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
-    #[error("unknown mesh format {0:?} (obj, stl or ply)")]
+    #[error("unknown mesh format {0:?} (obj, stl, ply or glb)")]
     UnknownFormat(String),
     #[error("unknown units {0:?} (m, cm, mm or in)")]
     UnknownUnits(String),

@@ -24,12 +24,13 @@ fn is_binary(bytes: &[u8]) -> bool {
 }
 
 /// Merges equal coordinates into one vertex.
-struct Welder {
+#[derive(Default)]
+pub(crate) struct Welder {
     seen: HashMap<[u32; 3], u32>,
 }
 
 impl Welder {
-    fn vertex(&mut self, mesh: &mut Mesh, v: [f32; 3], limits: &Limits) -> Result<u32> {
+    pub(crate) fn vertex(&mut self, mesh: &mut Mesh, v: [f32; 3], limits: &Limits) -> Result<u32> {
         // -0.0 and 0.0 are the same point.
         let key = v.map(|c| if c == 0.0 { 0 } else { c.to_bits() });
         if let Some(&i) = self.seen.get(&key) {

@@ -67,6 +67,59 @@ fn binary_ply(m: &Mesh, big_endian: bool) -> Vec<u8> {
     out
 }
 
+/// A GLB with its JSON chunk edited by `f` (the BIN chunk kept).
+fn rewrap(glb: &[u8], f: impl Fn(String) -> String) -> Vec<u8> {
+    let n = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let mut json = f(String::from_utf8(glb[20..20 + n].to_vec()).unwrap()).into_bytes();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let bin = &glb[20 + n..];
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((20 + json.len() + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(bin);
+    out
+}
+
+#[test]
+fn glb_applies_node_transforms_and_reads_y_up_as_z_up() {
+    let lim = Limits::default();
+    let m = fixtures::cuboid([0.04, 0.06, 0.1]);
+    let (back, _) = load(&m.to_glb(), Format::Glb, Units::M, &lim).unwrap();
+    assert_eq!(back.aabb(), m.aabb(), "z stays up through the y-up file");
+    let half = rewrap(&m.to_glb(), |j| {
+        j.replace(
+            r#""nodes":[{"mesh":0}]"#,
+            r#""nodes":[{"mesh":0,"scale":[0.5,0.5,0.5]}]"#,
+        )
+    });
+    let (back, report) = load(&half, Format::Glb, Units::M, &lim).unwrap();
+    let e = report.extents_m;
+    assert!(
+        (e[0] - 0.02).abs() < 1e-6 && (e[2] - 0.05).abs() < 1e-6,
+        "{e:?}"
+    );
+    assert_eq!(back.triangles.len(), 12);
+    // A child node's mesh is reached through its parent, both transforms applied.
+    let nested = rewrap(&m.to_glb(), |j| {
+        j.replace(
+            r#""nodes":[{"mesh":0}]"#,
+            r#""nodes":[{"children":[1],"scale":[2,2,2]},{"mesh":0,"translation":[0,1,0]}]"#,
+        )
+    });
+    let (back, _) = Format::Glb.parse(&nested, &lim).map(|m| (m, ())).unwrap();
+    let (lo, hi) = back.aabb().unwrap();
+    // y-up translation 1 → z-up z + 1, then doubled: z in [2 − 0.1, 2 + 0.1].
+    assert!(
+        (lo[2] - 1.9).abs() < 1e-5 && (hi[2] - 2.1).abs() < 1e-5,
+        "{lo:?} {hi:?}"
+    );
+}
+
 #[test]
 fn every_format_reads_every_fixture_back_to_the_same_mesh() {
     let lim = Limits::default();
@@ -78,6 +131,7 @@ fn every_format_reads_every_fixture_back_to_the_same_mesh() {
             (Format::Ply, m.to_ply().into_bytes()),
             (Format::Ply, binary_ply(&m, false)),
             (Format::Ply, binary_ply(&m, true)),
+            (Format::Glb, m.to_glb()),
         ];
         for (k, (format, bytes)) in files.iter().enumerate() {
             let (back, report) = load(bytes, *format, Units::M, &lim)
@@ -154,6 +208,22 @@ fn refusals_name_the_problem() {
     nan = nan.replacen("v -0.025", "v NaN", 1);
     let mut short_stl = cube.to_stl();
     short_stl.truncate(short_stl.len() - 7);
+    let glb = cube.to_glb();
+    let mut short_glb = glb.clone();
+    short_glb.truncate(glb.len() - 20);
+    let mut bad_index = glb.clone();
+    let k = bad_index.len() - 4;
+    bad_index[k..].copy_from_slice(&1000u32.to_le_bytes());
+    let past_view = rewrap(&glb, |j| j.replace(r#""count":36"#, r#""count":99"#));
+    let external = rewrap(&glb, |j| {
+        j.replace(r#""buffers":[{"#, r#""buffers":[{"uri":"cube.bin","#)
+    });
+    let sparse = rewrap(&glb, |j| {
+        j.replace(
+            r#""count":36,"type":"SCALAR""#,
+            r#""count":36,"type":"SCALAR","sparse":{"count":1,"indices":{"bufferView":1,"componentType":5125},"values":{"bufferView":1}}"#,
+        )
+    });
     let cases: Vec<(&str, Format, Vec<u8>, &str, &str)> = vec![
         ("empty", Format::Obj, vec![], "empty", "no triangles"),
         ("only comments", Format::Obj, b"# nothing\n".to_vec(), "empty", "no triangles"),
@@ -172,6 +242,12 @@ fn refusals_name_the_problem() {
         ("PLY without end_header", Format::Ply, b"ply\nformat ascii 1.0\nelement vertex 3\n".to_vec(), "malformed", "end_header"),
         ("PLY counting more than it holds", Format::Ply, b"ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n".to_vec(), "too_large", "vertices"),
         ("PLY with a lying element count", Format::Ply, b"ply\nformat binary_little_endian 1.0\nelement thing 1000\nproperty float a\nend_header\nxx".to_vec(), "malformed", "cannot fit"),
+        ("a glTF JSON file sent as GLB", Format::Glb, br#"{"asset":{"version":"2.0"}}"#.to_vec(), "malformed", "not a binary glTF"),
+        ("truncated GLB", Format::Glb, short_glb, "malformed", "the container"),
+        ("GLB index past the end", Format::Glb, bad_index, "malformed", "vertex index 1000 out of range"),
+        ("GLB accessor past its view", Format::Glb, past_view, "malformed", "reaches past"),
+        ("GLB buffer in another file", Format::Glb, external, "malformed", "outside the file"),
+        ("GLB sparse accessor", Format::Glb, sparse, "malformed", "sparse"),
         ("PLY without z", Format::Ply, b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n".to_vec(), "malformed", "x, y or z"),
     ];
     for (name, format, bytes, kind, needle) in cases {
@@ -226,5 +302,10 @@ fn formats_from_names_and_media_types() {
     );
     assert_eq!(Format::from_media_type("application/octet-stream"), None);
     assert!("gltf".parse::<Format>().is_err());
+    assert_eq!(Format::from_file_name("scan.GLB"), Some(Format::Glb));
+    assert_eq!(
+        Format::from_media_type("model/gltf-binary"),
+        Some(Format::Glb)
+    );
     assert_eq!("MM".parse::<Units>().unwrap(), Units::Mm);
 }

@@ -20,7 +20,7 @@ pub struct NewObject {
     pub density_kg_m3: Option<f64>,
     pub friction: f64,
     pub restitution: f64,
-    /// obj, stl or ply.
+    /// obj, stl, ply or glb.
     pub format: String,
     /// The file's length unit (m, cm, mm, in).
     pub units: String,

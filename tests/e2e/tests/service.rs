@@ -250,7 +250,7 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
             .all(|o| o["source"] == "builtin")
     );
 
-    // The mug as OBJ text in the body, then as binary STL in a multipart form: an espresso
+    // The mug as OBJ text in the body, then as binary glTF in a multipart form: an espresso
     // mug (the fixture at 65 %: 5.2 cm across), a size the hand's top-down grasp can take.
     let mug = dexfly_mesh::fixtures::mug().scaled(0.65);
     let obj = mug.to_obj();
@@ -275,7 +275,7 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
         mug.triangles.len()
     );
     assert_eq!(accepted["object"]["upload"]["closed"], true);
-    let (ct, form) = multipart("mug.stl", &mug.to_stl());
+    let (ct, form) = multipart("mug.glb", &mug.to_glb());
     let r = app
         .request(
             "POST",
@@ -286,7 +286,8 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
         .await
         .unwrap();
     assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
-    assert_eq!(r.json()["object"]["upload"]["format"], "stl");
+    assert_eq!(r.json()["object"]["upload"]["format"], "glb");
+    assert_eq!(r.json()["object"]["upload"]["closed"], true);
 
     // A cone on its tip: stored, then rejected by the drop test with the reason in words.
     let cone = dexfly_mesh::fixtures::lathe(&[(0.0, 0.0), (0.04, 0.1), (0.0, 0.1)], 24);
@@ -578,6 +579,14 @@ async fn bad_object_uploads_get_a_4xx_and_leave_nothing() {
             422,
             "invalid_mesh",
             "counts 12",
+        ),
+        (
+            q.into(),
+            "model/gltf-binary",
+            cube.to_glb()[..200].to_vec(),
+            422,
+            "invalid_mesh",
+            "the container",
         ),
         (
             q.into(),
