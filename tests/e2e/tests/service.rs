@@ -517,9 +517,29 @@ async fn an_uploaded_mug_is_prepared_into_a_catalog_object() {
         .await;
     assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
     let eval = r.json()["id"].clone();
+    // A baseline introduces the same uploads, so it is scored on the same objects.
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "baseline", "task": "grasp", "seed_ids": [seed["id"]],
+                    "preset": "smoke", "overrides": {"kind": "replay_only_default",
+                    "objects": [cube_key, key]}}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let baseline = r.json()["id"].clone();
     app.drain_queue(DEADLINE).await.unwrap();
     let done = app.get(&format!("/api/v1/jobs/{eval}")).await.json();
     assert_eq!(done["status"], "succeeded", "{done}");
+    let done = app.get(&format!("/api/v1/jobs/{baseline}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let brun: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(app.data_dir.join(format!("jobs/{baseline}/run/run.json"))).unwrap(),
+    )
+    .unwrap();
+    let objects = |r: &serde_json::Value| r["plan"]["objects"].as_array().unwrap()[1..3].to_vec();
+    assert_eq!(objects(&brun), objects(&run));
+    assert_eq!(objects(&brun), [json!(cube_key), json!(key)]);
     let failed = app.get(&format!("/api/v1/jobs/{builtin_fly}")).await.json();
     assert_eq!(failed["status"], "failed", "{failed}");
     assert!(
