@@ -147,7 +147,7 @@ pub struct UploadQuery {
 #[derive(Debug, ToSchema)]
 #[allow(dead_code)]
 pub struct MeshForm {
-    /// The mesh file (`.obj`, `.stl` or `.ply`).
+    /// The mesh file (`.obj`, `.stl`, `.ply` or `.glb`).
     #[schema(value_type = String, format = Binary)]
     file: Vec<u8>,
 }

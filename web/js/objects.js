@@ -29,7 +29,7 @@ export async function render(main) {
   const submit = h("button.btn#object-submit", { type: "submit" }, "Upload object");
   const msg = h("div#object-message", { hidden: true });
   const form = h("form.stack#object-form",
-    h("div.row", h("label", "Mesh (OBJ, STL, PLY)", file), h("label", "Units", units)),
+    h("div.row", h("label", "Mesh (OBJ, STL, PLY, GLB)", file), h("label", "Units", units)),
     h("div.row", h("label", "Name", name), h("label", "Category", category)),
     h("div.row", h("label", "Mass (kg)", mass), h("label", "Friction", friction)),
     h("div", h("span.hint", "Tasks"), h("div.checks", OBJECT_TASKS.map((t, i) => h("label", tasks[i], t)))),

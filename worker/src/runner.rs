@@ -160,7 +160,7 @@ impl Worker {
                 .map(|t| t.meta.path)
                 .collect();
         }
-        // Every uploaded object, for jobs that name one (`crate::objects::catalog_with`).
+        // Every uploaded object, for jobs that name one (`crate::objects::uploaded`).
         let uploads = if matches!(
             job.kind,
             JobKind::Augment | JobKind::Flywheel | JobKind::Baseline

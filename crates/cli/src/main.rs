@@ -111,7 +111,7 @@ enum Cmd {
         #[command(flatten)]
         args: render::Args,
     },
-    /// Your own objects: `add` checks a mesh (OBJ, STL, PLY), decomposes it into convex hulls,
+    /// Your own objects: `add` checks a mesh (OBJ, STL, PLY, GLB), decomposes it into convex hulls,
     /// drop-tests it and writes its catalog entry.
     Object {
         #[command(subcommand)]

@@ -53,8 +53,8 @@ pub(crate) fn parse(bytes: &[u8], limits: &Limits) -> crate::Result<Mesh> {
     }
     let g = gltf::Gltf::from_slice(bytes).map_err(|e| bad("the container", e.to_string()))?;
     let blob = g.blob.as_deref().unwrap_or_default();
-    // (mesh index, world transform) of every mesh instance to read.
-    let mut instances: Vec<(usize, Mat)> = Vec::new();
+    // Every mesh instance to read, with its world transform.
+    let mut instances: Vec<(gltf::Mesh, Mat)> = Vec::new();
     match g.default_scene().or_else(|| g.scenes().next()) {
         Some(scene) => {
             let mut stack: Vec<(gltf::Node, Mat)> = scene.nodes().map(|n| (n, IDENTITY)).collect();
@@ -66,32 +66,29 @@ pub(crate) fn parse(bytes: &[u8], limits: &Limits) -> crate::Result<Mesh> {
                 }
                 let m = mul(&parent, &node.transform().matrix());
                 if let Some(mesh) = node.mesh() {
-                    instances.push((mesh.index(), m));
+                    instances.push((mesh, m));
                 }
                 stack.extend(node.children().map(|c| (c, m)));
             }
         }
-        None => instances.extend(g.meshes().map(|m| (m.index(), IDENTITY))),
+        None => instances.extend(g.meshes().map(|m| (m, IDENTITY))),
     }
-    let meshes: Vec<gltf::Mesh> = g.meshes().collect();
     let mut out = Mesh::default();
     let mut weld = Welder::default();
-    for (mi, m) in instances {
-        for (pi, prim) in meshes[mi].primitives().enumerate() {
-            let at = format!("mesh {mi} primitive {pi}");
+    for (mesh, m) in instances {
+        for (pi, prim) in mesh.primitives().enumerate() {
+            let at = format!("mesh {} primitive {pi}", mesh.index());
             if prim.mode() != Mode::Triangles {
                 continue; // points and lines enclose nothing
             }
             let pos = prim
                 .get(&Semantic::Positions)
                 .ok_or_else(|| bad(&at, "no POSITION attribute"))?;
-            check_accessor(&pos, blob, &at, DataType::F32, Dimensions::Vec3)?;
+            check_accessor(&pos, blob, &at, &[DataType::F32], Dimensions::Vec3)?;
             let idx = prim.indices();
             if let Some(a) = &idx {
-                if !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32) {
-                    return Err(bad(&at, "indices must be unsigned integers"));
-                }
-                check_accessor(a, blob, &at, a.data_type(), Dimensions::Scalar)?;
+                let unsigned = [DataType::U8, DataType::U16, DataType::U32];
+                check_accessor(a, blob, &at, &unsigned, Dimensions::Scalar)?;
             }
             let n_idx = idx.as_ref().map_or(pos.count(), |a| a.count());
             if out.triangles.len() + n_idx / 3 > limits.max_triangles {
@@ -146,17 +143,17 @@ fn check_accessor(
     a: &gltf::Accessor,
     blob: &[u8],
     at: &str,
-    data_type: DataType,
+    types: &[DataType],
     dims: Dimensions,
 ) -> crate::Result<()> {
     if a.sparse().is_some() {
         return Err(bad(at, "sparse accessors are not read"));
     }
-    if a.data_type() != data_type || a.dimensions() != dims {
+    if !types.contains(&a.data_type()) || a.dimensions() != dims {
         return Err(bad(
             at,
             format!(
-                "accessor {} is {:?} {:?}, not {data_type:?} {dims:?}",
+                "accessor {} is {:?} {:?}, not one of {types:?} {dims:?}",
                 a.index(),
                 a.data_type(),
                 a.dimensions()
