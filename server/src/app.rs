@@ -18,7 +18,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::error::ApiError;
-use crate::{auth, datasets, environments, frames, jobs, objects, openapi, replay, seeds};
+use crate::{auth, datasets, environments, frames, jobs, objects, openapi, replay, seeds, teleop};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -63,6 +63,7 @@ impl AppState {
 pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
     let api = OpenApiRouter::<AppState>::new()
         .merge(seeds::router())
+        .merge(teleop::router())
         .merge(jobs::router())
         .merge(datasets::router())
         .merge(replay::router())

@@ -71,6 +71,9 @@ pub enum Code {
     ZeroVolume,
     /// 422: an object's stated properties (name, category, tasks, mass, friction) do not fit.
     InvalidObject,
+    /// 422: a hand-tracking recording that does not parse or that the task cannot use: the
+    /// message names the frame, hand, joint or field (wrong units, too short, a hand missing).
+    InvalidRecording,
     /// 429: the token already has its maximum of requests in flight.
     TooManyRequests,
     /// 500: anything else; the details are in the server log only.
@@ -81,7 +84,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 31] = [
+    pub const ALL: [Code; 32] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -110,6 +113,7 @@ impl Code {
         Code::ObjectOutOfScale,
         Code::ZeroVolume,
         Code::InvalidObject,
+        Code::InvalidRecording,
         Code::TooManyRequests,
         Code::Internal,
         Code::InsufficientStorage,
@@ -130,7 +134,7 @@ impl Code {
             | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | UnknownDataset
             | InvalidOverrides | UnsupportedFormat | EmptyDataset | UnknownCamera
             | StepOutOfRange | NotRenderable | InvalidMesh | ObjectOutOfScale | ZeroVolume
-            | InvalidObject => StatusCode::UNPROCESSABLE_ENTITY,
+            | InvalidObject | InvalidRecording => StatusCode::UNPROCESSABLE_ENTITY,
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,

@@ -689,6 +689,7 @@ mod tests {
             dataset: Some(Box::new((ds, vec![], rows))),
             seed_replay: None,
             object_prepared: None,
+            seed_made: None,
         };
         let done = q.finish(id, "w", 3, fin).await.unwrap().unwrap();
         done.result.unwrap()["dataset_id"].as_i64().unwrap()

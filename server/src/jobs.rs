@@ -101,11 +101,15 @@ async fn create_job(
     State(st): State<AppState>,
     ApiJson(req): ApiJson<JobRequest>,
 ) -> ApiResult<(StatusCode, Json<Job>)> {
-    if matches!(req.kind, JobKind::ReplaySeed | JobKind::PrepareObject) {
+    if matches!(
+        req.kind,
+        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed
+    ) {
         return Err(ApiError::new(
             Code::UnsupportedKind,
             format!(
-                "{} jobs are queued by uploads (POST /seeds, POST /objects), not by requests",
+                "{} jobs are queued by uploads (POST /seeds, POST /objects, POST \
+                 /seeds/hand-tracking), not by requests",
                 req.kind
             ),
         ));
@@ -220,7 +224,7 @@ async fn create_job(
             let job = crate::exports::queue(&st, &ds, o, max_attempts).await?;
             return Ok((StatusCode::ACCEPTED, Json(job)));
         }
-        JobKind::ReplaySeed | JobKind::PrepareObject => {}
+        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed => {}
     }
     let payload = JobPayload {
         task,

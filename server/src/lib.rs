@@ -20,5 +20,6 @@ mod objects;
 pub mod openapi;
 mod replay;
 mod seeds;
+mod teleop;
 #[cfg(any(test, feature = "fuzzing"))]
 pub mod test_support;

@@ -72,7 +72,7 @@ export async function renderOne(main, { id }) {
   const fObject = sel("object", "any object", objects);
   const fEnv = sel("env", "any environment", envs);
   const fSuccess = h("select#filter-success", h("option", { value: "" }, "success or not"), h("option", { value: "true" }, "successful"), h("option", { value: "false" }, "failed"));
-  const fSource = sel("source", "any source", ["seed", "augmented", "rollout", "baseline"]);
+  const fSource = sel("source", "any source", ["seed", "teleop", "augmented", "rollout", "baseline"]);
   const listBox = h("div#trajectory-table");
   const shown = h("span.hint");
 

@@ -149,6 +149,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         dataset: Some((dataset, per_scenario.into_values().collect(), trajectories)),
         seed_replay: None,
         object_prepared: None,
+        seed_made: None,
     })
 }
 

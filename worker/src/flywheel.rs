@@ -143,6 +143,7 @@ fn run_pipeline(ctx: &JobCtx, cfg: &FlywheelConfig) -> Result<JobOutput> {
         dataset,
         seed_replay: None,
         object_prepared: None,
+        seed_made: None,
     })
 }
 
@@ -227,5 +228,6 @@ pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
         dataset: None,
         seed_replay: None,
         object_prepared: None,
+        seed_made: None,
     })
 }

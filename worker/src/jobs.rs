@@ -6,7 +6,8 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::Result;
 use dexfly_store::{
-    DatasetArtifacts, Job, JobKind, ObjectPrepared, Progress, Seed, SeedReplay, UserObject,
+    DatasetArtifacts, Job, JobKind, ObjectPrepared, Progress, Seed, SeedMade, SeedReplay,
+    UserObject,
 };
 use tokio::sync::watch;
 
@@ -53,6 +54,8 @@ pub struct JobOutput {
     pub dataset: Option<DatasetArtifacts>,
     pub seed_replay: Option<SeedReplay>,
     pub object_prepared: Option<ObjectPrepared>,
+    /// The seed a `retarget_seed` job made.
+    pub seed_made: Option<SeedMade>,
 }
 
 /// Runs a claimed job to the end (blocking: call from a blocking thread).
@@ -65,5 +68,6 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         JobKind::Evaluate => crate::flywheel::run_evaluate(ctx),
         JobKind::Export => crate::export::run(ctx),
         JobKind::PrepareObject => crate::objects::run(ctx),
+        JobKind::RetargetSeed => crate::teleop::run(ctx),
     }
 }

@@ -11,5 +11,6 @@ mod objects;
 mod replay;
 mod rows;
 pub mod runner;
+mod teleop;
 
 pub use runner::{Outcome, Worker};

@@ -45,5 +45,6 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             steps: i64::from(r.steps),
         }),
         object_prepared: None,
+        seed_made: None,
     })
 }

@@ -99,6 +99,7 @@ impl Worker {
                         dataset: out.dataset.map(Box::new),
                         seed_replay: out.seed_replay,
                         object_prepared: out.object_prepared,
+                        seed_made: out.seed_made.map(Box::new),
                     };
                     self.finish(id, finish).await?;
                 }
@@ -163,7 +164,7 @@ impl Worker {
         // Every uploaded object, for jobs that name one (`crate::objects::uploaded`).
         let uploads = if matches!(
             job.kind,
-            JobKind::Augment | JobKind::Flywheel | JobKind::Baseline
+            JobKind::Augment | JobKind::Flywheel | JobKind::Baseline | JobKind::RetargetSeed
         ) {
             self.store.objects().list(i64::MAX, 0).await?
         } else {

@@ -22,6 +22,9 @@ pub enum What {
     /// Uploaded-object preparation (decomposition time, hull count) on the fixtures, and
     /// physics steps/s with a decomposed mesh against a box of the same size.
     Objects,
+    /// Hand retargeting solves per second, and a synthetic grasp recording (60 Hz) retargeted
+    /// and run into a seed.
+    Retarget,
     All,
 }
 
@@ -61,6 +64,9 @@ pub fn run(what: What, against: Option<Against>, json: bool) -> Result<()> {
     }
     if matches!(what, What::Objects | What::All) {
         out.insert("objects".into(), bench_objects(json)?);
+    }
+    if matches!(what, What::Retarget | What::All) {
+        out.insert("retarget".into(), bench_retarget(json)?);
     }
     if json {
         println!("{}", serde_json::Value::Object(out));
@@ -432,4 +438,69 @@ fn bench_objects(json: bool) -> Result<serde_json::Value> {
         );
     }
     Ok(json!({"prepare": prep, "physics": rates}))
+}
+
+/// Retargeting: solves/s of one hand stream over the grasp fixture's frames (warm-started, as
+/// live), and the whole recording → seed path (retargeting + simulation) timed per task.
+fn bench_retarget(json: bool) -> Result<serde_json::Value> {
+    use dexfly_core::{EnvId, PoseId};
+    use dexfly_sim::teleop::{config_hash, scripted_recording, seed_from_recording};
+    use dexfly_teleop::{RetargetConfig, Retargeter};
+
+    let cat = Catalog::bundled()?;
+    let cfg = SimConfig::default();
+    let mut out = serde_json::Map::new();
+    for task in [Task::Grasp, Task::Lift] {
+        let object = cat.seed_object(task).id.clone();
+        let sc = dexfly_sim::tasks::scenario(&cat, task, &object, EnvId(0), PoseId(0))?;
+        let rec = scripted_recording(&cat, &sc, 0, cfg, 60.0)?;
+        let arm = task.robot().arms()[0];
+        let hands: Vec<_> = rec
+            .frames
+            .iter()
+            .filter_map(|f| f.hand(arm).copied())
+            .collect();
+        // Solves: every frame of the recording, five passes, best pass.
+        let mut best = f64::INFINITY;
+        let mut iterations = 0u32;
+        for _ in 0..5 {
+            let mut r = Retargeter::new(RetargetConfig::default(), arm);
+            let t0 = Instant::now();
+            iterations = hands.iter().map(|h| r.solve(h).iterations).sum();
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        let rc = RetargetConfig::default();
+        let t0 = Instant::now();
+        let seed = seed_from_recording(&cat, &sc, &rec, &rc, 0, cfg, config_hash("bench", &rc))?;
+        let wall = t0.elapsed().as_secs_f64();
+        let fig = json!({
+            "frames": hands.len(),
+            "solves_per_s": hands.len() as f64 / best,
+            "us_per_solve": best * 1e6 / hands.len() as f64,
+            "mean_iterations": f64::from(iterations) / hands.len() as f64,
+            "seed_success": seed.trajectory.meta.success,
+            "seed_steps": seed.trajectory.steps.len(),
+            "mean_residual_mm": seed.stats.mean_residual_m * 1000.0,
+            "recording_to_seed_s": wall,
+        });
+        if !json {
+            println!(
+                "{:<6} retarget {:>8.0} solves/s ({:.1} µs, {:.1} iterations)  recording -> seed {:.2} s ({} steps, {}, residual {:.1} mm)",
+                task.as_str(),
+                fig["solves_per_s"].as_f64().unwrap_or(0.0),
+                fig["us_per_solve"].as_f64().unwrap_or(0.0),
+                fig["mean_iterations"].as_f64().unwrap_or(0.0),
+                wall,
+                seed.trajectory.steps.len(),
+                if seed.trajectory.meta.success {
+                    "success"
+                } else {
+                    "FAILED"
+                },
+                seed.stats.mean_residual_m * 1000.0,
+            );
+        }
+        out.insert(task.as_str().into(), fig);
+    }
+    Ok(serde_json::Value::Object(out))
 }

@@ -9,6 +9,7 @@ mod flywheel;
 mod object;
 mod render;
 mod tables;
+mod teleop;
 mod train;
 
 use std::path::{Path, PathBuf};
@@ -117,6 +118,12 @@ enum Cmd {
         #[command(subcommand)]
         cmd: object::Cmd,
     },
+    /// Seeds from hand tracking: `retarget` a recording (WebXR joints as JSON, or a Vuer log)
+    /// onto the robot into a seed MCAP; `fixture` writes a synthetic recording to try it with.
+    Teleop {
+        #[command(subcommand)]
+        cmd: teleop::Cmd,
+    },
     /// Benchmarks (wall-clock figures; not tests).
     Bench {
         #[arg(value_enum)]
@@ -222,6 +229,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Tables { args } => tables::run(args),
         Cmd::Render { args } => render::run(args),
         Cmd::Object { cmd } => object::run(cmd),
+        Cmd::Teleop { cmd } => teleop::run(cmd),
         Cmd::Bench {
             what,
             against,

@@ -3,6 +3,7 @@
 //! physics is `dexfly-sim`'s.
 
 mod category;
+pub mod hand;
 pub mod hull;
 mod ids;
 pub mod layout;
@@ -27,7 +28,7 @@ pub use trajectory::{
 pub enum Error {
     #[error("unknown task `{0}` (expected one of: grasp, pour, lift, handover)")]
     UnknownTask(String),
-    #[error("unknown source `{0}` (expected one of: seed, augmented, rollout, baseline)")]
+    #[error("unknown source `{0}` (expected one of: seed, augmented, rollout, baseline, teleop)")]
     UnknownSource(String),
     #[error("unknown arm `{0}` (expected right or left)")]
     UnknownArm(String),

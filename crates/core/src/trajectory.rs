@@ -22,14 +22,17 @@ pub enum Source {
     Rollout,
     /// Generated for a baseline run.
     Baseline,
+    /// A seed recorded by a person: hand tracking retargeted onto the robot (`dexfly-teleop`).
+    Teleop,
 }
 
 impl Source {
-    pub const ALL: [Source; 4] = [
+    pub const ALL: [Source; 5] = [
         Source::Seed,
         Source::Augmented,
         Source::Rollout,
         Source::Baseline,
+        Source::Teleop,
     ];
     pub fn as_str(self) -> &'static str {
         match self {
@@ -37,6 +40,7 @@ impl Source {
             Source::Augmented => "augmented",
             Source::Rollout => "rollout",
             Source::Baseline => "baseline",
+            Source::Teleop => "teleop",
         }
     }
 }

@@ -11,6 +11,7 @@ pub mod perturb;
 pub mod robot;
 pub mod seed;
 pub mod tasks;
+pub mod teleop;
 pub mod world;
 
 /// Errors of the simulation layer.
@@ -32,6 +33,19 @@ pub enum Error {
     Object(String),
     #[error("MJCF: {0}")]
     Mjcf(String),
+    /// The recording's own error says what is wrong with it (frame, hand, field).
+    #[error(transparent)]
+    Recording(#[from] dexfly_teleop::RecordingError),
+    #[error(
+        "the {arm} palm target at t = {t:.2} s is {distance_m:.2} m from the arm's shoulder; the \
+         arm spans at most {reach_m:.2} m (check the recording's origin and units)"
+    )]
+    OutOfReach {
+        arm: &'static str,
+        t: f32,
+        distance_m: f32,
+        reach_m: f32,
+    },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use crate::Preset;
 
 vocabulary! {
-    /// Job kinds. `replay_seed` and `prepare_object` are internal: the server queues one for
-    /// every uploaded seed and object.
+    /// Job kinds. `replay_seed`, `prepare_object` and `retarget_seed` are internal: the server
+    /// queues one for every uploaded seed, object and hand-tracking recording.
     pub enum JobKind as "job kind" {
         Flywheel,
         Augment,
@@ -18,6 +18,55 @@ vocabulary! {
         Export,
         /// An uploaded mesh made a catalog object ([`PrepareObjectOverrides`]).
         PrepareObject,
+        /// An uploaded hand-tracking recording retargeted and simulated into a seed
+        /// ([`RetargetSeedOverrides`]).
+        RetargetSeed,
+    }
+}
+
+vocabulary! {
+    /// How a hand-tracking recording is written (`POST /seeds/hand-tracking?format=`).
+    #[derive(Default)]
+    pub enum RecordingFormat as "recording format" {
+        /// `dexfly.hand-tracking/1` JSON: WebXR joints per hand and frame.
+        #[default]
+        Dexfly,
+        /// Open-TeleVision's Vuer `HAND_MOVE` events, one JSON object per line.
+        Vuer,
+    }
+}
+
+/// What a `retarget_seed` job works on (queued by `POST /seeds/hand-tracking`, never by a
+/// request): the stored recording and the scenario it was recorded for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RetargetSeedOverrides {
+    /// The recording's file, relative to the data directory.
+    pub recording: String,
+    /// Its SHA-256 (checked before it is read).
+    pub sha256: String,
+    #[serde(default)]
+    pub format: RecordingFormat,
+    /// The scenario's object (default: the task's seed object); built-in id or upload key.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object: Option<String>,
+    #[serde(default)]
+    pub env: u32,
+    #[serde(default)]
+    pub pose: u32,
+    /// α of the retargeting objective: robot hand size / the operator's (0.5–2).
+    #[serde(default = "unit_scale")]
+    pub scale: f32,
+}
+
+fn unit_scale() -> f32 {
+    1.0
+}
+
+impl RetargetSeedOverrides {
+    pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
+        serde_json::from_value(v.clone())
+            .map_err(|e| format!("a retarget_seed job needs its recording in overrides: {e}"))
     }
 }
 

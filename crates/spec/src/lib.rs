@@ -121,7 +121,9 @@ mod stage;
 
 pub use eval::SetId;
 pub use export::{DEFAULT_IMAGE_SIZE, EXPORT_IMAGE_SIZES, ExportFormat, ExportOverrides};
-pub use job::{JobKind, JobPayload, PrepareObjectOverrides};
+pub use job::{
+    JobKind, JobPayload, PrepareObjectOverrides, RecordingFormat, RetargetSeedOverrides,
+};
 pub use overrides::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, SourceSelect,
 };

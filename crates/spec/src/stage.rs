@@ -21,5 +21,7 @@ vocabulary! {
         Export,
         /// A `prepare_object` job: decomposition, drop test, seed replays.
         PrepareObject,
+        /// A `retarget_seed` job: hand tracking retargeted and simulated into a seed.
+        Retarget,
     }
 }

@@ -212,6 +212,16 @@ pub struct SeedReplay {
     pub steps: i64,
 }
 
+/// A seed a job made (`retarget_seed`: hand tracking retargeted and simulated), registered with
+/// its episode's outcome as its replay: the seed row appears in the job's finishing
+/// transaction, so a job that fails leaves no seed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SeedMade {
+    pub seed: crate::seeds::NewSeed,
+    pub success: bool,
+    pub steps: i64,
+}
+
 /// A dataset with its scenario and trajectory rows, as a job registers it.
 pub type DatasetArtifacts = (NewDataset, Vec<NewScenario>, Vec<NewTrajectory>);
 
@@ -225,6 +235,8 @@ pub enum Finish {
         seed_replay: Option<SeedReplay>,
         /// A `prepare_object` job's result, registered on its object.
         object_prepared: Option<crate::objects::ObjectPrepared>,
+        /// A `retarget_seed` job's seed; its id is added to `result` as `seed_id`.
+        seed_made: Option<Box<SeedMade>>,
     },
     Failed {
         error: String,
@@ -486,9 +498,16 @@ impl Jobs<'_> {
             dataset,
             seed_replay,
             object_prepared,
+            seed_made,
             ..
         } = finish
         {
+            if let Some(m) = &seed_made {
+                let seed_id = crate::seeds::insert_made(&mut tx, m, id, now).await?;
+                if let Some(serde_json::Value::Object(r)) = result.as_mut() {
+                    r.insert("seed_id".into(), json!(seed_id));
+                }
+            }
             if let Some(p) = &object_prepared {
                 crate::objects::register_prepared(&mut tx, p, now).await?;
             }

@@ -22,7 +22,7 @@ pub use datasets::{
 pub use events::{JobEvent, JobEvents};
 pub use jobs::{
     CancelOutcome, Claimed, DatasetArtifacts, Finish, Heartbeat, Job, JobStatus, Jobs, NewJob,
-    Progress, SeedReplay,
+    Progress, SeedMade, SeedReplay,
 };
 pub use objects::{NewObject, ObjectPrepared, Objects, UserObject, object_key};
 pub use seeds::{NewSeed, Seed, Seeds};

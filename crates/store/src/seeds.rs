@@ -52,6 +52,49 @@ pub struct NewSeed {
     pub sha256: String,
 }
 
+/// Inserts a seed's row (its replay still pending).
+async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Result<i64> {
+    Ok(sqlx::query_scalar(
+        "INSERT INTO seeds (task, robot, object_id, env_id, pose_id, steps, recorded_success, \
+           path, size_bytes, sha256, created_at) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) RETURNING id",
+    )
+    .bind(&s.task)
+    .bind(&s.robot)
+    .bind(&s.object_id)
+    .bind(s.env_id)
+    .bind(s.pose_id)
+    .bind(s.steps)
+    .bind(s.recorded_success)
+    .bind(&s.path)
+    .bind(s.size_bytes)
+    .bind(&s.sha256)
+    .bind(now)
+    .fetch_one(tx)
+    .await?)
+}
+
+/// Inserts the seed a job made, with its episode as its replay (`replay_job_id` = the job).
+pub(crate) async fn insert_made(
+    tx: &mut sqlx::SqliteConnection,
+    m: &crate::jobs::SeedMade,
+    job_id: i64,
+    now: i64,
+) -> Result<i64> {
+    let id = insert(&mut *tx, &m.seed, now).await?;
+    sqlx::query(
+        "UPDATE seeds SET replay_status = 'succeeded', replay_success = ?2, replay_steps = ?3, \
+           replay_job_id = ?4 WHERE id = ?1",
+    )
+    .bind(id)
+    .bind(m.success)
+    .bind(m.steps)
+    .bind(job_id)
+    .execute(tx)
+    .await?;
+    Ok(id)
+}
+
 /// Repository of `seeds`.
 #[derive(Debug, Clone, Copy)]
 pub struct Seeds<'a> {
@@ -62,24 +105,7 @@ impl Seeds<'_> {
     /// Records a seed and queues its replay job, atomically.
     pub async fn create(&self, s: &NewSeed, now: i64) -> Result<(Seed, Job)> {
         let mut tx = self.pool.begin().await?;
-        let id: i64 = sqlx::query_scalar(
-            "INSERT INTO seeds (task, robot, object_id, env_id, pose_id, steps, recorded_success, \
-               path, size_bytes, sha256, created_at) \
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) RETURNING id",
-        )
-        .bind(&s.task)
-        .bind(&s.robot)
-        .bind(&s.object_id)
-        .bind(s.env_id)
-        .bind(s.pose_id)
-        .bind(s.steps)
-        .bind(s.recorded_success)
-        .bind(&s.path)
-        .bind(s.size_bytes)
-        .bind(&s.sha256)
-        .bind(now)
-        .fetch_one(&mut *tx)
-        .await?;
+        let id = insert(&mut tx, s, now).await?;
         let job = jobs::enqueue_in(
             &mut tx,
             NewJob {

@@ -30,6 +30,7 @@ fn succeeded() -> Finish {
         dataset: None,
         seed_replay: None,
         object_prepared: None,
+        seed_made: None,
     }
 }
 
@@ -316,6 +317,7 @@ async fn artifacts_register_with_the_finish_and_only_then() {
             steps: 10,
         }),
         object_prepared: None,
+        seed_made: None,
     };
     q.finish(j.id, "w", 2, fin).await.unwrap().unwrap();
     let s = store.seeds().get(s.id).await.unwrap().unwrap();
@@ -374,6 +376,7 @@ async fn artifacts_register_with_the_finish_and_only_then() {
         ))),
         seed_replay: None,
         object_prepared: None,
+        seed_made: None,
     };
     assert!(
         q.finish(aug, "intruder", 4, fin(false))

@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use dexfly_e2e::{repo_root, spawn_app};
+use dexfly_e2e::{TestApp, repo_root, spawn_app};
 use serde_json::json;
 
 /// A job runs to its end once claimed: generous for a loaded machine, never slept on.
@@ -200,6 +200,31 @@ async fn an_export_is_built_by_a_worker_job_and_then_streamed() {
 }
 
 /// A multipart form of one file field.
+/// POSTs `body` to `path` and checks the refusal: its status, its code and a word of its
+/// message.
+async fn assert_refused(
+    app: &TestApp,
+    path: &str,
+    content_type: &str,
+    body: &[u8],
+    status: u16,
+    code: &str,
+    word: &str,
+) {
+    let r = app
+        .request("POST", path, Some((content_type, body)), true)
+        .await
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.body);
+    assert_eq!(r.status, status, "{path}: {text}");
+    let e = r.json();
+    assert_eq!(e["code"], code, "{path}: {e}");
+    assert!(
+        e["message"].as_str().unwrap().contains(word),
+        "{path}: {e} should mention {word:?}"
+    );
+}
+
 fn multipart(file_name: &str, bytes: &[u8]) -> (String, Vec<u8>) {
     let boundary = "dexflyboundary7MA4YWxk";
     let mut body = format!(
@@ -699,27 +724,8 @@ async fn bad_object_uploads_get_a_4xx_and_leave_nothing() {
         ),
     ];
     for (query, ct, body, status, code, needle) in cases {
-        let r = app
-            .request(
-                "POST",
-                &format!("/api/v1/objects?{query}"),
-                Some((ct, &body)),
-                true,
-            )
-            .await
-            .unwrap();
-        assert_eq!(
-            r.status,
-            status,
-            "{code}: {}",
-            String::from_utf8_lossy(&r.body)
-        );
-        let e = r.json();
-        assert_eq!(e["code"], code, "{e}");
-        assert!(
-            e["message"].as_str().unwrap().contains(needle),
-            "{e} should mention {needle:?}"
-        );
+        let path = format!("/api/v1/objects?{query}");
+        assert_refused(&app, &path, ct, &body, status, code, needle).await;
     }
     // A job request cannot queue a preparation itself.
     let r = app
@@ -741,4 +747,192 @@ async fn bad_object_uploads_get_a_4xx_and_leave_nothing() {
     assert_eq!(app.files_in("objects/meshes"), 0);
     assert_eq!(app.files_in("tmp"), 0);
     assert_eq!(app.get("/api/v1/jobs").await.json(), json!([]));
+}
+
+/// A hand-tracking recording of the grasp seed (60 Hz, WebXR axes), as a headset would send.
+fn grasp_recording() -> dexfly_teleop::Recording {
+    use dexfly_core::{EnvId, PoseId, Task};
+    use dexfly_sim::catalog::Catalog;
+    let cat = Catalog::bundled().unwrap();
+    let obj = cat.seed_object(Task::Grasp).id.clone();
+    let sc = dexfly_sim::tasks::scenario(&cat, Task::Grasp, &obj, EnvId(0), PoseId(0)).unwrap();
+    dexfly_sim::teleop::scripted_recording(&cat, &sc, 0, Default::default(), 60.0).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_hand_tracking_recording_becomes_a_seed_that_a_flywheel_runs_from() {
+    let app = spawn_app().await;
+    let rec = grasp_recording().to_json();
+    let upload = |query: &'static str, body: Vec<u8>| {
+        let app = &app;
+        async move {
+            app.request(
+                "POST",
+                &format!("/api/v1/seeds/hand-tracking?{query}"),
+                Some(("application/json", &body[..])),
+                true,
+            )
+            .await
+            .unwrap()
+        }
+    };
+    let r = upload("task=grasp", rec.clone().into_bytes()).await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let job = r.json();
+    assert_eq!(job["kind"], "retarget_seed");
+    assert_eq!(app.files_in("hand_tracking"), 1);
+    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 1);
+    let done = app.get(&format!("/api/v1/jobs/{}", job["id"])).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    assert_eq!(done["result"]["success"], true, "{done}");
+    assert!(
+        done["result"]["retarget"]["solves"].as_u64().unwrap() > 100,
+        "{done}"
+    );
+    let id = done["result"]["seed_id"].as_i64().expect("the seed's id");
+    let seed = app.get(&format!("/api/v1/seeds/{id}")).await.json();
+    assert_eq!(seed["task"], "grasp");
+    assert_eq!(seed["replay_status"], "succeeded", "{seed}");
+    assert_eq!(seed["replay_success"], true, "{seed}");
+    assert_eq!(seed["replay_job_id"], job["id"]);
+    // Its file is a teleop trajectory carrying the operator's subtask markers.
+    let file = app.get(&format!("/api/v1/seeds/{id}/file")).await;
+    assert_eq!(file.status, 200);
+    let tmp = tempfile::NamedTempFile::new().unwrap();
+    std::fs::write(tmp.path(), &file.body).unwrap();
+    let traj = dexfly_dataset::read_trajectory(tmp.path()).unwrap();
+    assert_eq!(traj.meta.source, dexfly_core::Source::Teleop);
+    assert!(traj.meta.config_hash.starts_with("teleop-hand-tracking-v1"));
+    assert_eq!(traj.meta.subtasks.len(), 3, "{:?}", traj.meta.subtasks);
+
+    // The same flywheel a scripted seed goes through.
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "flywheel", "task": "grasp", "seed_ids": [id], "preset": "smoke",
+                    "overrides": {"iterations": 1}}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let fly = r.json()["id"].clone();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let fly = app.get(&format!("/api/v1/jobs/{fly}")).await.json();
+    assert_eq!(fly["status"], "succeeded", "{fly}");
+    let ds = fly["result"]["dataset_id"].as_i64().expect("a dataset");
+    let ds = app.get(&format!("/api/v1/datasets/{ds}")).await.json();
+    assert!(ds["trajectories"].as_i64().unwrap_or(0) > 0, "{ds}");
+
+    // A recording the arm cannot follow is stored and queued, and its job fails saying why;
+    // no seed is registered for it.
+    let mut far = grasp_recording();
+    far.origin = Some(nalgebra::Isometry3::translation(0.0, 2.5, 0.0));
+    let r = upload("task=grasp", far.to_json().into_bytes()).await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let far_job = r.json()["id"].clone();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let failed = app.get(&format!("/api/v1/jobs/{far_job}")).await.json();
+    assert_eq!(failed["status"], "failed", "{failed}");
+    assert!(
+        failed["error"]
+            .as_str()
+            .unwrap()
+            .contains("the arm spans at most"),
+        "{failed}"
+    );
+    assert_eq!(
+        app.get("/api/v1/seeds")
+            .await
+            .json()
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_hand_tracking_uploads_get_a_4xx_and_store_nothing() {
+    let app = spawn_app().await;
+    let rec = grasp_recording();
+    let good = rec.to_json();
+    let mut mm: serde_json::Value = serde_json::from_str(&good).unwrap();
+    mm["units"] = json!("mm");
+    let mut short: serde_json::Value = serde_json::from_str(&good).unwrap();
+    short["frames"] = json!(short["frames"].as_array().unwrap()[..30].to_vec());
+    let cases: Vec<(&str, String, u16, &str, &str)> = vec![
+        ("", good.clone(), 422, "unknown_task", "say which task"),
+        ("task=stack", good.clone(), 422, "unknown_task", "stack"),
+        (
+            "task=grasp&format=bvh",
+            good.clone(),
+            422,
+            "unsupported_format",
+            "bvh",
+        ),
+        (
+            "task=grasp&scale=7",
+            good.clone(),
+            422,
+            "invalid_overrides",
+            "scale 7",
+        ),
+        (
+            "task=grasp",
+            String::new(),
+            422,
+            "invalid_recording",
+            "empty",
+        ),
+        (
+            "task=grasp",
+            "{}".into(),
+            422,
+            "invalid_recording",
+            "missing field",
+        ),
+        (
+            "task=grasp",
+            mm.to_string(),
+            422,
+            "invalid_recording",
+            "units",
+        ),
+        (
+            "task=grasp",
+            short.to_string(),
+            422,
+            "invalid_recording",
+            "0.48 s",
+        ),
+        (
+            "task=lift",
+            good.clone(),
+            422,
+            "invalid_recording",
+            "left hand",
+        ),
+        (
+            "task=grasp&format=vuer",
+            good.clone(),
+            422,
+            "invalid_recording",
+            "HAND_MOVE",
+        ),
+    ];
+    for (query, body, status, code, word) in cases {
+        let path = format!("/api/v1/seeds/hand-tracking?{query}");
+        let json = "application/json";
+        assert_refused(&app, &path, json, body.as_bytes(), status, code, word).await;
+    }
+    // Queued only by uploads, never by a request.
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "retarget_seed", "task": "grasp"}),
+        )
+        .await;
+    assert_eq!(r.json()["code"], "unsupported_kind");
+    assert_eq!(app.get("/api/v1/jobs").await.json(), json!([]));
+    assert_eq!(app.files_in("hand_tracking"), 0);
+    assert_eq!(app.files_in("tmp"), 0);
 }

@@ -19,6 +19,22 @@ const PANDA_DH: [(f32, f32, f32); ARM_JOINTS] = [
 /// Flange offset along z7 (m).
 pub(super) const FLANGE_D: f32 = 0.107;
 
+/// The shoulder (joint 2's origin) of the arm mounted at `mount`: joint 1's height above the
+/// base.
+pub fn shoulder(mount: &RPose) -> Vector {
+    mount.transform_point(Vector::new(0.0, 0.0, PANDA_DH[0].1))
+}
+
+/// An upper bound on how far a palm centre gets from the shoulder (m): every link length from
+/// joint 2 on, the flange and the palm's offset laid end to end.
+pub fn palm_reach_m() -> f32 {
+    let links: f32 = PANDA_DH[1..]
+        .iter()
+        .map(|(a, d, _)| a.abs() + d.abs())
+        .sum();
+    links + FLANGE_D + 0.03 + super::hand::PALM_HALF[2]
+}
+
 /// Origin of joint `i` in the frame of link `i - 1` (the modified-DH translation).
 fn dh_origin(i: usize) -> Vector {
     let (a, d, alpha) = PANDA_DH[i];

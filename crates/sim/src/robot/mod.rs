@@ -14,5 +14,5 @@ mod kinematics;
 mod rig;
 
 pub use hand::PALM_HALF;
-pub use kinematics::{arm_mounts, home_configuration, pose_error};
+pub use kinematics::{arm_mounts, home_configuration, palm_reach_m, pose_error, shoulder};
 pub use rig::{ARM_DOF, ArmRig, Gains};

@@ -1,0 +1,165 @@
+//! From a recording to robot commands at the control rate: each control step samples the
+//! recording (interpolating between frames), puts each wrist into the simulator's world (the
+//! recording's axes, then its `origin` or the anchoring on the robot's start palm), maps it to
+//! a palm target ([`crate::webxr::wrist_to_palm`]) and retargets the fingers.
+
+use dexfly_core::{Action, ArmAction, ArmId, Pose, SegmentFrame, Subtask};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::Serialize;
+
+use crate::recording::{Convention, Recording, Result};
+use crate::retarget::{RetargetConfig, Retargeter};
+use crate::webxr::{webxr_to_world, wrist_to_palm};
+
+/// What the retargeting made of a recording.
+#[derive(Debug, Clone)]
+pub struct Retargeted {
+    /// One per control step, arms in the order asked for.
+    pub actions: Vec<Action>,
+    /// The operator's markers as subtasks (steps), per arm; empty when the recording has none.
+    pub subtasks: Vec<Subtask>,
+    pub stats: RetargetStats,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RetargetStats {
+    pub frames: usize,
+    pub duration_s: f64,
+    pub steps: usize,
+    pub solves: usize,
+    /// Mean and worst weighted RMS vector residual (m).
+    pub mean_residual_m: f32,
+    pub max_residual_m: f32,
+    /// Mean Levenberg–Marquardt iterations per solve.
+    pub mean_iterations: f32,
+}
+
+/// The frame in which a subtask named `name` is replayed when A_EP edits it: approaching and
+/// grasping move with the object, moving to the bowl with the target, the rest relative to
+/// where the arm was.
+pub fn frame_of(name: &str) -> SegmentFrame {
+    match name {
+        "approach" | "grasp" | "squeeze" | "receive" | "hold" => SegmentFrame::Object,
+        "move" => SegmentFrame::Target,
+        _ => SegmentFrame::World,
+    }
+}
+
+fn axes(c: Convention) -> UnitQuaternion<f32> {
+    match c {
+        Convention::Webxr => UnitQuaternion::from_rotation_matrix(&webxr_to_world()),
+        Convention::ZUp => UnitQuaternion::identity(),
+    }
+}
+
+/// Quaternions as stored: normalised f32, so a replay applies exactly what was recorded.
+fn pose(iso: &Isometry3<f32>) -> Pose {
+    let mut p = Pose::from_isometry(iso);
+    let n = p.quat.iter().map(|x| x * x).sum::<f32>().sqrt();
+    p.quat.iter_mut().for_each(|x| *x /= n);
+    p
+}
+
+/// Retarget `rec` for the arms in `starts` (each with its palm's pose in the world at the
+/// episode's start), sampled at `control_hz` from the recording's first frame to its last.
+/// Call [`Recording::require_hands`] first; an arm whose hand is never tracked keeps its start.
+pub fn retarget(
+    rec: &Recording,
+    starts: &[(ArmId, Isometry3<f32>)],
+    control_hz: f32,
+    cfg: &RetargetConfig,
+) -> Result<Retargeted> {
+    let axes = axes(rec.convention);
+    let t0 = rec.start_s();
+    let duration = rec.duration_s();
+    let steps = (duration * f64::from(control_hz)).floor() as usize + 1;
+    let wp = wrist_to_palm();
+    let to_world = |w: &Isometry3<f32>| -> Isometry3<f32> {
+        let w = Isometry3::from_parts(
+            Translation3::from(axes * w.translation.vector),
+            axes * w.rotation,
+        );
+        rec.origin.map_or(w, |o| o * w)
+    };
+    // Without an origin, the first frame's palms (their mean, for two hands) land on the start
+    // palms' mean.
+    let shift = if rec.origin.is_some() {
+        Vector3::zeros()
+    } else {
+        let mut have = Vector3::zeros();
+        let mut want = Vector3::zeros();
+        let mut n = 0.0;
+        for (arm, start) in starts {
+            if let Some(h) = rec.hand_at(*arm, t0) {
+                have += (to_world(&h.wrist) * wp).translation.vector;
+                want += start.translation.vector;
+                n += 1.0;
+            }
+        }
+        if n > 0.0 { (want - have) / n } else { have }
+    };
+    let mut solvers: Vec<Retargeter> = starts
+        .iter()
+        .map(|(arm, _)| Retargeter::new(*cfg, *arm))
+        .collect();
+    let mut actions = Vec::with_capacity(steps);
+    let (mut sum_r, mut max_r, mut sum_it, mut solves) = (0.0f32, 0.0f32, 0u64, 0usize);
+    for k in 0..steps {
+        let t = t0 + k as f64 / f64::from(control_hz);
+        let mut arms = Vec::with_capacity(starts.len());
+        for ((arm, start), solver) in starts.iter().zip(&mut solvers) {
+            let Some(h) = rec.hand_at(*arm, t) else {
+                arms.push(ArmAction {
+                    ee_target: pose(start),
+                    hand: [0.0; 6],
+                });
+                continue;
+            };
+            let mut palm = to_world(&h.wrist) * wp;
+            palm.translation.vector += shift;
+            let s = solver.solve(&h);
+            sum_r += s.residual_m;
+            max_r = max_r.max(s.residual_m);
+            sum_it += u64::from(s.iterations);
+            solves += 1;
+            arms.push(ArmAction {
+                ee_target: pose(&palm),
+                hand: s.command,
+            });
+        }
+        actions.push(Action { arms });
+    }
+    let step_of =
+        |t: f64| (((t - t0) * f64::from(control_hz)).round().max(0.0) as u32).min(steps as u32);
+    let mut subtasks = Vec::new();
+    for (arm, _) in starts {
+        let mine: Vec<_> = rec.markers.iter().filter(|m| m.arm == *arm).collect();
+        for (i, m) in mine.iter().enumerate() {
+            let start = step_of(m.t);
+            let end = mine.get(i + 1).map_or(steps as u32, |n| step_of(n.t));
+            if end > start {
+                subtasks.push(Subtask {
+                    arm: *arm,
+                    name: m.name.clone(),
+                    start,
+                    end,
+                    frame: frame_of(&m.name),
+                });
+            }
+        }
+    }
+    let n = solves.max(1) as f32;
+    Ok(Retargeted {
+        actions,
+        subtasks,
+        stats: RetargetStats {
+            frames: rec.frames.len(),
+            duration_s: duration,
+            steps,
+            solves,
+            mean_residual_m: sum_r / n,
+            max_residual_m: max_r,
+            mean_iterations: sum_it as f32 / n,
+        },
+    })
+}
