@@ -4,7 +4,8 @@
 // started from the form and followed to the end, the job's report, a cancel, dataset filters and a
 // download, the dataset's contact sheet, the 3D trajectory viewer drawing non-blank pixels beside
 // the server-rendered camera image of its step, the environments page's twelve thumbnails, and
-// the objects page (a refused upload, an uploaded box prepared by the worker).
+// the objects page (a refused upload, an uploaded box prepared by the worker); then a
+// hand-tracking recording uploaded on the seeds page and retargeted into a seed by the worker.
 // No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -15,6 +16,7 @@ import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import fs from "node:fs";
 import path from "node:path";
+import { spawnSync } from "node:child_process";
 import { ARTIFACTS, Harness, SEED, pixelShare, skip, submitJobForm } from "./harness.mjs";
 
 // Generous: simulation speed depends on the machine and its load; correctness does not.
@@ -273,5 +275,28 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   const unexpected = consoleErrors.filter((e) => !/status of (401|422)/.test(e));
   assert.deepEqual(unexpected, []);
   assert.equal(consoleErrors.length, refused + rejected + objectRejected, consoleErrors.join("\n"));
+  passed = true;
+});
+
+test("dashboard: a hand-tracking recording becomes a seed", { skip, timeout: 300_000 }, async () => {
+  passed = false;
+  // The synthetic recording of the grasp seed, written by the CLI (DEXFLY_BIN).
+  const bin = process.env.DEXFLY_BIN;
+  assert.ok(bin, "DEXFLY_BIN must point at the dexfly binary");
+  const rec = path.join(tmp, "grasp-hands.json");
+  const made = spawnSync(bin, ["teleop", "fixture", "--task", "grasp", "--out", rec], { encoding: "utf8", timeout: 120_000 });
+  assert.equal(made.status, 0, made.stderr);
+  await page.goto(`${base}/#/seeds`);
+  await page.waitForSelector("#ht-form");
+  const before = (await page.$$("#seeds-table tr[data-seed-id]")).length;
+  await page.selectOption("#ht-task", "grasp");
+  await page.setInputFiles("#ht-file", rec);
+  await page.click("#ht-submit");
+  await until("the retargeted seed", async () => /Seed #\d+ made/.test(await page.textContent("#ht-message")), JOB_DEADLINE_MS);
+  assert.match(await page.textContent("#ht-message"), /success/);
+  await until("the new seed row", async () => (await page.$$("#seeds-table tr[data-seed-id]")).length === before + 1);
+  const id = await page.getAttribute("#seeds-table tr[data-seed-id]", "data-seed-id");
+  assert.equal(await page.getAttribute(`tr[data-seed-id="${id}"]`, "data-replay"), "succeeded");
+  await shot("seed-from-hand-tracking");
   passed = true;
 });

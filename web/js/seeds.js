@@ -1,5 +1,6 @@
 // Seeds: upload a demonstration (MCAP) for a task — the server validates it and says why when it
-// refuses — and the list with each seed's replay result, 3D view and download.
+// refuses — or a hand-tracking recording that a worker retargets into one, and the list with
+// each seed's replay result, 3D view and download.
 
 import { get, post, url } from "./api.js";
 import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller, TASKS } from "./ui.js";
@@ -42,6 +43,61 @@ export async function render(main) {
     onError: (e) => clear(listBox, h("div.msg.error", `Could not list seeds: ${e.message}`)),
   });
 
+  // A hand-tracking recording: checked by the server, retargeted and simulated by a worker's
+  // retarget_seed job; the seed appears in the list when the job ends.
+  const htTask = h("select#ht-task", { name: "task" }, TASKS.map((t) => h("option", { value: t }, t)));
+  const htFormat = h("select#ht-format", { name: "format" },
+    h("option", { value: "dexfly" }, "dexfly.hand-tracking/1 (JSON)"),
+    h("option", { value: "vuer" }, "Vuer HAND_MOVE log (JSON lines)"));
+  const htFile = h("input#ht-file", { type: "file", name: "file", accept: ".json,.jsonl,application/json", required: true });
+  const htObject = h("input#ht-object", { type: "text", name: "object", placeholder: "the task's seed object" });
+  const htSubmit = h("button.btn#ht-submit", { type: "submit" }, "Retarget into a seed");
+  const htMsg = h("div#ht-message", { hidden: true });
+  const htForm = h("form.stack#ht-form",
+    h("div.row", h("label", "Task", htTask), h("label", "Format", htFormat)),
+    h("div.row", h("label", "Recording", htFile), h("label", "Object (optional)", htObject)),
+    h("p.hint", "With a headset: a WebXR page that saves each frame's XRHand joints (25 per hand) and wrist pose in the dexfly.hand-tracking/1 format, or Open-TeleVision's Vuer log. Without one: `dexfly teleop fixture --task grasp --out rec.json` writes a synthetic recording to try. Fingers are retargeted onto the robot hand, the wrist becomes the palm target."),
+    htMsg, h("div.btns", htSubmit));
+
+  async function followRetarget(job) {
+    for (;;) {
+      const j = await get(`/jobs/${job.id}`);
+      if (j.status === "succeeded") {
+        const r = j.result || {};
+        message(htMsg, `Seed #${r.seed_id} made from the recording: ${fmtInt(r.steps)} steps, ${r.success ? "success" : "failed its success test"}.`, r.success ? "ok" : "error");
+        lister.poll();
+        return;
+      }
+      if (j.status === "failed" || j.status === "canceled") {
+        message(htMsg, `Job #${j.id} ${j.status}: ${j.error || ""}`);
+        return;
+      }
+      await new Promise((res) => setTimeout(res, 1000));
+    }
+  }
+
+  htForm.addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    message(htMsg, null);
+    const f = htFile.files[0];
+    if (!f) { message(htMsg, "Choose a recording first."); return; }
+    htSubmit.disabled = true;
+    htSubmit.textContent = "Uploading…";
+    try {
+      const q = new URLSearchParams({ task: htTask.value, format: htFormat.value });
+      if (htObject.value.trim()) q.set("object", htObject.value.trim());
+      const job = await post(`/seeds/hand-tracking?${q}`, f, { headers: { "Content-Type": "application/json" } });
+      message(htMsg, `Recording stored; job #${job.id} retargets it…`, "ok");
+      htForm.reset();
+      await followRetarget(job);
+    } catch (e) {
+      message(htMsg, e);
+    } finally {
+      htSubmit.disabled = false;
+      htSubmit.textContent = "Retarget into a seed";
+    }
+  });
+
   form.addEventListener("submit", async (ev) => {
     ev.preventDefault();
     message(msg, null);
@@ -66,7 +122,9 @@ export async function render(main) {
 
   clear(main,
     h("div.page-head", h("div", h("h1", "Seeds"), h("span.sub", "Demonstrations the flywheel starts from"))),
-    h("div.grid.two", h("section.panel.flush", listBox), h("section.panel", h("h2", "Upload a seed"), form)));
+    h("div.grid.two", h("section.panel.flush", listBox),
+      h("div.stack", h("section.panel", h("h2", "Upload a seed"), form),
+        h("section.panel", h("h2", "Seed from hand tracking"), htForm))));
   await lister.poll();
   return lister.stop;
 }
