@@ -141,6 +141,7 @@ async fn upload_seed(
                 pose_id: i64::from(meta.scenario.pose_id.0),
                 steps: traj.steps.len() as i64,
                 recorded_success: meta.success,
+                source: meta.source.as_str().into(),
                 path: rel,
                 size_bytes: size as i64,
                 sha256,

@@ -106,6 +106,7 @@ pub async fn store_seed(st: &AppState, rel: &str, traj: &Trajectory) -> i64 {
                 pose_id: i64::from(traj.meta.scenario.pose_id.0),
                 steps: traj.steps.len() as i64,
                 recorded_success: traj.meta.success,
+                source: traj.meta.source.as_str().into(),
                 path,
                 size_bytes,
                 sha256,

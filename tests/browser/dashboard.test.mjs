@@ -297,6 +297,7 @@ test("dashboard: a hand-tracking recording becomes a seed", { skip, timeout: 300
   await until("the new seed row", async () => (await page.$$("#seeds-table tr[data-seed-id]")).length === before + 1);
   const id = await page.getAttribute("#seeds-table tr[data-seed-id]", "data-seed-id");
   assert.equal(await page.getAttribute(`tr[data-seed-id="${id}"]`, "data-replay"), "succeeded");
+  assert.equal(await page.getAttribute(`tr[data-seed-id="${id}"]`, "data-source"), "teleop");
   await shot("seed-from-hand-tracking");
   passed = true;
 });

@@ -28,10 +28,10 @@ export async function render(main) {
   const lister = listPoller({
     load: () => get("/seeds"),
     draw: (seeds) => clear(listBox, table(
-      ["Seed", "Task", "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" }, { label: "Steps", class: "num" },
+      ["Seed", "Task", "Source", "Object", { label: "Env", class: "num" }, { label: "Pose", class: "num" }, { label: "Steps", class: "num" },
         "Recorded", "Replay", { label: "Size", class: "num" }, "Uploaded", ""],
-      seeds.map((s) => h("tr", { dataset: { seedId: s.id, replay: s.replay_status } },
-        h("td", `#${s.id}`), h("td", s.task), h("td", s.object_id), h("td.num", s.env_id), h("td.num", s.pose_id), h("td.num", fmtInt(s.steps)),
+      seeds.map((s) => h("tr", { dataset: { seedId: s.id, replay: s.replay_status, source: s.source } },
+        h("td", `#${s.id}`), h("td", s.task), h("td", s.source === "teleop" ? badge("teleop", "ok") : h("span.muted", s.source)), h("td", s.object_id), h("td.num", s.env_id), h("td.num", s.pose_id), h("td.num", fmtInt(s.steps)),
         h("td", s.recorded_success ? badge("success", "ok") : badge("failed", "bad")),
         h("td", replayCell(s)), h("td.num", fmtBytes(s.size_bytes)), h("td.muted", fmtAgo(s.created_at)),
         h("td", h("div.btns",

@@ -93,6 +93,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
                 pose_id: i64::from(meta.scenario.pose_id.0),
                 steps,
                 recorded_success: meta.success,
+                source: meta.source.as_str().into(),
                 path: rel,
                 size_bytes: written.size_bytes as i64,
                 sha256: written.sha256,

@@ -45,6 +45,9 @@ pub struct NewSeed {
     pub steps: i64,
     /// The success flag the file records.
     pub recorded_success: bool,
+    /// `seed` (an uploaded file) or `teleop` (made from a hand-tracking recording): the
+    /// trajectory's own source.
+    pub source: String,
     /// Relative to the data directory (not shown by the API).
     #[serde(skip)]
     pub path: String,
@@ -56,8 +59,8 @@ pub struct NewSeed {
 async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Result<i64> {
     Ok(sqlx::query_scalar(
         "INSERT INTO seeds (task, robot, object_id, env_id, pose_id, steps, recorded_success, \
-           path, size_bytes, sha256, created_at) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) RETURNING id",
+           path, size_bytes, sha256, created_at, source) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) RETURNING id",
     )
     .bind(&s.task)
     .bind(&s.robot)
@@ -70,6 +73,7 @@ async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Resul
     .bind(s.size_bytes)
     .bind(&s.sha256)
     .bind(now)
+    .bind(&s.source)
     .fetch_one(tx)
     .await?)
 }

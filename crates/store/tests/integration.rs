@@ -287,6 +287,7 @@ fn seed() -> NewSeed {
         pose_id: 0,
         steps: 10,
         recorded_success: true,
+        source: "seed".into(),
         path: "seeds/x.mcap".into(),
         size_bytes: 5,
         sha256: "00".into(),

@@ -20,6 +20,7 @@ async fn an_uploaded_seed_is_replayed_by_the_worker() {
     assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
     let seed = r.json();
     assert_eq!(seed["task"], "grasp");
+    assert_eq!(seed["source"], "seed");
     assert_eq!(seed["replay_status"], "pending");
     let job_id = seed["replay_job_id"].as_i64().expect("a replay job");
 
@@ -795,6 +796,7 @@ async fn a_hand_tracking_recording_becomes_a_seed_that_a_flywheel_runs_from() {
     assert_eq!(seed["replay_status"], "succeeded", "{seed}");
     assert_eq!(seed["replay_success"], true, "{seed}");
     assert_eq!(seed["replay_job_id"], job["id"]);
+    assert_eq!(seed["source"], "teleop", "{seed}");
     // Its file is a teleop trajectory carrying the operator's subtask markers.
     let file = app.get(&format!("/api/v1/seeds/{id}/file")).await;
     assert_eq!(file.status, 200);
