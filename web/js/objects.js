@@ -4,7 +4,7 @@
 // defaults are attributes, so a reset after an upload restores them.
 
 import { get, post, url } from "./api.js";
-import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller } from "./ui.js";
+import { h, clear, badge, busy, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller } from "./ui.js";
 
 const CATEGORIES = ["irregular", "box", "can", "bottle", "cup", "ball", "produce"];
 const OBJECT_TASKS = ["grasp", "lift", "handover"];
@@ -85,21 +85,14 @@ export async function render(main) {
     });
     const body = new FormData();
     body.append("file", f, f.name);
-    submit.disabled = true;
-    submit.textContent = "Uploading…";
-    try {
+    await busy(submit, msg, "Uploading…", async () => {
       const r = await post(`/objects?${q}`, body);
       const o = r.object;
       message(msg, `${o.name} stored as ${o.key} (${fmtInt(o.upload.triangles)} triangles); its preparation is queued.`, "ok");
       toast(`Object ${o.key} uploaded.`, "ok");
       form.reset();
       lister.poll();
-    } catch (e) {
-      message(msg, e);
-    } finally {
-      submit.disabled = false;
-      submit.textContent = "Upload object";
-    }
+    });
   });
 
   clear(main,

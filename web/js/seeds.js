@@ -3,7 +3,7 @@
 // each seed's replay result, 3D view and download.
 
 import { get, post, url } from "./api.js";
-import { h, clear, badge, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller, TASKS } from "./ui.js";
+import { h, clear, badge, busy, fmtInt, fmtBytes, fmtAgo, toast, message, table, listPoller, TASKS } from "./ui.js";
 
 function replayCell(s) {
   if (s.replay_status === "pending") return badge("replaying…", "running");
@@ -81,21 +81,14 @@ export async function render(main) {
     message(htMsg, null);
     const f = htFile.files[0];
     if (!f) { message(htMsg, "Choose a recording first."); return; }
-    htSubmit.disabled = true;
-    htSubmit.textContent = "Uploading…";
-    try {
+    await busy(htSubmit, htMsg, "Uploading…", async () => {
       const q = new URLSearchParams({ task: htTask.value, format: htFormat.value });
       if (htObject.value.trim()) q.set("object", htObject.value.trim());
       const job = await post(`/seeds/hand-tracking?${q}`, f, { headers: { "Content-Type": "application/json" } });
       message(htMsg, `Recording stored; job #${job.id} retargets it…`, "ok");
       htForm.reset();
       await followRetarget(job);
-    } catch (e) {
-      message(htMsg, e);
-    } finally {
-      htSubmit.disabled = false;
-      htSubmit.textContent = "Retarget into a seed";
-    }
+    });
   });
 
   form.addEventListener("submit", async (ev) => {
@@ -103,21 +96,14 @@ export async function render(main) {
     message(msg, null);
     const f = file.files[0];
     if (!f) { message(msg, "Choose an MCAP file first."); return; }
-    submit.disabled = true;
-    submit.textContent = "Uploading…";
-    try {
+    await busy(submit, msg, "Uploading…", async () => {
       const s = await post(`/seeds?task=${encodeURIComponent(task.value)}`, f, { headers: { "Content-Type": "application/octet-stream" } });
       message(msg, `Seed #${s.id} stored (${fmtInt(s.steps)} steps, object ${s.object_id}); its replay is queued.`, "ok");
       toast(`Seed #${s.id} uploaded.`, "ok");
       form.reset();
       task.value = s.task;
       lister.poll();
-    } catch (e) {
-      message(msg, e);
-    } finally {
-      submit.disabled = false;
-      submit.textContent = "Upload seed";
-    }
+    });
   });
 
   clear(main,

@@ -116,6 +116,22 @@ export function message(el, err, kind = "error") {
   clear(el, h(`div.msg.${kind}`, code, code ? " " : null, text));
 }
 
+// Runs `send` with `button` disabled and saying `busyText` (its label comes back after); an
+// error `send` throws is shown in `msg`.
+export async function busy(button, msg, busyText, send) {
+  const label = button.textContent;
+  button.disabled = true;
+  button.textContent = busyText;
+  try {
+    await send();
+  } catch (e) {
+    message(msg, e);
+  } finally {
+    button.disabled = false;
+    button.textContent = label;
+  }
+}
+
 export function statCard(k, v) {
   return h("div.stat", h("div.v", v), h("div.k", k));
 }

@@ -7,10 +7,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
 use dexfly_core::{EnvId, ObjectId, PoseId, Task};
 use dexfly_sim::teleop::{config_hash, scripted_recording, seed_from_recording};
 use dexfly_sim::world::SimConfig;
+use dexfly_spec::RecordingFormat;
 use dexfly_teleop::RetargetConfig;
 use serde_json::json;
 use sha2::Digest;
@@ -23,21 +24,15 @@ pub enum Cmd {
     Fixture(FixtureArgs),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum RecordingFormat {
-    /// `dexfly.hand-tracking/1` JSON (the service's `POST /seeds/hand-tracking` body).
-    Dexfly,
-    /// Open-TeleVision's Vuer `HAND_MOVE` events, one JSON object per line.
-    Vuer,
-}
-
 #[derive(Parser, Debug)]
 pub struct RetargetArgs {
     /// The recording.
     file: PathBuf,
     #[arg(long)]
     task: Task,
-    #[arg(long, value_enum, default_value = "dexfly")]
+    /// dexfly (`dexfly.hand-tracking/1` JSON, the service's `POST /seeds/hand-tracking` body)
+    /// or vuer (Open-TeleVision's `HAND_MOVE` events, one JSON object per line).
+    #[arg(long, default_value = "dexfly")]
     format: RecordingFormat,
     /// The scenario's object (default: the task's seed object).
     #[arg(long)]

@@ -81,6 +81,14 @@ impl Pose {
         )
     }
 
+    /// The quaternion scaled to unit length in f32, as actions are stored: a replay then applies
+    /// exactly what a live run did.
+    pub fn normalized(mut self) -> Pose {
+        let n = self.quat.iter().map(|x| x * x).sum::<f32>().sqrt();
+        self.quat.iter_mut().for_each(|x| *x /= n);
+        self
+    }
+
     pub fn is_finite(&self) -> bool {
         self.pos
             .iter()

@@ -337,11 +337,8 @@ impl Script {
 
 /// Actions are stored as f32 and re-applied from storage on replay; normalising the quaternion
 /// here makes the live run apply exactly what a replay will.
-fn quantize(mut p: Pose) -> Pose {
-    let n = p.quat.iter().map(|x| x * x).sum::<f32>().sqrt();
-    p.quat.iter_mut().for_each(|x| *x /= n);
-    let r = rpose(&p);
-    from_rpose(&r)
+fn quantize(p: Pose) -> Pose {
+    from_rpose(&rpose(&p.normalized()))
 }
 
 impl Controller for Script {

@@ -57,7 +57,7 @@ pub fn seed_from_recording(
         .enumerate()
         .map(|(a, arm)| (*arm, from_rpose(&world.palm_pose(a)).to_isometry()))
         .collect();
-    let out = dexfly_teleop::retarget(rec, &starts, sim.control_hz, cfg)?;
+    let out = dexfly_teleop::retarget(rec, &starts, sim.control_hz, cfg);
     let reach = palm_reach_m();
     for (arm, mount) in arm_mounts(robot) {
         let a = robot.arms().iter().position(|x| *x == arm).unwrap_or(0);

@@ -7,7 +7,7 @@ use dexfly_core::{Action, ArmAction, ArmId, Pose, SegmentFrame, Subtask};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use crate::recording::{Convention, Recording, Result};
+use crate::recording::{Convention, Recording};
 use crate::retarget::{RetargetConfig, Retargeter};
 use crate::webxr::{webxr_to_world, wrist_to_palm};
 
@@ -52,14 +52,6 @@ fn axes(c: Convention) -> UnitQuaternion<f32> {
     }
 }
 
-/// Quaternions as stored: normalised f32, so a replay applies exactly what was recorded.
-fn pose(iso: &Isometry3<f32>) -> Pose {
-    let mut p = Pose::from_isometry(iso);
-    let n = p.quat.iter().map(|x| x * x).sum::<f32>().sqrt();
-    p.quat.iter_mut().for_each(|x| *x /= n);
-    p
-}
-
 /// Retarget `rec` for the arms in `starts` (each with its palm's pose in the world at the
 /// episode's start), sampled at `control_hz` from the recording's first frame to its last.
 /// Call [`Recording::require_hands`] first; an arm whose hand is never tracked keeps its start.
@@ -68,7 +60,7 @@ pub fn retarget(
     starts: &[(ArmId, Isometry3<f32>)],
     control_hz: f32,
     cfg: &RetargetConfig,
-) -> Result<Retargeted> {
+) -> Retargeted {
     let axes = axes(rec.convention);
     let t0 = rec.start_s();
     let duration = rec.duration_s();
@@ -96,7 +88,11 @@ pub fn retarget(
                 n += 1.0;
             }
         }
-        if n > 0.0 { (want - have) / n } else { have }
+        if n > 0.0 {
+            (want - have) / n
+        } else {
+            Vector3::zeros()
+        }
     };
     let mut solvers: Vec<Retargeter> = starts
         .iter()
@@ -110,7 +106,7 @@ pub fn retarget(
         for ((arm, start), solver) in starts.iter().zip(&mut solvers) {
             let Some(h) = rec.hand_at(*arm, t) else {
                 arms.push(ArmAction {
-                    ee_target: pose(start),
+                    ee_target: Pose::from_isometry(start).normalized(),
                     hand: [0.0; 6],
                 });
                 continue;
@@ -123,7 +119,7 @@ pub fn retarget(
             sum_it += u64::from(s.iterations);
             solves += 1;
             arms.push(ArmAction {
-                ee_target: pose(&palm),
+                ee_target: Pose::from_isometry(&palm).normalized(),
                 hand: s.command,
             });
         }
@@ -149,7 +145,7 @@ pub fn retarget(
         }
     }
     let n = solves.max(1) as f32;
-    Ok(Retargeted {
+    Retargeted {
         actions,
         subtasks,
         stats: RetargetStats {
@@ -161,5 +157,5 @@ pub fn retarget(
             max_residual_m: max_r,
             mean_iterations: sum_it as f32 / n,
         },
-    })
+    }
 }

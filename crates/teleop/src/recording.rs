@@ -261,10 +261,6 @@ mod arm_name {
     }
 }
 
-fn hand_name(arm: ArmId) -> &'static str {
-    arm.as_str()
-}
-
 /// An isometry from `[x, y, z, qx, qy, qz, qw]`; the quaternion must be within 10 % of unit
 /// length and is normalised.
 fn isometry(v: &[f32], scale: f32) -> std::result::Result<Isometry3<f32>, String> {
@@ -467,7 +463,7 @@ impl Recording {
     /// drops out for longer than [`MAX_GAP_S`] (right hand → right arm, left → left).
     pub fn require_hands(&self, arms: &[ArmId]) -> Result<()> {
         for &arm in arms {
-            let name = hand_name(arm);
+            let name = arm.as_str();
             let first = &self.frames[0];
             let last = &self.frames[self.frames.len() - 1];
             if self.frames.iter().all(|f| f.hand(arm).is_none()) {
