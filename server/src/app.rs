@@ -18,7 +18,9 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_swagger_ui::SwaggerUi;
 
 use crate::error::ApiError;
-use crate::{auth, datasets, environments, frames, jobs, objects, openapi, replay, seeds, teleop};
+use crate::{
+    auth, datasets, environments, frames, jobs, live, objects, openapi, replay, seeds, teleop,
+};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -48,6 +50,8 @@ pub struct AppState {
     pub inflight: Arc<std::sync::Mutex<std::collections::HashMap<i64, usize>>>,
     /// Rendered camera images and recently parsed files (`frames.rs`).
     pub frames: Arc<frames::FrameCache>,
+    /// The live teleop sessions' sockets (`live.rs`).
+    pub live: Arc<live::Bridges>,
 }
 
 impl AppState {
@@ -64,6 +68,7 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
     let api = OpenApiRouter::<AppState>::new()
         .merge(seeds::router())
         .merge(teleop::router())
+        .merge(live::router())
         .merge(jobs::router())
         .merge(datasets::router())
         .merge(replay::router())

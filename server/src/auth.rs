@@ -16,7 +16,13 @@ pub async fn require_token(
     next: Next,
 ) -> Result<Response, ApiError> {
     let read = matches!(*req.method(), Method::GET | Method::HEAD | Method::OPTIONS);
-    if read && !st.settings.auth_reads {
+    // A WebSocket upgrade authenticates in its handler: browsers cannot set headers on one, so
+    // the teleop socket takes `?token=`, and a worker presents its session's key.
+    let upgrade = req
+        .headers()
+        .get(header::UPGRADE)
+        .is_some_and(|v| v.as_bytes().eq_ignore_ascii_case(b"websocket"));
+    if read && (upgrade || !st.settings.auth_reads) {
         return Ok(next.run(req).await);
     }
     let token = req

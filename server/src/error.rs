@@ -25,6 +25,8 @@ pub enum Code {
     JobFinished,
     /// 409: the run an evaluate job names has not succeeded (yet).
     RunNotFinished,
+    /// 409: a socket asked of a teleop session that has ended.
+    SessionEnded,
     /// 413: the upload is larger than the server's cap.
     PayloadTooLarge,
     /// 415: a JSON body sent without `Content-Type: application/json`.
@@ -78,19 +80,22 @@ pub enum Code {
     TooManyRequests,
     /// 500: anything else; the details are in the server log only.
     Internal,
+    /// 503: no worker's live lane has a free slot for a teleop session now.
+    NoLiveWorker,
     /// 507: out of disk space; nothing was stored.
     InsufficientStorage,
 }
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 32] = [
+    pub const ALL: [Code; 34] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
         Code::RequestTimeout,
         Code::JobFinished,
         Code::RunNotFinished,
+        Code::SessionEnded,
         Code::PayloadTooLarge,
         Code::UnsupportedMediaType,
         Code::TruncatedFile,
@@ -116,6 +121,7 @@ impl Code {
         Code::InvalidRecording,
         Code::TooManyRequests,
         Code::Internal,
+        Code::NoLiveWorker,
         Code::InsufficientStorage,
     ];
 
@@ -127,7 +133,7 @@ impl Code {
             Unauthorized => StatusCode::UNAUTHORIZED,
             NotFound => StatusCode::NOT_FOUND,
             RequestTimeout => StatusCode::REQUEST_TIMEOUT,
-            JobFinished | RunNotFinished => StatusCode::CONFLICT,
+            JobFinished | RunNotFinished | SessionEnded => StatusCode::CONFLICT,
             PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask
@@ -137,6 +143,7 @@ impl Code {
             | InvalidObject | InvalidRecording => StatusCode::UNPROCESSABLE_ENTITY,
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
+            NoLiveWorker => StatusCode::SERVICE_UNAVAILABLE,
             InsufficientStorage => StatusCode::INSUFFICIENT_STORAGE,
         }
     }

@@ -85,7 +85,7 @@ fn int64_list<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<i64>, D::Err
         .collect()
 }
 
-fn int64_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<i64>, D::Error> {
+pub(crate) fn int64_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<i64>, D::Error> {
     Option::<serde_json::Number>::deserialize(d)?
         .map(|n| int64(&n).ok_or_else(|| serde::de::Error::custom(format!("{n} is not an int64"))))
         .transpose()
@@ -103,13 +103,14 @@ async fn create_job(
 ) -> ApiResult<(StatusCode, Json<Job>)> {
     if matches!(
         req.kind,
-        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed
+        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed | JobKind::Teleop
     ) {
         return Err(ApiError::new(
             Code::UnsupportedKind,
             format!(
                 "{} jobs are queued by uploads (POST /seeds, POST /objects, POST \
-                 /seeds/hand-tracking), not by requests",
+                 /seeds/hand-tracking) and live sessions (POST /teleop/sessions), not by \
+                 POST /jobs",
                 req.kind
             ),
         ));
@@ -224,7 +225,7 @@ async fn create_job(
             let job = crate::exports::queue(&st, &ds, o, max_attempts).await?;
             return Ok((StatusCode::ACCEPTED, Json(job)));
         }
-        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed => {}
+        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed | JobKind::Teleop => {}
     }
     let payload = JobPayload {
         task,

@@ -16,6 +16,7 @@ mod frames;
 #[cfg(test)]
 mod hostile_tests;
 mod jobs;
+pub mod live;
 mod objects;
 pub mod openapi;
 mod replay;

@@ -162,6 +162,7 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
         shutdown: shutdown_rx.clone(),
         inflight: Default::default(),
         frames: Default::default(),
+        live: Default::default(),
     };
     let reaper = tokio::spawn(reap_loop(
         store.clone(),

@@ -442,7 +442,7 @@ async fn list_objects(State(st): State<AppState>) -> ApiResult<Json<Vec<CatalogO
     Ok(Json(all))
 }
 
-async fn find(st: &AppState, key: &str) -> ApiResult<CatalogObject> {
+pub(crate) async fn find(st: &AppState, key: &str) -> ApiResult<CatalogObject> {
     if let Some(o) = BUILTIN.iter().find(|o| o.key == key) {
         return Ok(o.clone());
     }

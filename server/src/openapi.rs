@@ -285,6 +285,12 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
     );
     patch(
         schemas,
+        "SessionRequest/properties/task",
+        json!({ "type": "string", "enum": tasks.clone() }),
+        false,
+    );
+    patch(
+        schemas,
         "JobRequest/properties/preset",
         json!({ "type": ["string", "null"], "enum": nullable(names::<Preset>()) }),
         false,

@@ -42,6 +42,7 @@ pub async fn state(dir: &Path) -> AppState {
         shutdown,
         inflight: Default::default(),
         frames: Default::default(),
+        live: Default::default(),
     }
 }
 

@@ -5,7 +5,9 @@
 // download, the dataset's contact sheet, the 3D trajectory viewer drawing non-blank pixels beside
 // the server-rendered camera image of its step, the environments page's twelve thumbnails, and
 // the objects page (a refused upload, an uploaded box prepared by the worker); then a
-// hand-tracking recording uploaded on the seeds page and retargeted into a seed by the worker.
+// hand-tracking recording uploaded on the seeds page and retargeted into a seed by the worker;
+// then a live teleop session on the teleop page, driven from the keyboard to a grasp, saved as a
+// seed whose replay succeeds.
 // No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -299,5 +301,60 @@ test("dashboard: a hand-tracking recording becomes a seed", { skip, timeout: 300
   assert.equal(await page.getAttribute(`tr[data-seed-id="${id}"]`, "data-replay"), "succeeded");
   assert.equal(await page.getAttribute(`tr[data-seed-id="${id}"]`, "data-source"), "teleop");
   await shot("seed-from-hand-tracking");
+  passed = true;
+});
+
+test("dashboard: a live keyboard session records a grasp seed that replays", { skip, timeout: 300_000 }, async () => {
+  passed = false;
+  await page.goto(`${base}/#/teleop`);
+  // The token the first test entered (set here too, so this test also runs alone).
+  await page.evaluate((t) => localStorage.setItem("dexfly.token", t), token);
+  await page.reload();
+  await page.waitForSelector("#teleop-form");
+  await page.selectOption("#teleop-task", "grasp");
+  await page.click("#teleop-start");
+  await until("the live session", async () => /live/.test(await page.textContent("#teleop-status")), JOB_DEADLINE_MS);
+  await until("the drawn scene", async () => Number(await page.getAttribute("#teleop-view", "data-rendered")) > 0);
+  const step = async () => Number(await page.getAttribute("#teleop-step", "data-step"));
+  await page.click("#teleop-record");
+  await until("the recording", async () => (await page.getAttribute("#teleop-step", "data-recording")) === "true" && (await step()) < 5);
+  // The keyboard plan (0.1 m/s, one input sample per 50 ms): forward to above the object, down,
+  // close, up; each key held until the step the plan switches at.
+  const hold = async (key, untilStep) => {
+    await page.keyboard.down(key);
+    // Polled on every animation frame in the page, so the key comes up within a step.
+    await page.waitForFunction((n) => Number(document.querySelector("#teleop-step").dataset.step) >= n
+      || document.querySelector("#teleop-success").dataset.held === "true", untilStep, { polling: "raf", timeout: 60_000 });
+    await page.keyboard.up(key);
+  };
+  await page.click("#teleop-marker-approach");
+  await hold("KeyW", 7);
+  await hold("KeyF", 38);
+  await page.click("#teleop-marker-grasp");
+  await hold("KeyC", 58);
+  await page.click("#teleop-marker-lift");
+  await hold("KeyR", 400);
+  assert.equal(await page.getAttribute("#teleop-success", "data-held"), "true");
+  assert.equal(await page.getAttribute("#teleop-success", "data-success"), "true", "the keyboard plan grasps");
+  const steps = await step();
+  const p50 = Number(await page.getAttribute("#teleop-latency", "data-p50"));
+  const p95 = Number(await page.getAttribute("#teleop-latency", "data-p95"));
+  const samples = Number(await page.getAttribute("#teleop-latency", "data-samples"));
+  const recv = [await page.getAttribute("#teleop-latency", "data-recv-p50"), await page.getAttribute("#teleop-latency", "data-recv-p95")];
+  console.log(`live keyboard grasp: ${steps} steps; input sample → state received p50 ${recv[0]} ms, p95 ${recv[1]} ms; → drawn p50 ${p50} ms, p95 ${p95} ms (${samples} samples)`);
+  assert.ok(samples > 50 && p95 > 0);
+  await shot("teleop-live-grasp");
+  await page.click("#teleop-save");
+  await until("the saved seed", async () => (await page.getAttribute("#teleop-session-message", "data-reason")) === "saved", JOB_DEADLINE_MS);
+  const id = await page.getAttribute("#teleop-session-message", "data-seed");
+  const seed = await until("the seed's replay", async () => {
+    const r = await fetch(`${base}/api/v1/seeds/${id}`);
+    const s = await r.json();
+    return s.replay_status !== "pending" && s;
+  }, JOB_DEADLINE_MS);
+  assert.equal(seed.source, "teleop");
+  assert.equal(seed.steps, steps);
+  assert.equal(seed.replay_status, "succeeded");
+  assert.equal(seed.replay_success, true, "the stored take replays to success");
   passed = true;
 });

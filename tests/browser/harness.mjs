@@ -118,8 +118,9 @@ export class Harness {
 
   #startWorker(db, data) {
     const log = fs.openSync(path.join(this.tmp, "worker.log"), "w");
+    // --server: its live lane dials this server's teleop bridge.
     this.procs.push(spawn(workerBin, ["--db", db, "--data", data, "--id", this.workerId, "--poll-ms", "50",
-      "--heartbeat-ms", "300", "--threads", "2"], { stdio: ["ignore", "ignore", log] }));
+      "--heartbeat-ms", "300", "--threads", "2", "--server", this.base], { stdio: ["ignore", "ignore", log] }));
   }
 
   #createToken(db) {

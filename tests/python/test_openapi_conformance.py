@@ -5,12 +5,14 @@ bodies match their schemas, that schema-valid requests are not refused as malfor
 schema-invalid ones are refused. Deterministic (derandomized: the same cases every run) and bounded (a fixed
 number of cases per operation).
 
-The server has one seed (the bundled grasp demonstration) and no worker; every job it queues is
-canceled at once by the hook below, so `/jobs/{id}/events` streams always end."""
+The server has one seed (the bundled grasp demonstration) and no worker (a live lane is entered
+in the database, so teleop sessions open); every job it queues is canceled at once by the hook
+below, so `/jobs/{id}/events` streams always end."""
 
 import json
 import os
 import pathlib
+import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -55,7 +57,7 @@ HOOKS = textwrap.dedent('''
             cancel(body["id"])
         elif case.path == "/api/v1/seeds" and body.get("replay_job_id"):
             cancel(body["replay_job_id"])
-        elif case.path == "/api/v1/objects":
+        elif case.path in ("/api/v1/objects", "/api/v1/teleop/sessions"):
             cancel(body["job"]["id"])
 ''')
 
@@ -72,6 +74,10 @@ def test_generated_requests_conform_to_the_openapi_document(tmp_path):
         seed = svc.json("POST", "/api/v1/seeds?task=grasp", (SEEDS / "grasp.mcap").read_bytes(),
                         token=token, expect=201)
         svc.json("POST", f"/api/v1/jobs/{seed['replay_job_id']}/cancel", token=token)
+        # A live lane with room for every session the run opens (the hook cancels each), so
+        # opening one is not the 503 of a service without workers (tests/e2e covers that).
+        with sqlite3.connect(tmp_path / "service.db") as db:
+            db.execute("INSERT INTO workers (id, live_slots, seen_at) VALUES ('conformance', 100000, 1 << 62)")
         hooks = tmp_path / "conformance_hooks.py"
         hooks.write_text(HOOKS)
         config = tmp_path / "schemathesis.toml"

@@ -11,6 +11,7 @@ import * as viewer from "./viewer.js";
 import * as seeds from "./seeds.js";
 import * as environments from "./environments.js";
 import * as objects from "./objects.js";
+import * as teleop from "./teleop.js";
 
 const ROUTES = [
   [/^\/?$/, () => { location.replace("#/jobs"); return null; }],
@@ -23,6 +24,7 @@ const ROUTES = [
   [/^\/seeds\/(\d+)\/view$/, (m, [id]) => viewer.render(m, { kind: "seed", id: Number(id) }), "seeds"],
   [/^\/environments$/, (m) => environments.render(m), "environments"],
   [/^\/objects$/, (m) => objects.render(m), "objects"],
+  [/^\/teleop$/, (m) => teleop.render(m), "teleop"],
 ];
 
 let cleanup = null;

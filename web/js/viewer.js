@@ -155,6 +155,71 @@ function lerpPoses(groups, a, b, f) {
   }
 }
 
+/**
+ * A three.js stage in `holder` for a scene description (`frames`, `shapes`, `table`: a replay's
+ * or a live session's hello): renderer, lights, a z-up camera with orbit controls, the grid, and
+ * the frame groups. `onChange` runs when the view needs a redraw (resize, orbit). The teleop
+ * page draws its live session with the same stage, without antialiasing at pixel ratio 1 (a
+ * frame every control step must stay cheap where WebGL runs on the CPU).
+ */
+export function stage(holder, model, canvasId, onChange, { antialias = true, maxPixelRatio = 2 } = {}) {
+  const renderer = new THREE.WebGLRenderer({ antialias, preserveDrawingBuffer: true });
+  renderer.setPixelRatio(Math.min(maxPixelRatio, window.devicePixelRatio || 1));
+  renderer.setClearColor(BACKGROUND);
+  holder.append(renderer.domElement);
+  renderer.domElement.id = canvasId;
+  const scene = new THREE.Scene();
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 1.6));
+  const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+  sun.position.set(1.5, -1.0, 3.0);
+  scene.add(sun);
+  const camera = new THREE.PerspectiveCamera(45, 1, 0.01, 50);
+  camera.up.set(0, 0, 1);
+  const { root, groups } = buildScene(scene, model);
+  const grid = new THREE.GridHelper(4, 40, 0x9aa6b8, 0xc2cad6);
+  grid.rotation.x = Math.PI / 2;
+  grid.position.z = model.table ? model.table.center[2] - model.table.size[2] / 2 - 0.7 : 0;
+  scene.add(grid);
+  const controls = new OrbitControls(camera, renderer.domElement);
+  controls.addEventListener("change", onChange);
+  /** Poses the groups (`poses`: per frame `[x, y, z, qx, qy, qz, qw]`) and frames the camera. */
+  const frameAll = (poses) => {
+    if (poses) setPoses(groups, poses);
+    // Frame the robot and the objects (the moving frames); the table alone when nothing moves.
+    const box = new THREE.Box3();
+    for (const g of groups) box.expandByObject(g);
+    if (box.isEmpty()) box.setFromObject(root);
+    const c = box.isEmpty() ? new THREE.Vector3(0.5, 0, 0.3) : box.getCenter(new THREE.Vector3());
+    const r = box.isEmpty() ? 1 : Math.max(0.35, box.getSize(new THREE.Vector3()).length() * 0.62);
+    camera.position.set(c.x + 0.9 * r, c.y - 1.6 * r, c.z + 0.9 * r);
+    controls.target.copy(c);
+    controls.update();
+  };
+  const resize = () => {
+    const w = holder.clientWidth || 640;
+    const hh = holder.clientHeight || 480;
+    renderer.setSize(w, hh, false);
+    camera.aspect = w / hh;
+    camera.updateProjectionMatrix();
+    onChange();
+  };
+  const ro = new ResizeObserver(resize);
+  ro.observe(holder);
+  resize();
+  const dispose = () => {
+    ro.disconnect();
+    controls.dispose();
+    scene.traverse((o) => { o.geometry?.dispose(); o.material?.dispose(); });
+    renderer.dispose();
+  };
+  return { renderer, scene, camera, controls, root, groups, frameAll, dispose };
+}
+
+/** Sets each frame group to its pose (`[x, y, z, qx, qy, qz, qw]`). */
+export function setPoses(groups, poses) {
+  for (let k = 0; k < groups.length && k < poses.length; k++) setPose(groups[k], poses[k]);
+}
+
 export async function render(main, { kind, id }) {
   const path = kind === "seed" ? `/seeds/${id}` : `/trajectories/${id}`;
   const [replay, record] = await Promise.all([get(`${path}/replay`), get(path)]);
@@ -203,61 +268,22 @@ export async function render(main, { kind, id }) {
     scrub.append(h("span.mark", { title: "success", style: { left: `calc(${(100 * replay.success_sample) / (n - 1)}% )` } }));
   }
 
-  // --- three.js
-  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
-  renderer.setClearColor(BACKGROUND);
-  holder.append(renderer.domElement);
-  renderer.domElement.id = "viewer-canvas";
-  const scene = new THREE.Scene();
-  scene.add(new THREE.HemisphereLight(0xffffff, 0x8090a0, 1.6));
-  const sun = new THREE.DirectionalLight(0xffffff, 1.6);
-  sun.position.set(1.5, -1.0, 3.0);
-  scene.add(sun);
-  const camera = new THREE.PerspectiveCamera(45, 1, 0.01, 50);
-  camera.up.set(0, 0, 1);
-  const { root, groups } = buildScene(scene, replay);
-  const grid = new THREE.GridHelper(4, 40, 0x9aa6b8, 0xc2cad6);
-  grid.rotation.x = Math.PI / 2;
-  grid.position.z = replay.table ? replay.table.center[2] - replay.table.size[2] / 2 - 0.7 : 0;
-  scene.add(grid);
-
-  // A ring around the object appears once the task counts as solved.
-  const objGroup = groups.find((g) => g.name === replay.object_id) || groups.find((g) => /object|obj/.test(g.name));
-  const ring = new THREE.Mesh(new THREE.TorusGeometry(0.09, 0.006, 8, 48), new THREE.MeshBasicMaterial({ color: 0x1f9d55 }));
-  ring.visible = false;
-  scene.add(ring);
-
-  const controls = new OrbitControls(camera, renderer.domElement);
-  const frameAll = () => {
-    if (replay.poses.length) lerpPoses(groups, replay.poses[0], replay.poses[0], 0);
-    // Frame the robot and the objects (the moving frames); the table alone when nothing moves.
-    const box = new THREE.Box3();
-    for (const g of groups) box.expandByObject(g);
-    if (box.isEmpty()) box.setFromObject(root);
-    const c = box.isEmpty() ? new THREE.Vector3(0.5, 0, 0.3) : box.getCenter(new THREE.Vector3());
-    const r = box.isEmpty() ? 1 : Math.max(0.35, box.getSize(new THREE.Vector3()).length() * 0.62);
-    camera.position.set(c.x + 0.9 * r, c.y - 1.6 * r, c.z + 0.9 * r);
-    controls.target.copy(c);
-    controls.update();
-  };
-
   let playhead = 0; // fractional sample index
   let playing = false;
   let last = null;
   let raf = 0;
   let dirty = true;
 
-  const resize = () => {
-    const w = holder.clientWidth || 640;
-    const hh = holder.clientHeight || 480;
-    renderer.setSize(w, hh, false);
-    camera.aspect = w / hh;
-    camera.updateProjectionMatrix();
-    dirty = true;
-  };
-  const ro = new ResizeObserver(resize);
-  ro.observe(holder);
+  // --- three.js
+  const view = stage(holder, replay, "viewer-canvas", () => { dirty = true; });
+  const { renderer, scene, camera, groups } = view;
+
+  // A ring around the object appears once the task counts as solved.
+  const objGroup = groups.find((g) => g.name === replay.object_id) || groups.find((g) => /object|obj/.test(g.name));
+  const ring = new THREE.Mesh(new THREE.TorusGeometry(0.09, 0.006, 8, 48), new THREE.MeshBasicMaterial({ color: 0x1f9d55 }));
+  ring.visible = false;
+  scene.add(ring);
+  const frameAll = () => view.frameAll(replay.poses[0]);
 
   const apply = () => {
     if (n && replay.poses.length) {
@@ -309,7 +335,6 @@ export async function render(main, { kind, id }) {
   });
   slider.addEventListener("input", () => { playhead = Number(slider.value); apply(); });
   cam.select.addEventListener("change", apply);
-  controls.addEventListener("change", () => { dirty = true; });
   const onKey = (ev) => {
     if (ev.code === "Space" && !ev.target.closest("input,textarea,select,button")) {
       ev.preventDefault();
@@ -318,7 +343,6 @@ export async function render(main, { kind, id }) {
   };
   window.addEventListener("keydown", onKey);
 
-  resize();
   frameAll();
   apply();
   raf = requestAnimationFrame(tick);
@@ -327,9 +351,6 @@ export async function render(main, { kind, id }) {
     cancelAnimationFrame(raf);
     cam.dispose();
     window.removeEventListener("keydown", onKey);
-    ro.disconnect();
-    controls.dispose();
-    scene.traverse((o) => { o.geometry?.dispose(); o.material?.dispose(); });
-    renderer.dispose();
+    view.dispose();
   };
 }

@@ -69,5 +69,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         JobKind::Export => crate::export::run(ctx),
         JobKind::PrepareObject => crate::objects::run(ctx),
         JobKind::RetargetSeed => crate::teleop::run(ctx),
+        // Claimed only by the live lane (`crate::live`), which runs it in real time.
+        JobKind::Teleop => anyhow::bail!("teleop jobs run in a worker's live lane"),
     }
 }

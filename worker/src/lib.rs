@@ -7,10 +7,12 @@ mod export;
 mod fault;
 mod flywheel;
 pub mod jobs;
+pub mod live;
 mod objects;
 mod replay;
 mod rows;
 pub mod runner;
 mod teleop;
 
+pub use live::LiveLane;
 pub use runner::{Outcome, Worker};

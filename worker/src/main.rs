@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use dexfly_store::{Store, StoreOptions};
 
-use dexfly_worker::{Outcome, Worker};
+use dexfly_worker::{LiveLane, Outcome, Worker};
 
 /// DexFlyWheel worker: runs queued jobs
 #[derive(Parser, Debug)]
@@ -43,6 +43,12 @@ struct Cli {
     /// Simulation threads per job (0 = every core).
     #[arg(long, env = "DEXFLY_THREADS", default_value_t = 0)]
     threads: usize,
+    /// The server's URL, which the live lane dials for teleop sessions (outbound only).
+    #[arg(long, env = "DEXFLY_SERVER", default_value = "http://127.0.0.1:8080")]
+    server: String,
+    /// Live teleop sessions this worker runs beside its batch job (0: none).
+    #[arg(long, env = "DEXFLY_LIVE_SLOTS", default_value_t = 1)]
+    live_slots: u8,
 }
 
 fn default_id() -> String {
@@ -76,6 +82,32 @@ async fn run(cli: Cli) -> Result<()> {
     };
     tracing::info!(worker = %worker.id, "dexfly-worker started");
     let poll = Duration::from_millis(cli.poll_ms.max(10));
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    // One-shot runs (`--once`, `--exit-when-empty`) take no live sessions.
+    let live_on = cli.live_slots > 0 && !cli.once && !cli.exit_when_empty;
+    let live = live_on.then(|| LiveLane {
+        worker: worker.clone(),
+        server: cli.server.clone(),
+        slots: i64::from(cli.live_slots),
+    });
+    // The live lane: its own loop, so a session starts while a batch job runs.
+    let live_task = live.clone().map(|lane| {
+        let mut stop = stop_rx.clone();
+        tokio::spawn(async move {
+            tracing::info!(server = %lane.server, "live lane up");
+            loop {
+                match lane.step().await {
+                    Ok(Outcome::Completed) => continue,
+                    Ok(Outcome::EmptyQueue) => {}
+                    Err(e) => tracing::warn!(error = %format!("{e:#}"), "live lane"),
+                }
+                tokio::select! {
+                    _ = tokio::time::sleep(poll.max(Duration::from_millis(200))) => {}
+                    _ = stop.changed() => break,
+                }
+            }
+        })
+    });
     let mut ctrl_c = std::pin::pin!(tokio::signal::ctrl_c());
     loop {
         // A job in progress finishes before a signal is honoured (its lease would expire anyway).
@@ -90,6 +122,16 @@ async fn run(cli: Cli) -> Result<()> {
                 }
             }
         }
+    }
+    let _ = stop_tx.send(true);
+    if let Some(lane) = &live
+        && let Err(e) = lane.retire().await
+    {
+        tracing::warn!(error = %e, "retiring the live lane");
+    }
+    if let Some(t) = live_task {
+        // A session in progress ends with its lease; the lane's loop stops here.
+        t.abort();
     }
     store.close().await;
     tracing::info!(worker = %worker.id, "dexfly-worker stopped");

@@ -132,7 +132,7 @@ impl Worker {
         Ok(Outcome::Completed)
     }
 
-    async fn prepare(&self, job: Job) -> Result<JobCtx> {
+    pub(crate) async fn prepare(&self, job: Job) -> Result<JobCtx> {
         let payload: JobPayload =
             serde_json::from_value(job.payload.clone()).context("reading the job payload")?;
         let mut seeds = Vec::with_capacity(payload.seed_ids.len());
@@ -164,7 +164,11 @@ impl Worker {
         // Every uploaded object, for jobs that name one (`crate::objects::uploaded`).
         let uploads = if matches!(
             job.kind,
-            JobKind::Augment | JobKind::Flywheel | JobKind::Baseline | JobKind::RetargetSeed
+            JobKind::Augment
+                | JobKind::Flywheel
+                | JobKind::Baseline
+                | JobKind::RetargetSeed
+                | JobKind::Teleop
         ) {
             self.store.objects().list(i64::MAX, 0).await?
         } else {

@@ -10,7 +10,7 @@ use dexfly_core::{EnvId, ObjectId, PoseId};
 use dexfly_sim::teleop::{config_hash, seed_from_recording};
 use dexfly_sim::world::SimConfig;
 use dexfly_store::spec::{JobPayload, RecordingFormat, RetargetSeedOverrides, Stage};
-use dexfly_store::{NewSeed, Progress, SeedMade};
+use dexfly_store::{MadeReplay, NewSeed, Progress, SeedMade};
 use dexfly_teleop::RetargetConfig;
 use serde_json::json;
 use sha2::Digest;
@@ -98,8 +98,10 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
                 size_bytes: written.size_bytes as i64,
                 sha256: written.sha256,
             },
-            success: meta.success,
-            steps,
+            replay: MadeReplay::Ran {
+                success: meta.success,
+                steps,
+            },
         }),
         ..JobOutput::default()
     })

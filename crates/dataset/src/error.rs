@@ -85,6 +85,8 @@ pub enum DatasetError {
     MissingStepChannel,
     #[error("two different channels on topic `{0}`")]
     DuplicateChannel(String),
+    #[error("channel `{topic}`: {reason}")]
+    BadStream { topic: String, reason: String },
     #[error("channel `{topic}` has {found}, expected {expected}")]
     WrongSchema {
         topic: String,

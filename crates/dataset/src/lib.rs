@@ -43,7 +43,8 @@ pub use read::{read_bytes, read_meta, read_trajectory};
 pub use step::{STEP_PROTO, STEP_SCHEMA_NAME};
 pub use synthetic::synthetic_trajectory;
 pub use write::{
-    WrittenFile, verify_file, write_bytes, write_bytes_with_cameras, write_trajectory,
+    JsonStream, WrittenFile, json_messages, verify_file, write_bytes, write_bytes_with,
+    write_bytes_with_cameras, write_trajectory, write_trajectory_with,
     write_trajectory_with_cameras,
 };
 

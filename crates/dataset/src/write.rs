@@ -57,7 +57,61 @@ pub fn write_bytes(traj: &Trajectory) -> Result<Vec<u8>> {
 
 /// [`write_bytes`] with camera frames embedded (see [`CameraStream`] for the channels).
 pub fn write_bytes_with_cameras(traj: &Trajectory, cameras: &[CameraStream]) -> Result<Vec<u8>> {
+    write_bytes_with(traj, cameras, &[])
+}
+
+/// Reads back the messages of a [`JsonStream`] channel `topic` (log time in ns, message).
+pub fn json_messages(bytes: &[u8], topic: &str) -> Result<Vec<(u64, serde_json::Value)>> {
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(bytes).map_err(DatasetError::Write)? {
+        let m = m.map_err(DatasetError::Write)?;
+        if m.channel.topic != topic {
+            continue;
+        }
+        let v = serde_json::from_slice(&m.data).map_err(|e| DatasetError::BadStream {
+            topic: topic.into(),
+            reason: e.to_string(),
+        })?;
+        out.push((m.log_time, v));
+    }
+    Ok(out)
+}
+
+/// A channel of JSON messages written beside the steps (`json` encoding, a `jsonschema`
+/// schema), e.g. a live session's operator input on `/teleop/input`. Readers of trajectories
+/// skip it; [`crate::json_messages`] reads it back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JsonStream {
+    pub topic: String,
+    /// The schema's name (e.g. `dexfly.TeleopInput`).
+    pub schema_name: String,
+    /// A JSON Schema of the messages.
+    pub schema: serde_json::Value,
+    /// (episode time in seconds, message), in time order.
+    pub messages: Vec<(f32, serde_json::Value)>,
+}
+
+/// [`write_bytes_with_cameras`] with JSON channels besides.
+pub fn write_bytes_with(
+    traj: &Trajectory,
+    cameras: &[CameraStream],
+    json: &[JsonStream],
+) -> Result<Vec<u8>> {
     let meta = &traj.meta;
+    for j in json {
+        if [STEP_TOPIC, TF_TOPIC, SCENE_TOPIC].contains(&j.topic.as_str())
+            || j.topic.starts_with("/camera/")
+            || json.iter().filter(|o| o.topic == j.topic).count() > 1
+        {
+            return Err(DatasetError::DuplicateChannel(j.topic.clone()));
+        }
+        if j.messages.iter().any(|(t, _)| !t.is_finite() || *t < 0.0) {
+            return Err(DatasetError::BadStream {
+                topic: j.topic.clone(),
+                reason: "a message time is not finite and >= 0".into(),
+            });
+        }
+    }
     // Three channels each, next to the step, /tf and /scene channels.
     let most = (crate::limits::MAX_CHANNELS - 3) / 3;
     if cameras.len() > most {
@@ -207,6 +261,24 @@ pub fn write_bytes_with_cameras(traj: &Trajectory, cameras: &[CameraStream]) -> 
             }
         }
     }
+    for j in json {
+        let bad = |e: serde_json::Error| DatasetError::BadStream {
+            topic: j.topic.clone(),
+            reason: e.to_string(),
+        };
+        let schema = serde_json::to_vec(&j.schema).map_err(bad)?;
+        let sid = w
+            .add_schema(&j.schema_name, "jsonschema", &schema)
+            .map_err(m)?;
+        let ch = w
+            .add_channel(sid, &j.topic, "json", &BTreeMap::new())
+            .map_err(m)?;
+        for (i, (t, v)) in j.messages.iter().enumerate() {
+            let body = serde_json::to_vec(v).map_err(bad)?;
+            w.write_to_known_channel(&header(ch, i as u32, log_time_ns(*t)), &body)
+                .map_err(m)?;
+        }
+    }
     w.finish().map_err(m)?;
     Ok(w.into_inner().into_inner())
 }
@@ -227,8 +299,18 @@ pub fn write_trajectory_with_cameras(
     traj: &Trajectory,
     cameras: &[CameraStream],
 ) -> Result<WrittenFile> {
+    write_trajectory_with(path, traj, cameras, &[])
+}
+
+/// [`write_trajectory_with_cameras`] with JSON channels besides (see [`JsonStream`]).
+pub fn write_trajectory_with(
+    path: impl AsRef<Path>,
+    traj: &Trajectory,
+    cameras: &[CameraStream],
+    json: &[JsonStream],
+) -> Result<WrittenFile> {
     let path = path.as_ref();
-    let bytes = write_bytes_with_cameras(traj, cameras)?;
+    let bytes = write_bytes_with(traj, cameras, json)?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

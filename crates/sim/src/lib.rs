@@ -5,6 +5,7 @@
 pub mod catalog;
 pub mod custom;
 pub mod episode;
+pub mod live;
 pub mod mjcf;
 pub mod objects;
 pub mod perturb;

@@ -337,7 +337,7 @@ impl Script {
 
 /// Actions are stored as f32 and re-applied from storage on replay; normalising the quaternion
 /// here makes the live run apply exactly what a replay will.
-fn quantize(p: Pose) -> Pose {
+pub(crate) fn quantize(p: Pose) -> Pose {
     from_rpose(&rpose(&p.normalized()))
 }
 

@@ -21,6 +21,9 @@ vocabulary! {
         /// An uploaded hand-tracking recording retargeted and simulated into a seed
         /// ([`RetargetSeedOverrides`]).
         RetargetSeed,
+        /// A live teleoperation session (`POST /teleop/sessions`, [`TeleopOverrides`]): a
+        /// worker's live lane runs it in real time beside its batch job.
+        Teleop,
     }
 }
 
@@ -67,6 +70,38 @@ impl RetargetSeedOverrides {
     pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
         serde_json::from_value(v.clone())
             .map_err(|e| format!("a retarget_seed job needs its recording in overrides: {e}"))
+    }
+}
+
+/// What a `teleop` job runs (queued by `POST /teleop/sessions`, never by `POST /jobs`): the
+/// scenario the operator works in and how long the session may stay idle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TeleopOverrides {
+    /// The scenario's object (default: the task's seed object); built-in id or upload key.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object: Option<String>,
+    #[serde(default)]
+    pub env: u32,
+    #[serde(default)]
+    pub pose: u32,
+    /// Seconds without operator activity (an input that changes, a command) after which the
+    /// session ends and frees its worker.
+    #[serde(default = "default_idle_s")]
+    pub idle_s: u32,
+}
+
+/// [`TeleopOverrides::idle_s`]'s default.
+pub const TELEOP_IDLE_S: u32 = 120;
+
+fn default_idle_s() -> u32 {
+    TELEOP_IDLE_S
+}
+
+impl TeleopOverrides {
+    pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
+        serde_json::from_value(v.clone())
+            .map_err(|e| format!("a teleop job's overrides do not parse: {e}"))
     }
 }
 

@@ -123,6 +123,7 @@ pub use eval::SetId;
 pub use export::{DEFAULT_IMAGE_SIZE, EXPORT_IMAGE_SIZES, ExportFormat, ExportOverrides};
 pub use job::{
     JobKind, JobPayload, PrepareObjectOverrides, RecordingFormat, RetargetSeedOverrides,
+    TELEOP_IDLE_S, TeleopOverrides,
 };
 pub use overrides::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, SourceSelect,

@@ -23,5 +23,7 @@ vocabulary! {
         PrepareObject,
         /// A `retarget_seed` job: hand tracking retargeted and simulated into a seed.
         Retarget,
+        /// A live teleoperation session (`teleop`): control steps recorded of the horizon.
+        Teleop,
     }
 }

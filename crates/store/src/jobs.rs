@@ -103,7 +103,7 @@ pub struct Job {
 }
 
 #[derive(Debug, sqlx::FromRow)]
-struct JobRow {
+pub(crate) struct JobRow {
     id: i64,
     kind: String,
     task: Option<String>,
@@ -212,14 +212,23 @@ pub struct SeedReplay {
     pub steps: i64,
 }
 
-/// A seed a job made (`retarget_seed`: hand tracking retargeted and simulated), registered with
-/// its episode's outcome as its replay: the seed row appears in the job's finishing
-/// transaction, so a job that fails leaves no seed.
+/// A seed a job made (`retarget_seed`: hand tracking retargeted and simulated; `teleop`: a live
+/// session's recording): the seed row appears in the job's finishing transaction, so a job that
+/// fails leaves no seed.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SeedMade {
     pub seed: crate::seeds::NewSeed,
-    pub success: bool,
-    pub steps: i64,
+    pub replay: MadeReplay,
+}
+
+/// How a made seed gets its replay result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MadeReplay {
+    /// The job's own episode was the replay (`retarget_seed` simulates what it stores).
+    Ran { success: bool, steps: i64 },
+    /// A `replay_seed` job is queued in the same transaction, as for an uploaded file (a live
+    /// session stores what the operator did in real time; the replay checks it re-simulates).
+    Queue,
 }
 
 /// A dataset with its scenario and trajectory rows, as a job registers it.
@@ -244,6 +253,27 @@ pub enum Finish {
     Canceled,
 }
 
+const CLAIM_BATCH: &str = "UPDATE jobs SET status = 'running', lease_owner = ?1, \
+       lease_expires_at = ?2, attempts = attempts + 1, started_at = COALESCE(started_at, ?3), \
+       updated_at = ?3 \
+     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND kind <> 'teleop' \
+                 ORDER BY id LIMIT 1) \
+       AND status = 'queued' RETURNING *";
+const CLAIM_LIVE: &str = "UPDATE jobs SET status = 'running', lease_owner = ?1, \
+       lease_expires_at = ?2, attempts = attempts + 1, started_at = COALESCE(started_at, ?3), \
+       updated_at = ?3 \
+     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND kind = 'teleop' \
+                 ORDER BY id LIMIT 1) \
+       AND status = 'queued' RETURNING *";
+
+/// Which jobs a claimer takes: a worker's batch loop everything but live sessions, its live
+/// lane only `teleop` jobs, so a person at a headset never waits behind a flywheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lane {
+    Batch,
+    Live,
+}
+
 /// Result of [`Jobs::cancel`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum CancelOutcome {
@@ -262,7 +292,7 @@ pub struct Jobs<'a> {
     pub(crate) pool: &'a SqlitePool,
 }
 
-fn status_event(job: &Job) -> serde_json::Value {
+pub(crate) fn status_event(job: &Job) -> serde_json::Value {
     json!({
         "status": job.status,
         "stage": job.stage,
@@ -375,23 +405,33 @@ impl Jobs<'_> {
         Ok(jobs)
     }
 
-    /// Claims the oldest queued job for `owner` with a lease until `now + lease_ms`.
+    /// Claims the oldest queued batch job (any kind but `teleop`) for `owner` with a lease until
+    /// `now + lease_ms`.
     pub async fn claim(&self, owner: &str, now: i64, lease_ms: i64) -> Result<Claimed> {
+        self.claim_in(Lane::Batch, owner, now, lease_ms).await
+    }
+
+    /// Claims the oldest queued job of `lane` for `owner`.
+    pub async fn claim_in(
+        &self,
+        lane: Lane,
+        owner: &str,
+        now: i64,
+        lease_ms: i64,
+    ) -> Result<Claimed> {
         let mut tx = self.pool.begin().await?;
         // One statement: the write lock is taken before the subquery reads, so two claimers
         // can never pick the same row (on Postgres: add FOR UPDATE SKIP LOCKED to the subquery).
-        let row = sqlx::query_as::<_, JobRow>(
-            "UPDATE jobs SET status = 'running', lease_owner = ?1, lease_expires_at = ?2, \
-               attempts = attempts + 1, started_at = COALESCE(started_at, ?3), updated_at = ?3 \
-             WHERE id = (SELECT id FROM jobs WHERE status = 'queued' ORDER BY id LIMIT 1) \
-               AND status = 'queued' \
-             RETURNING *",
-        )
-        .bind(owner)
-        .bind(now + lease_ms)
-        .bind(now)
-        .fetch_optional(&mut *tx)
-        .await?;
+        let sql = match lane {
+            Lane::Batch => CLAIM_BATCH,
+            Lane::Live => CLAIM_LIVE,
+        };
+        let row = sqlx::query_as::<_, JobRow>(sql)
+            .bind(owner)
+            .bind(now + lease_ms)
+            .bind(now)
+            .fetch_optional(&mut *tx)
+            .await?;
         let Some(row) = row else {
             return Ok(Claimed::EmptyQueue);
         };
@@ -503,9 +543,24 @@ impl Jobs<'_> {
         } = finish
         {
             if let Some(m) = &seed_made {
-                let seed_id = crate::seeds::insert_made(&mut tx, m, id, now).await?;
+                let (seed_id, replay_job) = match m.replay {
+                    MadeReplay::Ran { success, steps } => {
+                        let seed_id =
+                            crate::seeds::insert_made(&mut tx, &m.seed, success, steps, id, now)
+                                .await?;
+                        (seed_id, None)
+                    }
+                    MadeReplay::Queue => {
+                        let (seed_id, job) =
+                            crate::seeds::insert_queued(&mut tx, &m.seed, now).await?;
+                        (seed_id, Some(job.id))
+                    }
+                };
                 if let Some(serde_json::Value::Object(r)) = result.as_mut() {
                     r.insert("seed_id".into(), json!(seed_id));
+                    if let Some(j) = replay_job {
+                        r.insert("replay_job_id".into(), json!(j));
+                    }
                 }
             }
             if let Some(p) = &object_prepared {

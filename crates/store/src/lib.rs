@@ -8,6 +8,7 @@ pub mod events;
 pub mod jobs;
 pub mod objects;
 pub mod seeds;
+pub mod teleop;
 pub mod tokens;
 
 use std::str::FromStr;
@@ -21,8 +22,8 @@ pub use datasets::{
 };
 pub use events::{JobEvent, JobEvents};
 pub use jobs::{
-    CancelOutcome, Claimed, DatasetArtifacts, Finish, Heartbeat, Job, JobStatus, Jobs, NewJob,
-    Progress, SeedMade, SeedReplay,
+    CancelOutcome, Claimed, DatasetArtifacts, Finish, Heartbeat, Job, JobStatus, Jobs, Lane,
+    MadeReplay, NewJob, Progress, SeedMade, SeedReplay,
 };
 pub use objects::{NewObject, ObjectPrepared, Objects, UserObject, object_key};
 pub use seeds::{NewSeed, Seed, Seeds};
@@ -30,6 +31,7 @@ pub use spec::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, ExportOverrides, FlywheelOverrides,
     JobKind, JobPayload,
 };
+pub use teleop::{LiveCapacity, Teleop};
 pub use tokens::{ApiToken, Tokens};
 
 /// The job vocabulary lives in `dexfly-spec`; the store re-exports it for its callers.
@@ -128,6 +130,10 @@ impl Store {
 
     pub fn datasets(&self) -> Datasets<'_> {
         Datasets { pool: &self.pool }
+    }
+
+    pub fn teleop(&self) -> Teleop<'_> {
+        Teleop { pool: &self.pool }
     }
 
     /// A cheap round trip for `/healthz`.

@@ -81,22 +81,50 @@ async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Resul
 /// Inserts the seed a job made, with its episode as its replay (`replay_job_id` = the job).
 pub(crate) async fn insert_made(
     tx: &mut sqlx::SqliteConnection,
-    m: &crate::jobs::SeedMade,
+    seed: &NewSeed,
+    success: bool,
+    steps: i64,
     job_id: i64,
     now: i64,
 ) -> Result<i64> {
-    let id = insert(&mut *tx, &m.seed, now).await?;
+    let id = insert(&mut *tx, seed, now).await?;
     sqlx::query(
         "UPDATE seeds SET replay_status = 'succeeded', replay_success = ?2, replay_steps = ?3, \
            replay_job_id = ?4 WHERE id = ?1",
     )
     .bind(id)
-    .bind(m.success)
-    .bind(m.steps)
+    .bind(success)
+    .bind(steps)
     .bind(job_id)
     .execute(tx)
     .await?;
     Ok(id)
+}
+
+/// Inserts a seed and queues its `replay_seed` job (the seed's `replay_job_id`).
+pub(crate) async fn insert_queued(
+    tx: &mut sqlx::SqliteConnection,
+    s: &NewSeed,
+    now: i64,
+) -> Result<(i64, Job)> {
+    let id = insert(&mut *tx, s, now).await?;
+    let job = jobs::enqueue_in(
+        &mut *tx,
+        NewJob {
+            kind: JobKind::ReplaySeed,
+            task: Some(s.task.clone()),
+            payload: json!({ "task": s.task, "seed_ids": [id], "preset": "smoke" }),
+            max_attempts: 3,
+        },
+        now,
+    )
+    .await?;
+    sqlx::query("UPDATE seeds SET replay_job_id = ?2 WHERE id = ?1")
+        .bind(id)
+        .bind(job.id)
+        .execute(&mut *tx)
+        .await?;
+    Ok((id, job))
 }
 
 /// Repository of `seeds`.
@@ -109,25 +137,11 @@ impl Seeds<'_> {
     /// Records a seed and queues its replay job, atomically.
     pub async fn create(&self, s: &NewSeed, now: i64) -> Result<(Seed, Job)> {
         let mut tx = self.pool.begin().await?;
-        let id = insert(&mut tx, s, now).await?;
-        let job = jobs::enqueue_in(
-            &mut tx,
-            NewJob {
-                kind: JobKind::ReplaySeed,
-                task: Some(s.task.clone()),
-                payload: json!({ "task": s.task, "seed_ids": [id], "preset": "smoke" }),
-                max_attempts: 3,
-            },
-            now,
-        )
-        .await?;
-        let seed = sqlx::query_as::<_, Seed>(
-            "UPDATE seeds SET replay_job_id = ?2 WHERE id = ?1 RETURNING *",
-        )
-        .bind(id)
-        .bind(job.id)
-        .fetch_one(&mut *tx)
-        .await?;
+        let (id, job) = insert_queued(&mut tx, s, now).await?;
+        let seed = sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = ?1")
+            .bind(id)
+            .fetch_one(&mut *tx)
+            .await?;
         tx.commit().await?;
         Ok((seed, job))
     }

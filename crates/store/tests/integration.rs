@@ -447,3 +447,115 @@ async fn tokens_are_stored_hashed_and_revocable() {
     assert!(!store.tokens().revoke(rec.id).await.unwrap());
     assert!(store.tokens().verify(&token).await.unwrap().is_none());
 }
+
+#[tokio::test]
+async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane() {
+    use dexfly_store::{Lane, MadeReplay, SeedMade};
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let t = store.teleop();
+    let payload = json!({ "task": "grasp", "overrides": {} });
+    // No live lane: refused, nothing stored.
+    let full = t
+        .open_session("grasp", &payload, "k0", 1_000)
+        .await
+        .unwrap();
+    let cap = full.unwrap_err();
+    assert_eq!((cap.workers, cap.slots, cap.sessions), (0, 0, 0));
+    assert!(store.jobs().list(None, 10, 0).await.unwrap().is_empty());
+    // One slot: one session, then refused until it ends.
+    t.announce("w1:live", 1, 10_000).await.unwrap();
+    let s = t
+        .open_session("grasp", &payload, "k1", 10_001)
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(s.kind, JobKind::Teleop);
+    assert_eq!(s.max_attempts, 1, "a live session is never retried");
+    assert_eq!(t.worker_key(s.id).await.unwrap().as_deref(), Some("k1"));
+    let cap = t
+        .open_session("grasp", &payload, "k2", 10_002)
+        .await
+        .unwrap()
+        .unwrap_err();
+    assert_eq!((cap.workers, cap.slots, cap.sessions), (1, 1, 1));
+    // A stale announcement does not count.
+    t.announce("w2:live", 1, 0).await.unwrap();
+    assert!(
+        t.open_session("grasp", &payload, "k3", 10_003)
+            .await
+            .unwrap()
+            .is_err()
+    );
+    // Lanes: the batch claimer never takes the session, the live one only it.
+    let batch = store.jobs().enqueue(job(1), 10_004).await.unwrap();
+    match store.jobs().claim("w1", 10_005, 30_000).await.unwrap() {
+        Claimed::Job(j) => assert_eq!(j.id, batch.id),
+        Claimed::EmptyQueue => panic!("the batch job"),
+    }
+    assert!(matches!(
+        store.jobs().claim("w1", 10_006, 30_000).await.unwrap(),
+        Claimed::EmptyQueue
+    ));
+    match store
+        .jobs()
+        .claim_in(Lane::Live, "w1:live", 10_007, 30_000)
+        .await
+        .unwrap()
+    {
+        Claimed::Job(j) => assert_eq!(j.id, s.id),
+        Claimed::EmptyQueue => panic!("the live session"),
+    }
+    // A saved take: the seed and its queued replay appear with the finish.
+    let seed = NewSeed {
+        task: "grasp".into(),
+        robot: "panda_inspire".into(),
+        object_id: "o".into(),
+        env_id: 0,
+        pose_id: 0,
+        steps: 90,
+        recorded_success: true,
+        source: "teleop".into(),
+        path: "jobs/1/seed.mcap".into(),
+        size_bytes: 10,
+        sha256: "ab".into(),
+    };
+    let done = store
+        .jobs()
+        .finish(
+            s.id,
+            "w1:live",
+            10_008,
+            Finish::Succeeded {
+                result: json!({}),
+                dataset: None,
+                seed_replay: None,
+                object_prepared: None,
+                seed_made: Some(Box::new(SeedMade {
+                    seed,
+                    replay: MadeReplay::Queue,
+                })),
+            },
+        )
+        .await
+        .unwrap()
+        .unwrap();
+    let r = done.result.unwrap();
+    let seed = store
+        .seeds()
+        .get(r["seed_id"].as_i64().unwrap())
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(seed.replay_status, "pending");
+    assert_eq!(seed.replay_job_id, r["replay_job_id"].as_i64());
+    assert!(
+        t.open_session("grasp", &payload, "k4", 10_009)
+            .await
+            .unwrap()
+            .is_ok(),
+        "the slot is free again"
+    );
+    t.retire("w1:live").await.unwrap();
+    assert_eq!(t.capacity(10_010).await.unwrap().workers, 0);
+}

@@ -5,6 +5,7 @@
 //! server checks uploads with this crate without linking the simulator.
 
 pub mod human;
+pub mod live;
 pub mod map;
 pub mod recording;
 pub mod retarget;

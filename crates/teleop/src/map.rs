@@ -45,6 +45,33 @@ pub fn frame_of(name: &str) -> SegmentFrame {
     }
 }
 
+/// Subtasks from an operator's markers `(arm, name, step)` (in time order): each runs from its
+/// marker to that arm's next one (the last to `steps`), in [`frame_of`] its name; empty ones
+/// are dropped. The recording's markers and a live session's both go through here.
+pub fn subtasks_from_marks(
+    arms: &[ArmId],
+    marks: &[(ArmId, String, u32)],
+    steps: u32,
+) -> Vec<Subtask> {
+    let mut subtasks = Vec::new();
+    for arm in arms {
+        let mine: Vec<_> = marks.iter().filter(|m| m.0 == *arm).collect();
+        for (i, (_, name, start)) in mine.iter().enumerate() {
+            let end = mine.get(i + 1).map_or(steps, |n| n.2).min(steps);
+            if end > *start {
+                subtasks.push(Subtask {
+                    arm: *arm,
+                    name: name.clone(),
+                    start: *start,
+                    end,
+                    frame: frame_of(name),
+                });
+            }
+        }
+    }
+    subtasks
+}
+
 fn axes(c: Convention) -> UnitQuaternion<f32> {
     match c {
         Convention::Webxr => UnitQuaternion::from_rotation_matrix(&webxr_to_world()),
@@ -127,23 +154,13 @@ pub fn retarget(
     }
     let step_of =
         |t: f64| (((t - t0) * f64::from(control_hz)).round().max(0.0) as u32).min(steps as u32);
-    let mut subtasks = Vec::new();
-    for (arm, _) in starts {
-        let mine: Vec<_> = rec.markers.iter().filter(|m| m.arm == *arm).collect();
-        for (i, m) in mine.iter().enumerate() {
-            let start = step_of(m.t);
-            let end = mine.get(i + 1).map_or(steps as u32, |n| step_of(n.t));
-            if end > start {
-                subtasks.push(Subtask {
-                    arm: *arm,
-                    name: m.name.clone(),
-                    start,
-                    end,
-                    frame: frame_of(&m.name),
-                });
-            }
-        }
-    }
+    let marks: Vec<_> = rec
+        .markers
+        .iter()
+        .map(|m| (m.arm, m.name.clone(), step_of(m.t)))
+        .collect();
+    let arms: Vec<ArmId> = starts.iter().map(|(a, _)| *a).collect();
+    let subtasks = subtasks_from_marks(&arms, &marks, steps as u32);
     let n = solves.max(1) as f32;
     Retargeted {
         actions,

@@ -12,7 +12,7 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use dexfly_server::app::{AppState, Settings};
 use dexfly_store::{Store, StoreOptions};
-use dexfly_worker::{Outcome, Worker};
+use dexfly_worker::{LiveLane, Outcome, Worker};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio::sync::watch;
@@ -93,6 +93,7 @@ pub async fn spawn_app() -> TestApp {
         shutdown: shutdown_rx.clone(),
         inflight: Default::default(),
         frames: Default::default(),
+        live: Default::default(),
     };
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
@@ -222,6 +223,33 @@ impl TestApp {
             );
             tokio::task::yield_now().await;
         }
+    }
+
+    /// The worker's live lane, dialing this app's server.
+    pub fn live_lane(&self) -> LiveLane {
+        LiveLane {
+            worker: self.worker.clone(),
+            server: format!("http://{}", self.addr),
+            slots: 1,
+        }
+    }
+
+    /// Runs the live lane in the background (as `dexfly-worker` does beside its batch loop)
+    /// until the handle is aborted; returns once the lane has announced itself.
+    pub async fn spawn_live_lane(&self) -> JoinHandle<()> {
+        let lane = self.live_lane();
+        lane.announce().await.expect("announcing the live lane");
+        tokio::spawn(async move {
+            loop {
+                match lane.step().await {
+                    Ok(Outcome::Completed) => continue,
+                    Ok(Outcome::EmptyQueue) => {}
+                    Err(e) => eprintln!("live lane: {e:#}"),
+                }
+                // The lane's poll interval, as the binary's.
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        })
     }
 
     /// Files directly in `data/<sub>/`.

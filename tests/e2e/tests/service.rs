@@ -938,3 +938,319 @@ async fn bad_hand_tracking_uploads_get_a_4xx_and_store_nothing() {
     assert_eq!(app.files_in("hand_tracking"), 0);
     assert_eq!(app.files_in("tmp"), 0);
 }
+
+/// A browser's side of a live session: the socket, and reading until a message matches.
+mod browser {
+    use std::time::Duration;
+
+    use futures_util::{SinkExt, StreamExt};
+    use serde_json::Value;
+    use tokio_tungstenite::tungstenite::Message;
+
+    pub type Socket = tokio_tungstenite::WebSocketStream<
+        tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
+    >;
+
+    pub async fn connect(url: &str) -> Socket {
+        tokio_tungstenite::connect_async(url)
+            .await
+            .unwrap_or_else(|e| panic!("connecting {url}: {e}"))
+            .0
+    }
+
+    pub async fn send(ws: &mut Socket, v: Value) {
+        ws.send(Message::text(v.to_string()))
+            .await
+            .expect("sending");
+    }
+
+    /// Reads messages until `pred` holds for one (a stuck session fails after 60 s).
+    pub async fn until(ws: &mut Socket, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
+        let read = async {
+            loop {
+                match ws.next().await {
+                    Some(Ok(Message::Text(t))) => {
+                        let v: Value = serde_json::from_str(&t).expect("JSON from the bridge");
+                        if pred(&v) {
+                            return v;
+                        }
+                    }
+                    Some(Ok(_)) => {}
+                    other => panic!("the socket ended waiting for {what}: {other:?}"),
+                }
+            }
+        };
+        tokio::time::timeout(Duration::from_secs(60), read)
+            .await
+            .unwrap_or_else(|_| panic!("no {what} within 60 s"))
+    }
+}
+
+/// The keyboard plan of `crates/sim/tests/live.rs` (0.1 m/s: forward 7 steps, down 31, close
+/// over 20, up) at recorded step `k`: the palm velocity, the closure and the marker (1:
+/// approach, 2: grasp, 3: lift) in force.
+fn grasp_keys_at(k: u32) -> ([f32; 3], f32, usize) {
+    match k {
+        0..7 => ([0.1, 0.0, 0.0], 0.0, 1),
+        7..38 => ([0.0, 0.0, -0.1], 0.0, 1),
+        38..58 => ([0.0; 3], (0.05 * (k - 37) as f32).min(1.0), 2),
+        _ => ([0.0, 0.0, 0.1], 1.0, 3),
+    }
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_live_keyboard_session_survives_a_reconnect_and_records_a_seed_that_replays() {
+    let app = spawn_app().await;
+    let open = |body: serde_json::Value| {
+        let app = &app;
+        async move { app.post_json("/api/v1/teleop/sessions", &body).await }
+    };
+    // No worker has a live lane: a 503 at once, nothing queued.
+    let r = open(json!({ "task": "grasp" })).await;
+    assert_eq!(r.status, 503, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(r.json()["code"], "no_live_worker");
+    assert!(r.json()["message"].as_str().unwrap().contains("--server"));
+    let lane = app.spawn_live_lane().await;
+    for (body, code) in [
+        (json!({ "task": "fly" }), "unknown_task"),
+        (json!({ "task": "grasp", "env": 99 }), "invalid_overrides"),
+        (json!({ "task": "grasp", "pose": 500 }), "invalid_overrides"),
+        (json!({ "task": "grasp", "idle_s": 1 }), "invalid_overrides"),
+        (
+            json!({ "task": "grasp", "object": "no_such" }),
+            "invalid_overrides",
+        ),
+    ] {
+        let r = open(body.clone()).await;
+        assert_eq!(r.json()["code"], code, "{body}: {}", r.json());
+    }
+    let jobs = app.get("/api/v1/jobs").await.json();
+    assert_eq!(
+        jobs.as_array().map_or(0, Vec::len),
+        0,
+        "refusals queue nothing: {jobs}"
+    );
+
+    let r = open(json!({ "task": "grasp" })).await;
+    assert_eq!(r.status, 201, "{}", r.json());
+    let id = r.json()["id"].as_i64().unwrap();
+    let socket = r.json()["socket"].as_str().unwrap().to_string();
+    // The one live slot is taken.
+    let r = open(json!({ "task": "grasp" })).await;
+    assert_eq!(r.status, 503);
+    assert!(
+        r.json()["message"]
+            .as_str()
+            .unwrap()
+            .contains("every live slot is taken")
+    );
+
+    let base = format!("ws://{}{socket}", app.addr);
+    assert!(
+        tokio_tungstenite::connect_async(base.as_str())
+            .await
+            .is_err(),
+        "no token, no socket"
+    );
+    let worker_url = format!(
+        "ws://{}/api/v1/teleop/sessions/{id}/worker?key=not-the-key",
+        app.addr
+    );
+    assert!(
+        tokio_tungstenite::connect_async(worker_url.as_str())
+            .await
+            .is_err()
+    );
+    let url = format!("{base}?token={}", app.token);
+    let mut ws = browser::connect(&url).await;
+    let hello = browser::until(&mut ws, "hello", |m| m["type"] == "hello").await;
+    assert_eq!(hello["task"], "grasp");
+    assert_eq!(hello["arms"], json!(["right"]));
+    let frames = hello["frames"].as_array().unwrap().len();
+    assert!(frames > 10 && hello["shapes"].as_array().unwrap().len() >= frames);
+    // A malformed message is refused by the bridge; the session goes on.
+    browser::send(
+        &mut ws,
+        json!({ "type": "input", "seq": 1, "source": "keyboard", "arms": [] }),
+    )
+    .await;
+    let e = browser::until(&mut ws, "the refusal", |m| m["type"] == "error").await;
+    assert!(e["message"].as_str().unwrap().contains("1 or 2"), "{e}");
+
+    browser::send(&mut ws, json!({ "type": "record" })).await;
+    browser::until(&mut ws, "the recording's start", |m| {
+        m["type"] == "state" && m["recording"] == true && m["step"] == 0
+    })
+    .await;
+    // As the page does: an input sample every control period (its own clock, not the
+    // states'), the key held chosen by the step the last state showed.
+    let mut seq = 1u64;
+    let mut latency_ms = Vec::new();
+    let mut sent = std::collections::BTreeMap::new();
+    let mut reconnected = false;
+    let mut last = json!({ "step": 0 });
+    let mut marked = 0;
+    let mut tick = tokio::time::interval(Duration::from_millis(50));
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {
+                let k = last["step"].as_u64().unwrap_or(0) as u32;
+                let (vel, closure, mark) = grasp_keys_at(k);
+                if mark > marked {
+                    marked = mark;
+                    let name = ["approach", "grasp", "lift"][mark - 1];
+                    browser::send(&mut ws, json!({ "type": "marker", "name": name })).await;
+                }
+                seq += 1;
+                sent.insert(seq, std::time::Instant::now());
+                let arm = json!({ "mode": "rate", "vel": vel, "ang": [0, 0, 0], "closure": closure });
+                browser::send(&mut ws, json!({ "type": "input", "seq": seq, "source": "keyboard", "arms": [arm] })).await;
+            }
+            m = browser::until(&mut ws, "a state", |m| m["type"] == "state") => {
+                let ack = m["ack"].as_u64().unwrap_or(0);
+                if let Some(t) = sent.get(&ack) {
+                    latency_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                sent.retain(|k, _| *k > ack);
+                last = m;
+                if last["held"] == true {
+                    break;
+                }
+                // Drop the socket once, mid-episode, and come back: the episode goes on.
+                if !reconnected && last["step"].as_u64() >= Some(20) {
+                    reconnected = true;
+                    let at = last["step"].clone();
+                    ws.close(None).await.unwrap();
+                    drop(ws);
+                    ws = browser::connect(&url).await;
+                    let again = browser::until(&mut ws, "hello again", |m| m["type"] == "hello").await;
+                    assert_eq!(again["state"]["recording"], true, "{again}");
+                    assert_eq!(again["state"]["step"], at, "the episode was kept");
+                }
+            }
+        }
+    }
+    assert!(reconnected);
+    assert_eq!(last["success"], true, "the keyboard plan grasps: {last}");
+    assert_eq!(last["held"], true);
+    let steps = last["step"].as_u64().unwrap();
+    browser::send(&mut ws, json!({ "type": "stop", "save": true })).await;
+    let ended = browser::until(&mut ws, "the end", |m| m["type"] == "ended").await;
+    assert_eq!(ended["reason"], "saved", "{ended}");
+    let seed_id = ended["seed_id"].as_i64().expect("a seed id");
+    let p50 = percentile(&mut latency_ms, 0.5);
+    let p95 = percentile(&mut latency_ms, 0.95);
+    eprintln!("live grasp: {steps} steps, input → state p50 {p50:.1} ms, p95 {p95:.1} ms");
+
+    let job = app.get(&format!("/api/v1/jobs/{id}")).await.json();
+    assert_eq!(job["kind"], "teleop");
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["result"]["seed_id"], seed_id);
+    let seed = app.get(&format!("/api/v1/seeds/{seed_id}")).await.json();
+    assert_eq!(seed["source"], "teleop");
+    assert_eq!(seed["steps"].as_u64(), Some(steps));
+    assert_eq!(
+        seed["replay_status"], "pending",
+        "its replay check is queued"
+    );
+    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 1);
+    let seed = app.get(&format!("/api/v1/seeds/{seed_id}")).await.json();
+    assert_eq!(seed["replay_status"], "succeeded", "{seed}");
+    assert_eq!(
+        seed["replay_success"], true,
+        "the stored take replays to success"
+    );
+    let file = app.get(&format!("/api/v1/seeds/{seed_id}/file")).await;
+    assert_eq!(file.status, 200);
+    let traj = dexfly_dataset::read_bytes(&file.body).unwrap();
+    let names: Vec<_> = traj.meta.subtasks.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["approach", "grasp", "lift"]);
+    let inputs = dexfly_dataset::json_messages(&file.body, "/teleop/input").unwrap();
+    assert_eq!(
+        inputs.len() as u64,
+        steps,
+        "one input record per control step"
+    );
+    assert_eq!(inputs[1].1["source"], "keyboard");
+    lane.abort();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_discarded_or_idle_session_stores_nothing_and_frees_its_slot() {
+    let app = spawn_app().await;
+    let lane = app.spawn_live_lane().await;
+    let open = |body: serde_json::Value| {
+        let app = &app;
+        async move {
+            let r = app.post_json("/api/v1/teleop/sessions", &body).await;
+            assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+            r.json()
+        }
+    };
+    let s = open(json!({ "task": "lift", "idle_s": 30 })).await;
+    let url = format!(
+        "ws://{}{}?token={}",
+        app.addr,
+        s["socket"].as_str().unwrap(),
+        app.token
+    );
+    let mut ws = browser::connect(&url).await;
+    let hello = browser::until(&mut ws, "hello", |m| m["type"] == "hello").await;
+    assert_eq!(hello["arms"], json!(["right", "left"]));
+    browser::send(&mut ws, json!({ "type": "record" })).await;
+    browser::send(&mut ws, json!({ "type": "stop", "save": false })).await;
+    let ended = browser::until(&mut ws, "the end", |m| m["type"] == "ended").await;
+    assert_eq!(ended["reason"], "discarded");
+    let id = s["id"].as_i64().unwrap();
+    let job = app
+        .poll("the discarded session's end", DEADLINE, || async {
+            let j = app.get(&format!("/api/v1/jobs/{id}")).await.json();
+            (j["status"] != "running").then_some(j)
+        })
+        .await;
+    assert_eq!(job["status"], "canceled", "{job}");
+    // The slot is free again; a session nobody touches times out and fails with the reason.
+    let s = open(json!({ "task": "grasp", "idle_s": 5 })).await;
+    let url = format!(
+        "ws://{}{}?token={}",
+        app.addr,
+        s["socket"].as_str().unwrap(),
+        app.token
+    );
+    let mut ws = browser::connect(&url).await;
+    let ended = browser::until(&mut ws, "the idle end", |m| m["type"] == "ended").await;
+    assert_eq!(ended["reason"], "idle", "{ended}");
+    let id = s["id"].as_i64().unwrap();
+    let job = app
+        .poll("the idle session's end", DEADLINE, || async {
+            let j = app.get(&format!("/api/v1/jobs/{id}")).await.json();
+            (j["status"] != "running").then_some(j)
+        })
+        .await;
+    assert_eq!(job["status"], "failed");
+    assert!(
+        job["error"]
+            .as_str()
+            .unwrap()
+            .contains("no operator activity"),
+        "{job}"
+    );
+    let seeds = app.get("/api/v1/seeds").await.json();
+    assert_eq!(
+        seeds.as_array().map_or(0, Vec::len),
+        0,
+        "nothing stored: {seeds}"
+    );
+    // A socket to an ended session is refused with its status.
+    assert!(
+        tokio_tungstenite::connect_async(url.as_str())
+            .await
+            .is_err()
+    );
+    lane.abort();
+}
