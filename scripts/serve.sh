@@ -36,7 +36,8 @@ fi
 TOKEN="$(cat "$DIR/token")"
 
 for i in $(seq 1 "$WORKERS"); do
-  "$BIN/dexfly-worker" --db "$DB" --data "$DATA" --id "local-$i" 2>>"$DIR/worker-$i.log" &
+  # --server: each worker's live lane dials this server for teleop sessions (#/teleop).
+  "$BIN/dexfly-worker" --db "$DB" --data "$DATA" --id "local-$i" --server "$URL" 2>>"$DIR/worker-$i.log" &
   PIDS+=($!)
 done
 

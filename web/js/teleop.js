@@ -37,15 +37,17 @@ const MAPPED = new Set(["KeyW", "KeyS", "KeyA", "KeyD", "KeyR", "KeyF", "KeyQ", 
  * velocity and turn rate) and a closure that C / V move at CLOSE_RATE per sample period.
  */
 class Keyboard {
-  constructor(onCommand) {
+  /** `live()`: whether a session is on (only then are the keys taken from the page). */
+  constructor(onCommand, live) {
     this.name = "keyboard";
+    this.live = live;
     this.down = new Set();
     this.active = 0;
     this.mirror = false;
     this.closure = [0, 0];
     this.onCommand = onCommand;
     this.onKey = (ev) => {
-      if (ev.target.closest && ev.target.closest("input,textarea,select")) return;
+      if (!this.live() || (ev.target.closest && ev.target.closest("input,textarea,select"))) return;
       if (!MAPPED.has(ev.code) && !ev.code.startsWith("Shift")) return;
       if (MAPPED.has(ev.code)) ev.preventDefault();
       if (ev.type === "keydown") {
@@ -202,7 +204,7 @@ export async function render(main) {
     if (c === "arm" && hello.arms.length > 1) { keyboard.active = gamepad.active = 1 - keyboard.active; showArm(); }
     if (c === "mirror" && hello.arms.length > 1) { keyboard.mirror = !keyboard.mirror; showArm(); }
   };
-  const keyboard = new Keyboard(onCommand);
+  const keyboard = new Keyboard(onCommand, () => !!hello && !ended);
   const gamepad = new Gamepad(onCommand);
   const devices = [gamepad, keyboard];
   let device = keyboard;

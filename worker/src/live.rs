@@ -7,8 +7,9 @@
 //!
 //! Pacing: the browser samples its input once per control period and sends it; the world steps
 //! as soon as a sample arrives, but never sooner than 0.9 period after the last step, and steps
-//! with the last sample when none came within 1.2 periods. The control rate stays ≈ 20 Hz, and
-//! a sample's effect is on the operator's screen one round trip plus one step later.
+//! with the last sample when none came within 1.5 periods (after such a step a fresh sample may
+//! step half a period later). The control rate stays ≈ 20 Hz, and a sample's effect is on the
+//! operator's screen one round trip plus one step later.
 
 use std::str::FromStr;
 use std::sync::mpsc as std_mpsc;
@@ -384,6 +385,7 @@ fn drive(
     let mut last_step = Instant::now();
     let mut last_activity = Instant::now();
     let mut pending = false;
+    let mut reused = false;
     let mut prev: Option<Vec<ArmInput>> = None;
     loop {
         let now = Instant::now();
@@ -401,13 +403,12 @@ fn drive(
             )
             .with_steps(s.recorded_steps());
         }
+        // After a step that had to reuse a sample (none came in time), a fresh one may step
+        // after half a period: the two steps still take two periods, and a late browser's
+        // sample is not held back a whole period.
+        let gap = if reused { period / 2 } else { period * 9 / 10 };
         let wake = if connected && !s.held() {
-            last_step
-                + if pending {
-                    period * 9 / 10
-                } else {
-                    period * 6 / 5
-                }
+            last_step + if pending { gap } else { period * 3 / 2 }
         } else {
             now + Duration::from_millis(100)
         };
@@ -488,10 +489,9 @@ fn drive(
         }
         let now = Instant::now();
         let since = now.duration_since(last_step);
-        if connected
-            && !s.held()
-            && ((pending && since >= period * 9 / 10) || since >= period * 6 / 5)
-        {
+        let gap = if reused { period / 2 } else { period * 9 / 10 };
+        if connected && !s.held() && ((pending && since >= gap) || since >= period * 3 / 2) {
+            reused = !pending;
             match s.step() {
                 Ok(_) => {}
                 Err(e) => return End::now(EndReason::Failed, format!("simulation: {e}")),

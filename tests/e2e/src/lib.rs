@@ -321,3 +321,138 @@ fn dechunk(mut b: &[u8]) -> Result<Vec<u8>> {
         b = &b[n + 2..];
     }
 }
+
+/// A browser's side of a live session: the socket, and reading until a message matches.
+pub mod browser {
+    use std::time::Duration;
+
+    use futures_util::{SinkExt, StreamExt};
+    use serde_json::Value;
+    use tokio_tungstenite::tungstenite::Message;
+
+    pub type Socket = tokio_tungstenite::WebSocketStream<
+        tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
+    >;
+
+    pub async fn connect(url: &str) -> Socket {
+        tokio_tungstenite::connect_async(url)
+            .await
+            .unwrap_or_else(|e| panic!("connecting {url}: {e}"))
+            .0
+    }
+
+    pub async fn send(ws: &mut Socket, v: Value) {
+        ws.send(Message::text(v.to_string()))
+            .await
+            .expect("sending");
+    }
+
+    /// Reads messages until `pred` holds for one (a stuck session fails after 60 s).
+    pub async fn until(ws: &mut Socket, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
+        let read = async {
+            loop {
+                match ws.next().await {
+                    Some(Ok(Message::Text(t))) => {
+                        let v: Value = serde_json::from_str(&t).expect("JSON from the bridge");
+                        if pred(&v) {
+                            return v;
+                        }
+                    }
+                    Some(Ok(_)) => {}
+                    other => panic!("the socket ended waiting for {what}: {other:?}"),
+                }
+            }
+        };
+        tokio::time::timeout(Duration::from_secs(60), read)
+            .await
+            .unwrap_or_else(|_| panic!("no {what} within 60 s"))
+    }
+
+    /// The keyboard plan of `crates/sim/tests/live.rs` (0.1 m/s: forward 7 steps, down 31, close
+    /// over 20, up) at recorded step `k`: the palm velocity, the closure and the marker (1:
+    /// approach, 2: grasp, 3: lift) in force.
+    pub fn grasp_keys_at(k: u32) -> ([f32; 3], f32, usize) {
+        match k {
+            0..7 => ([0.1, 0.0, 0.0], 0.0, 1),
+            7..38 => ([0.0, 0.0, -0.1], 0.0, 1),
+            38..58 => ([0.0; 3], (0.05 * (k - 37) as f32).min(1.0), 2),
+            _ => ([0.0, 0.0, 0.1], 1.0, 3),
+        }
+    }
+
+    /// What [`drive_grasp`] saw.
+    #[derive(Debug)]
+    pub struct Drive {
+        /// The last state (held: solved or at the horizon).
+        pub last: Value,
+        /// Per acknowledged sample: sent → its state received, ms.
+        pub latency_ms: Vec<f64>,
+        pub reconnected: bool,
+        /// Wall time from the first sample to the held state, s.
+        pub wall_s: f64,
+    }
+
+    /// Drives a recording grasp session as the page does: an input sample every 50 ms on its
+    /// own clock (not the states'), the keys held chosen by the step the last state showed
+    /// ([`grasp_keys_at`], markers included), until the take holds. With `reconnect_at`, the
+    /// socket is dropped once at that step and `url` dialed again; the new hello must show the
+    /// episode where it was.
+    pub async fn drive_grasp(ws: &mut Socket, url: &str, reconnect_at: Option<u64>) -> Drive {
+        let t0 = std::time::Instant::now();
+        let mut seq = 1u64;
+        let mut latency_ms = Vec::new();
+        let mut sent = std::collections::BTreeMap::new();
+        let mut reconnected = false;
+        let mut last = serde_json::json!({ "step": 0 });
+        let mut marked = 0;
+        let mut tick = tokio::time::interval(Duration::from_millis(50));
+        loop {
+            tokio::select! {
+                _ = tick.tick() => {
+                    let k = last["step"].as_u64().unwrap_or(0) as u32;
+                    let (vel, closure, mark) = grasp_keys_at(k);
+                    if mark > marked {
+                        marked = mark;
+                        let name = ["approach", "grasp", "lift"][mark - 1];
+                        send(ws, serde_json::json!({ "type": "marker", "name": name })).await;
+                    }
+                    seq += 1;
+                    sent.insert(seq, std::time::Instant::now());
+                    let arm = serde_json::json!({ "mode": "rate", "vel": vel, "ang": [0, 0, 0], "closure": closure });
+                    send(ws, serde_json::json!({ "type": "input", "seq": seq, "source": "keyboard", "arms": [arm] })).await;
+                }
+                m = until(ws, "a state", |m| m["type"] == "state") => {
+                    let ack = m["ack"].as_u64().unwrap_or(0);
+                    if let Some(t) = sent.get(&ack) {
+                        latency_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                    }
+                    sent.retain(|k, _| *k > ack);
+                    last = m;
+                    if last["held"] == true {
+                        break;
+                    }
+                    if !reconnected && reconnect_at.is_some_and(|at| last["step"].as_u64() >= Some(at)) {
+                        reconnected = true;
+                        let at = last["step"].clone();
+                        ws.close(None).await.expect("closing the socket");
+                        *ws = connect(url).await;
+                        let again = until(ws, "hello again", |m| m["type"] == "hello").await;
+                        assert_eq!(again["state"]["recording"], true, "{again}");
+                        assert_eq!(again["state"]["step"], at, "the episode was kept");
+                    }
+                }
+            }
+        }
+        Drive {
+            last,
+            latency_ms,
+            reconnected,
+            wall_s: t0.elapsed().as_secs_f64(),
+        }
+    }
+
+    pub fn percentile(v: &mut [f64], p: f64) -> f64 {
+        v.sort_by(f64::total_cmp);
+        v[((v.len() - 1) as f64 * p).round() as usize]
+    }
+}

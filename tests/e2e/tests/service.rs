@@ -3,6 +3,7 @@
 
 use std::time::Duration;
 
+use dexfly_e2e::browser::{self, percentile};
 use dexfly_e2e::{TestApp, repo_root, spawn_app};
 use serde_json::json;
 
@@ -939,70 +940,6 @@ async fn bad_hand_tracking_uploads_get_a_4xx_and_store_nothing() {
     assert_eq!(app.files_in("tmp"), 0);
 }
 
-/// A browser's side of a live session: the socket, and reading until a message matches.
-mod browser {
-    use std::time::Duration;
-
-    use futures_util::{SinkExt, StreamExt};
-    use serde_json::Value;
-    use tokio_tungstenite::tungstenite::Message;
-
-    pub type Socket = tokio_tungstenite::WebSocketStream<
-        tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
-    >;
-
-    pub async fn connect(url: &str) -> Socket {
-        tokio_tungstenite::connect_async(url)
-            .await
-            .unwrap_or_else(|e| panic!("connecting {url}: {e}"))
-            .0
-    }
-
-    pub async fn send(ws: &mut Socket, v: Value) {
-        ws.send(Message::text(v.to_string()))
-            .await
-            .expect("sending");
-    }
-
-    /// Reads messages until `pred` holds for one (a stuck session fails after 60 s).
-    pub async fn until(ws: &mut Socket, what: &str, pred: impl Fn(&Value) -> bool) -> Value {
-        let read = async {
-            loop {
-                match ws.next().await {
-                    Some(Ok(Message::Text(t))) => {
-                        let v: Value = serde_json::from_str(&t).expect("JSON from the bridge");
-                        if pred(&v) {
-                            return v;
-                        }
-                    }
-                    Some(Ok(_)) => {}
-                    other => panic!("the socket ended waiting for {what}: {other:?}"),
-                }
-            }
-        };
-        tokio::time::timeout(Duration::from_secs(60), read)
-            .await
-            .unwrap_or_else(|_| panic!("no {what} within 60 s"))
-    }
-}
-
-/// The keyboard plan of `crates/sim/tests/live.rs` (0.1 m/s: forward 7 steps, down 31, close
-/// over 20, up) at recorded step `k`: the palm velocity, the closure and the marker (1:
-/// approach, 2: grasp, 3: lift) in force.
-fn grasp_keys_at(k: u32) -> ([f32; 3], f32, usize) {
-    match k {
-        0..7 => ([0.1, 0.0, 0.0], 0.0, 1),
-        7..38 => ([0.0, 0.0, -0.1], 0.0, 1),
-        38..58 => ([0.0; 3], (0.05 * (k - 37) as f32).min(1.0), 2),
-        _ => ([0.0, 0.0, 0.1], 1.0, 3),
-    }
-}
-
-fn percentile(v: &mut [f64], p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_live_keyboard_session_survives_a_reconnect_and_records_a_seed_that_replays() {
     let app = spawn_app().await;
@@ -1087,54 +1024,9 @@ async fn a_live_keyboard_session_survives_a_reconnect_and_records_a_seed_that_re
         m["type"] == "state" && m["recording"] == true && m["step"] == 0
     })
     .await;
-    // As the page does: an input sample every control period (its own clock, not the
-    // states'), the key held chosen by the step the last state showed.
-    let mut seq = 1u64;
-    let mut latency_ms = Vec::new();
-    let mut sent = std::collections::BTreeMap::new();
-    let mut reconnected = false;
-    let mut last = json!({ "step": 0 });
-    let mut marked = 0;
-    let mut tick = tokio::time::interval(Duration::from_millis(50));
-    loop {
-        tokio::select! {
-            _ = tick.tick() => {
-                let k = last["step"].as_u64().unwrap_or(0) as u32;
-                let (vel, closure, mark) = grasp_keys_at(k);
-                if mark > marked {
-                    marked = mark;
-                    let name = ["approach", "grasp", "lift"][mark - 1];
-                    browser::send(&mut ws, json!({ "type": "marker", "name": name })).await;
-                }
-                seq += 1;
-                sent.insert(seq, std::time::Instant::now());
-                let arm = json!({ "mode": "rate", "vel": vel, "ang": [0, 0, 0], "closure": closure });
-                browser::send(&mut ws, json!({ "type": "input", "seq": seq, "source": "keyboard", "arms": [arm] })).await;
-            }
-            m = browser::until(&mut ws, "a state", |m| m["type"] == "state") => {
-                let ack = m["ack"].as_u64().unwrap_or(0);
-                if let Some(t) = sent.get(&ack) {
-                    latency_ms.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-                sent.retain(|k, _| *k > ack);
-                last = m;
-                if last["held"] == true {
-                    break;
-                }
-                // Drop the socket once, mid-episode, and come back: the episode goes on.
-                if !reconnected && last["step"].as_u64() >= Some(20) {
-                    reconnected = true;
-                    let at = last["step"].clone();
-                    ws.close(None).await.unwrap();
-                    drop(ws);
-                    ws = browser::connect(&url).await;
-                    let again = browser::until(&mut ws, "hello again", |m| m["type"] == "hello").await;
-                    assert_eq!(again["state"]["recording"], true, "{again}");
-                    assert_eq!(again["state"]["step"], at, "the episode was kept");
-                }
-            }
-        }
-    }
+    // As the page does: an input sample every control period; the socket dropped once at step 20.
+    let drive = browser::drive_grasp(&mut ws, &url, Some(20)).await;
+    let (last, mut latency_ms, reconnected) = (drive.last, drive.latency_ms, drive.reconnected);
     assert!(reconnected);
     assert_eq!(last["success"], true, "the keyboard plan grasps: {last}");
     assert_eq!(last["held"], true);
