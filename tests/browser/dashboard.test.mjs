@@ -7,7 +7,8 @@
 // the objects page (a refused upload, an uploaded box prepared by the worker); then a
 // hand-tracking recording uploaded on the seeds page and retargeted into a seed by the worker;
 // then a live teleop session on the teleop page, driven from the keyboard to a grasp, saved as a
-// seed whose replay succeeds.
+// seed whose replay succeeds; and one driven by WebXR hand tracking under Meta's emulator (iwer,
+// from npm): a synthetic hand moved and pinched in the immersive session records a seed.
 // No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -19,7 +20,7 @@ import assert from "node:assert/strict";
 import fs from "node:fs";
 import path from "node:path";
 import { spawnSync } from "node:child_process";
-import { ARTIFACTS, Harness, SEED, pixelShare, skip, submitJobForm } from "./harness.mjs";
+import { ARTIFACTS, Harness, ROOT, SEED, pixelShare, skip, submitJobForm } from "./harness.mjs";
 
 // Generous: simulation speed depends on the machine and its load; correctness does not.
 const JOB_DEADLINE_MS = 240_000;
@@ -356,5 +357,66 @@ test("dashboard: a live keyboard session records a grasp seed that replays", { s
   assert.equal(seed.steps, steps);
   assert.equal(seed.replay_status, "succeeded");
   assert.equal(seed.replay_success, true, "the stored take replays to success");
+  passed = true;
+});
+
+test("dashboard: WebXR hand tracking (emulated by iwer) drives a live session and records a seed", { skip, timeout: 300_000 }, async () => {
+  passed = false;
+  // The emulated headset (a Quest 3 with hand tracking) replaces the browser's WebXR runtime.
+  await page.addInitScript({ path: path.join(ROOT, "tests/browser/node_modules/iwer/build/iwer.min.js") });
+  await page.addInitScript(() => {
+    const d = new IWER.XRDevice(IWER.metaQuest3);
+    d.installRuntime({ forceInstall: true });
+    d.primaryInputMode = "hand";
+    window.__xrDevice = d;
+  });
+  await page.goto(`${base}/#/teleop`);
+  await page.evaluate((t) => localStorage.setItem("dexfly.token", t), token);
+  await page.reload();
+  await page.waitForSelector("#teleop-form");
+  await page.selectOption("#teleop-task", "grasp");
+  await page.click("#teleop-start");
+  await until("the live session", async () => /live/.test(await page.textContent("#teleop-status")), JOB_DEADLINE_MS);
+  await page.waitForSelector("#teleop-xr:not([disabled])");
+  await page.click("#teleop-xr");
+  await until("the immersive session", async () => (await page.getAttribute("#teleop-view", "data-xr")) === "on"
+    && Number(await page.getAttribute("#teleop-view", "data-xr-frames")) > 5);
+  const step = async () => Number(await page.getAttribute("#teleop-step", "data-step"));
+  // A pinch (select) starts the recording.
+  const pinch = async () => {
+    await page.evaluate(() => window.__xrDevice.hands.right.updatePinchValue(1));
+    await page.waitForFunction(() => window.__xrDevice.hands.right.pinchValue === 1, null, { polling: "raf" });
+    await page.evaluate(() => window.__xrDevice.hands.right.updatePinchValue(0));
+  };
+  await pinch();
+  await until("the recording", async () => (await page.getAttribute("#teleop-step", "data-recording")) === "true");
+  // The hand moves forward and down for two seconds (a synthetic stream, one step per frame).
+  await page.evaluate(() => new Promise((resolve) => {
+    const hand = window.__xrDevice.hands.right;
+    const p0 = [hand.position.x, hand.position.y, hand.position.z];
+    const t0 = performance.now();
+    const id = setInterval(() => {
+      const s = Math.min(1, (performance.now() - t0) / 2000);
+      hand.position.set(p0[0], p0[1] - 0.08 * s, p0[2] - 0.05 * s);
+      if (s >= 1) { clearInterval(id); resolve(); }
+    }, 16);
+  }));
+  const recorded = await step();
+  assert.match(await page.getAttribute("#teleop-view", "data-xr-hands"), /right/, "the emulated right hand is tracked");
+  assert.ok(recorded >= 20, `the session stepped while the hand moved (${recorded} steps)`);
+  await shot("teleop-webxr-iwer");
+  // A second pinch saves the take.
+  await pinch();
+  await until("the saved seed", async () => (await page.getAttribute("#teleop-session-message", "data-reason")) === "saved", JOB_DEADLINE_MS);
+  const id = await page.getAttribute("#teleop-session-message", "data-seed");
+  const job = await (await fetch(`${base}/api/v1/jobs/${await page.getAttribute("#teleop-view", "data-job")}`)).json();
+  assert.equal(job.status, "succeeded");
+  assert.ok(job.result.input_sources.webxr >= 20, `the steps were driven by the hands: ${JSON.stringify(job.result.input_sources)}`);
+  const seed = await until("the seed's replay", async () => {
+    const s = await (await fetch(`${base}/api/v1/seeds/${id}`)).json();
+    return s.replay_status !== "pending" && s;
+  }, JOB_DEADLINE_MS);
+  assert.equal(seed.source, "teleop");
+  assert.equal(seed.replay_status, "succeeded", "the stored take replays (it need not solve the task)");
   passed = true;
 });

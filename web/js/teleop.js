@@ -1,11 +1,14 @@
 // Teleoperate: record a seed live. `POST /teleop/sessions` opens a session (a worker's live
 // lane runs the simulator in real time), this page opens its WebSocket, draws the scene from the
 // streamed frame poses (the 3D viewer's stage; no video) and sends one input sample per control
-// period from the keyboard or a gamepad, behind one input abstraction. Record resets the world
-// and starts the episode; Save stores it as a seed (source teleop) whose replay check is queued.
+// period from the keyboard, a gamepad or WebXR hand tracking, behind one input abstraction
+// (`sample(arms)` → one input per arm). Record resets the world and starts the episode; Save
+// stores it as a seed (source teleop) whose replay check is queued. In a headset the scene is
+// drawn in the immersive session and a pinch starts, then saves, the recording.
 
 import { getToken, post } from "./api.js";
 import { h, clear, badge, busy, message, TASKS } from "./ui.js";
+import * as THREE from "three";
 import { stage, setPoses } from "./viewer.js";
 
 const SPEED = 0.1; // m/s, the palm at full key
@@ -67,7 +70,8 @@ class Keyboard {
 
   touched() { return [...this.down].some((c) => MAPPED.has(c)); }
 
-  sample(nArms) {
+  sample(armNames) {
+    const nArms = armNames.length;
     const k = (a, b) => (this.down.has(a) ? 1 : 0) - (this.down.has(b) ? 1 : 0);
     const f = this.down.has("ShiftLeft") || this.down.has("ShiftRight") ? FINE : 1;
     const vel = [k("KeyW", "KeyS"), k("KeyA", "KeyD"), k("KeyR", "KeyF")].map((v) => v * SPEED * f);
@@ -114,7 +118,8 @@ class Gamepad {
     return !!p && (p.axes.some((x) => Math.abs(x) > 0.15) || p.buttons.some((b) => b.pressed));
   }
 
-  sample(nArms) {
+  sample(armNames) {
+    const nArms = armNames.length;
     const p = this.pad();
     if (!p) return null;
     const dz = (x) => (Math.abs(x) < 0.15 ? 0 : x);
@@ -129,6 +134,55 @@ class Gamepad {
     return Array.from({ length: nArms }, (_, a) => (a === this.active
       ? { mode: "rate", vel, ang, closure }
       : { mode: "rate", vel: [0, 0, 0], ang: [0, 0, 0], closure: 0 }));
+  }
+
+  dispose() {}
+}
+
+// The 25 joints of a WebXR XRHand, in the order `dexfly.hand-tracking/1` and the worker use.
+const JOINT_NAMES = ["wrist",
+  "thumb-metacarpal", "thumb-phalanx-proximal", "thumb-phalanx-distal", "thumb-tip",
+  "index-finger-metacarpal", "index-finger-phalanx-proximal", "index-finger-phalanx-intermediate", "index-finger-phalanx-distal", "index-finger-tip",
+  "middle-finger-metacarpal", "middle-finger-phalanx-proximal", "middle-finger-phalanx-intermediate", "middle-finger-phalanx-distal", "middle-finger-tip",
+  "ring-finger-metacarpal", "ring-finger-phalanx-proximal", "ring-finger-phalanx-intermediate", "ring-finger-phalanx-distal", "ring-finger-tip",
+  "pinky-finger-metacarpal", "pinky-finger-phalanx-proximal", "pinky-finger-phalanx-intermediate", "pinky-finger-phalanx-distal", "pinky-finger-tip"];
+
+/**
+ * WebXR hand tracking as an input device: the newest frame's joints of each tracked hand (in
+ * the session's reference space, WebXR axes), sent raw; the worker retargets the fingers and
+ * anchors the wrist on the robot's start palm. An arm whose hand is not tracked stays put.
+ */
+class WebXRHands {
+  constructor() {
+    this.name = "webxr";
+    this.latest = {};
+    this.on = false;
+  }
+
+  touched() { return this.on && Object.keys(this.latest).length > 0; }
+
+  /** Reads the hands of `frame` (an XRFrame) in `ref`. */
+  read(frame, ref) {
+    const latest = {};
+    for (const src of frame.session.inputSources) {
+      if (!src.hand) continue;
+      const poses = JOINT_NAMES.map((n) => frame.getJointPose(src.hand.get(n), ref));
+      if (poses.some((p) => !p)) continue;
+      const w = poses[0].transform;
+      const r = (v) => Number(v.toFixed(5));
+      latest[src.handedness] = {
+        mode: "hand",
+        wrist: [w.position.x, w.position.y, w.position.z, w.orientation.x, w.orientation.y, w.orientation.z, w.orientation.w].map(r),
+        joints: poses.map((p) => [p.transform.position.x, p.transform.position.y, p.transform.position.z].map(r)),
+      };
+    }
+    this.latest = latest;
+    this.seen = Object.keys(latest).join(",");
+  }
+
+  sample(arms) {
+    if (!this.touched()) return null;
+    return arms.map((a) => this.latest[a] || { mode: "rate", vel: [0, 0, 0], ang: [0, 0, 0], closure: 0 });
   }
 
   dispose() {}
@@ -165,6 +219,7 @@ export async function render(main) {
   const reset = h("button.btn.ghost#teleop-reset", { type: "button", disabled: true }, "↺ Reset");
   const save = h("button.btn#teleop-save", { type: "button", disabled: true }, "✓ Save as seed");
   const discard = h("button.btn.danger#teleop-discard", { type: "button", disabled: true }, "✕ Discard");
+  const xrButton = h("button.btn.ghost#teleop-xr", { type: "button", disabled: true, title: "needs a WebXR browser with hand tracking (Quest Browser, Vision Pro Safari) over HTTPS or localhost" }, "Enter VR (hand tracking)");
   const markers = h("div.btns#teleop-markers");
   const sessionMsg = h("div#teleop-session-message", { hidden: true });
   const help = h("section.panel#teleop-help",
@@ -172,14 +227,14 @@ export async function render(main) {
     h("dl.kv", KEYS.map(([k, v]) => [h("dt.mono", k), h("dd", v)])),
     h("p.hint", "Gamepad: left stick moves in x/y, right stick up/down and turns, the right trigger closes the hand, A records, the shoulder buttons switch arms."),
     h("p.hint", "Markers name the subtask that starts now (A_EP edits each one in its own frame); without any, A_EP segments the seed from the simulator's signals."),
-    h("p.hint", "With a headset: record its WebXR hand tracking (dexfly.hand-tracking/1 or a Vuer log) and upload it on the Seeds page, where a worker retargets it; live WebXR on this page is not built yet."));
+    h("p.hint", "With a headset (Quest Browser, Vision Pro Safari: the page must come over HTTPS, see dexfly-server --tls-cert, or localhost): Enter VR, then your hands drive the arms (the wrist is the palm target, the fingers are retargeted onto the robot hand); pinch once to record, again to save. Or record the hand tracking elsewhere and upload it on the Seeds page."));
   clear(main,
     h("div.page-head", h("div", h("h1", "Teleoperate"), h("span.sub", "record a seed live, with the keyboard or a gamepad"))),
     h("section.panel", h("h2", "New session"), form),
     h("div.grid.two",
       h("section.panel", holder,
         h("div.controls", status, stepEl, success, subtask, armEl, source, latency),
-        h("div.controls", record, reset, markers, save, discard),
+        h("div.controls", record, reset, markers, save, discard, xrButton),
         sessionMsg),
       help));
 
@@ -201,12 +256,14 @@ export async function render(main) {
   const onCommand = (c) => {
     if (!hello) return;
     if (c === "record") send({ type: "record" });
+    if (c === "save") send({ type: "stop", save: true });
     if (c === "arm" && hello.arms.length > 1) { keyboard.active = gamepad.active = 1 - keyboard.active; showArm(); }
     if (c === "mirror" && hello.arms.length > 1) { keyboard.mirror = !keyboard.mirror; showArm(); }
   };
   const keyboard = new Keyboard(onCommand, () => !!hello && !ended);
   const gamepad = new Gamepad(onCommand);
-  const devices = [gamepad, keyboard];
+  const hands = new WebXRHands();
+  const devices = [hands, gamepad, keyboard];
   let device = keyboard;
 
   const showArm = () => {
@@ -246,7 +303,11 @@ export async function render(main) {
       }, `⚑ ${name}`)));
     }
     clear(status, badge("live", "ok"));
+    message(msg, `Session #${m.session}: live (${m.task}, object ${m.object_id}, environment ${m.env_id}, pose ${m.pose_id}).`, "ok");
     holder.dataset.session = String(m.session);
+    if (navigator.xr) {
+      navigator.xr.isSessionSupported("immersive-vr").then((ok) => { xrButton.disabled = !ok || ended; }).catch(() => {});
+    }
     setControls(true);
     showArm();
     showState(m.state);
@@ -266,6 +327,7 @@ export async function render(main) {
     } else if (m.type === "ended") {
       ended = true;
       setControls(false);
+      xrButton.disabled = true;
       clear(status, badge(m.reason, m.reason === "saved" ? "ok" : "warn"));
       message(sessionMsg, m.message, m.reason === "saved" ? "ok" : "error");
       if (m.seed_id != null) {
@@ -301,7 +363,7 @@ export async function render(main) {
   const tick = () => {
     if (!hello || ended) return;
     for (const d of devices) if (d !== device && d.touched()) device = d;
-    const arms = device.sample(hello.arms.length) || keyboard.sample(hello.arms.length);
+    const arms = device.sample(hello.arms) || keyboard.sample(hello.arms);
     seq += 1;
     sent.set(seq, performance.now());
     if (sent.size > 200) sent.delete(sent.keys().next().value);
@@ -311,7 +373,7 @@ export async function render(main) {
 
   const draw = () => {
     raf = requestAnimationFrame(draw);
-    if (view && dirty) {
+    if (view && dirty && !hands.on) {
       view.renderer.render(view.scene, view.camera);
       dirty = false;
       holder.dataset.rendered = String(Number(holder.dataset.rendered || 0) + 1);
@@ -344,6 +406,7 @@ export async function render(main) {
     await busy(start, msg, "Opening…", async () => {
       const s = await post("/teleop/sessions", body);
       session = s.id;
+      holder.dataset.job = String(s.job.id);
       ended = false;
       opened = true;
       message(msg, `Session #${s.id} opened (job #${s.job.id}); waiting for the worker…`, "ok");
@@ -352,6 +415,44 @@ export async function render(main) {
     });
     // One session at a time on this page, until it ends.
     if (opened) start.disabled = true;
+  });
+  // The immersive session: three's WebXR manager draws the scene in the headset (z-up turned
+  // y-up, the robot's forward away from the operator); each XR frame's hands are read for the
+  // next input sample; a pinch (select) records, the next one saves.
+  xrButton.addEventListener("click", async () => {
+    if (!view || hands.on) return;
+    try {
+      const session = await navigator.xr.requestSession("immersive-vr", { requiredFeatures: ["hand-tracking"] });
+      const r = view.renderer;
+      r.xr.enabled = true;
+      r.xr.setReferenceSpaceType("local");
+      await r.xr.setSession(session);
+      const q = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 1, 0), Math.PI / 2)
+        .multiply(new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), -Math.PI / 2));
+      view.root.quaternion.copy(q);
+      hands.on = true;
+      device = hands;
+      holder.dataset.xr = "on";
+      session.addEventListener("select", () => onCommand(lastState && lastState.recording ? "save" : "record"));
+      r.setAnimationLoop((t, frame) => {
+        if (frame) hands.read(frame, r.xr.getReferenceSpace());
+        r.render(view.scene, view.camera);
+        holder.dataset.xrFrames = String(Number(holder.dataset.xrFrames || 0) + 1);
+        holder.dataset.xrHands = hands.seen || "";
+      });
+      session.addEventListener("end", () => {
+        r.setAnimationLoop(null);
+        r.xr.enabled = false;
+        view.root.quaternion.identity();
+        hands.on = false;
+        hands.latest = {};
+        device = keyboard;
+        holder.dataset.xr = "off";
+        dirty = true;
+      });
+    } catch (e) {
+      say(`Could not enter VR: ${e.message}`);
+    }
   });
   record.addEventListener("click", () => onCommand("record"));
   reset.addEventListener("click", () => send({ type: "reset" }));
@@ -368,6 +469,7 @@ export async function render(main) {
     cancelAnimationFrame(raf);
     ended = true;
     if (ws) ws.close();
+    if (view && view.renderer.xr.getSession()) view.renderer.xr.getSession().end().catch(() => {});
     keyboard.dispose();
     gamepad.dispose();
     if (view) view.dispose();

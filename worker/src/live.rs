@@ -290,6 +290,12 @@ impl LiveLane {
         } = end;
         let finish = match (reason, take) {
             (EndReason::Saved, Some((traj, inputs))) => {
+                let mut sources = std::collections::BTreeMap::<String, u32>::new();
+                for (_, m) in &inputs {
+                    if let Some(src) = m["source"].as_str() {
+                        *sources.entry(src.to_string()).or_default() += 1;
+                    }
+                }
                 let rel = format!("{}/seed.mcap", ctx.out_rel());
                 let path = ctx.data_dir.join(&rel);
                 if let Some(dir) = path.parent() {
@@ -317,6 +323,8 @@ impl LiveLane {
                     "success": meta.success,
                     "subtasks": meta.subtasks.len(),
                     "session": id,
+                    // Control steps per input device (keyboard, gamepad, webxr, script).
+                    "input_sources": sources,
                 });
                 let seed = NewSeed {
                     task: meta.task.as_str().into(),
@@ -356,7 +364,7 @@ impl LiveLane {
 fn active(arms: &[ArmInput], prev: Option<&Vec<ArmInput>>) -> bool {
     let moving = arms.iter().any(|a| match a {
         ArmInput::Rate { vel, ang, .. } => vel.iter().chain(ang).any(|x| *x != 0.0),
-        ArmInput::Target { .. } => false,
+        ArmInput::Target { .. } | ArmInput::Hand { .. } => false,
     });
     moving || prev.is_none_or(|p| p.as_slice() != arms)
 }

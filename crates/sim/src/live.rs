@@ -5,8 +5,10 @@
 //! the worker's; this is deterministic given the input sequence (a test replays a take).
 
 use dexfly_core::{Action, ArmAction, ArmId, Pose, Scenario, Source, Step, Trajectory};
+use dexfly_teleop::RetargetConfig;
 use dexfly_teleop::live::{ArmInput, Hello, InputSource, MAX_SPEED_M_S, MAX_TURN_RAD_S, State};
-use dexfly_teleop::map::subtasks_from_marks;
+use dexfly_teleop::map::{HandStream, subtasks_from_marks};
+use dexfly_teleop::recording::{Convention, HandPose};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde_json::json;
 
@@ -48,6 +50,8 @@ pub struct LiveSession {
     shoulders: Vec<Vector3<f32>>,
     reach: f32,
     input: Option<(u64, InputSource, Vec<ArmInput>)>,
+    /// WebXR hands → palm targets and hand commands (anchored again at every reset).
+    hands: HandStream,
     take: Option<Take>,
     held: bool,
     success: bool,
@@ -84,7 +88,14 @@ impl LiveSession {
                     })
             })
             .collect();
+        let starts: Vec<_> = arms
+            .iter()
+            .zip(&start)
+            .map(|(a, p)| (*a, p.to_isometry()))
+            .collect();
+        let hands = HandStream::new(&starts, Convention::Webxr, None, &RetargetConfig::default());
         Ok(LiveSession {
+            hands,
             catalog,
             scenario,
             sim_seed,
@@ -130,6 +141,7 @@ impl LiveSession {
         self.held = false;
         self.success = false;
         self.current = vec![None; self.arms.len()];
+        self.hands.restart();
         Ok(())
     }
 
@@ -171,8 +183,14 @@ impl LiveSession {
 
     fn advance_targets(&mut self) {
         let dt = self.world.control_dt();
-        let Some((_, _, inputs)) = &self.input else {
+        let Some((_, _, inputs)) = self.input.clone() else {
             return;
+        };
+        let hands: Vec<Option<HandPose>> = inputs.iter().map(ArmInput::hand_pose).collect();
+        let mapped = if hands.iter().any(Option::is_some) {
+            self.hands.step(&hands)
+        } else {
+            Vec::new()
         };
         for (a, input) in inputs.iter().enumerate() {
             let (pose, hand) = &mut self.targets[a];
@@ -199,6 +217,12 @@ impl LiveSession {
                     }
                     .normalized();
                     *hand = h.map(|x| x.clamp(0.0, 1.0));
+                }
+                ArmInput::Hand { .. } => {
+                    if let Some(Some((palm, solve))) = mapped.get(a) {
+                        *pose = Pose::from_isometry(palm).normalized();
+                        *hand = solve.command;
+                    }
                 }
             }
             // Keep the target within the arm's span around its shoulder.

@@ -149,3 +149,51 @@ fn targets_drive_both_arms_and_bad_inputs_are_refused() {
 fn scenario_grasp() -> Scenario {
     scenario(&Catalog::bundled().unwrap(), Task::Grasp)
 }
+
+/// A hand-tracking sample as the page sends it (`ArmInput::Hand`).
+fn hand_input(h: &dexfly_teleop::recording::HandPose) -> ArmInput {
+    let t = h.wrist.translation.vector;
+    let q = h.wrist.rotation.coords; // x, y, z, w
+    ArmInput::Hand {
+        wrist: [t.x, t.y, t.z, q.x, q.y, q.z, q.w],
+        joints: h.joints.iter().map(|p| [p.x, p.y, p.z]).collect(),
+    }
+}
+
+#[test]
+fn webxr_hand_samples_are_retargeted_live_and_grasp() {
+    let cat = Catalog::bundled().unwrap();
+    for task in [Task::Grasp, Task::Lift] {
+        let sc = scenario(&cat, task);
+        let rec = dexfly_sim::teleop::scripted_recording(&cat, &sc, 0, SimConfig::default(), 60.0)
+            .unwrap();
+        let mut s = LiveSession::new(cat.clone(), sc, 0, SimConfig::default()).unwrap();
+        s.record().unwrap();
+        let arms = s.arms().to_vec();
+        let t0 = rec.start_s();
+        for k in 0..task.max_steps() {
+            let t = t0 + f64::from(k) / 20.0;
+            if t > t0 + rec.duration_s() {
+                break;
+            }
+            let inputs = arms
+                .iter()
+                .map(|a| hand_input(&rec.hand_at(*a, t).expect("both hands tracked")))
+                .collect();
+            s.set_input(u64::from(k) + 1, InputSource::Webxr, inputs)
+                .unwrap();
+            if !s.step().unwrap() {
+                break;
+            }
+        }
+        assert!(
+            s.state().success,
+            "{task}: the streamed hands solve it: {:?}",
+            s.state()
+        );
+        let (traj, inputs) = s.finish("test".into()).unwrap();
+        assert_eq!(inputs[0].1["source"], "webxr");
+        assert_eq!(inputs[0].1["arms"][0]["mode"], "hand");
+        assert!(replay(&cat, &traj, SimConfig::default()).unwrap().success);
+    }
+}

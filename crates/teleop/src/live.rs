@@ -3,7 +3,11 @@
 //! [`ClientMsg::parse`] before forwarding it (so a worker never sees a malformed message); the
 //! worker parses the same types and answers with [`WorkerMsg`]s.
 
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
+
+use crate::recording::HandPose;
+use crate::webxr::JOINTS;
 
 /// The largest message a browser may send (a WebXR frame of two hands is ≈ 4 KiB).
 pub const MAX_CLIENT_MSG_BYTES: usize = 16 * 1024;
@@ -43,6 +47,14 @@ pub enum ArmInput {
         quat: [f32; 4],
         hand: [f32; 6],
     },
+    /// WebXR hand tracking: the wrist pose `[x, y, z, qx, qy, qz, qw]` and the 25 `XRHand`
+    /// joint positions (`crate::webxr::JOINT_NAMES` order) in the session's reference space
+    /// (WebXR axes, metres), as the page reads them each frame. The worker retargets the
+    /// fingers and anchors the wrist on the start palm ([`crate::map::HandStream`]).
+    Hand {
+        wrist: [f32; 7],
+        joints: Vec<[f32; 3]>,
+    },
 }
 
 impl ArmInput {
@@ -67,15 +79,65 @@ impl ArmInput {
                 if !finite(pos) || !finite(quat) || !finite(hand) {
                     return Err("a target input holds a number that is not finite".into());
                 }
-                let n = quat.iter().map(|q| q * q).sum::<f32>().sqrt();
-                if !(0.5..=1.5).contains(&n) {
-                    return Err(format!("a target quaternion has norm {n:.3}, not ≈ 1"));
+                unit(quat)?;
+            }
+            ArmInput::Hand { wrist, joints } => {
+                if joints.len() != JOINTS {
+                    return Err(format!(
+                        "a hand input has {} joints, WebXR's XRHand has {JOINTS}",
+                        joints.len()
+                    ));
+                }
+                if !finite(wrist) || joints.iter().any(|j| !finite(j)) {
+                    return Err("a hand input holds a number that is not finite".into());
+                }
+                unit(&[wrist[3], wrist[4], wrist[5], wrist[6]])?;
+                for (k, j) in joints.iter().enumerate() {
+                    let d = ((j[0] - wrist[0]).powi(2)
+                        + (j[1] - wrist[1]).powi(2)
+                        + (j[2] - wrist[2]).powi(2))
+                    .sqrt();
+                    if d > MAX_JOINT_FROM_WRIST_M {
+                        return Err(format!(
+                            "joint {} is {d:.2} m from the wrist (over {MAX_JOINT_FROM_WRIST_M} \
+                             m: positions must be in metres)",
+                            crate::webxr::JOINT_NAMES[k]
+                        ));
+                    }
                 }
             }
         }
         Ok(())
     }
+
+    /// A hand input as the retargeting's hand pose (`None` for the other modes).
+    pub fn hand_pose(&self) -> Option<HandPose> {
+        let ArmInput::Hand { wrist, joints } = self else {
+            return None;
+        };
+        let rot = UnitQuaternion::from_quaternion(Quaternion::new(
+            wrist[6], wrist[3], wrist[4], wrist[5],
+        ));
+        let wrist = Isometry3::from_parts(Translation3::new(wrist[0], wrist[1], wrist[2]), rot);
+        let mut pts = [Point3::origin(); JOINTS];
+        for (p, j) in pts.iter_mut().zip(joints) {
+            *p = Point3::new(j[0], j[1], j[2]);
+        }
+        Some(HandPose { wrist, joints: pts })
+    }
 }
+
+fn unit(q: &[f32; 4]) -> Result<(), String> {
+    let n = q.iter().map(|x| x * x).sum::<f32>().sqrt();
+    if (0.5..=1.5).contains(&n) {
+        Ok(())
+    } else {
+        Err(format!("a quaternion has norm {n:.3}, not ≈ 1"))
+    }
+}
+
+/// The farthest a hand joint may be from its wrist, m (a hand is ≈ 0.2 m long).
+pub const MAX_JOINT_FROM_WRIST_M: f32 = 0.4;
 
 /// What the browser sends.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

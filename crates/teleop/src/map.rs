@@ -7,8 +7,8 @@ use dexfly_core::{Action, ArmAction, ArmId, Pose, SegmentFrame, Subtask};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use crate::recording::{Convention, Recording};
-use crate::retarget::{RetargetConfig, Retargeter};
+use crate::recording::{Convention, HandPose, Recording};
+use crate::retarget::{RetargetConfig, Retargeter, Solve};
 use crate::webxr::{webxr_to_world, wrist_to_palm};
 
 /// What the retargeting made of a recording.
@@ -79,6 +79,90 @@ fn axes(c: Convention) -> UnitQuaternion<f32> {
     }
 }
 
+/// Hands → palm targets and hand commands, one instant at a time: what [`retarget`] does for
+/// each control step of a recording and a live session for each WebXR sample. Each wrist is put
+/// into the world (the convention's axes, then `origin`, or else the anchoring: the first
+/// instant's palms, their mean for two hands, land on the start palms' mean), mapped to a palm
+/// target, and the fingers are retargeted by one warm-started [`Retargeter`] per arm.
+#[derive(Debug, Clone)]
+pub struct HandStream {
+    axes: UnitQuaternion<f32>,
+    origin: Option<Isometry3<f32>>,
+    starts: Vec<(ArmId, Isometry3<f32>)>,
+    cfg: RetargetConfig,
+    solvers: Vec<Retargeter>,
+    /// The anchoring shift, fixed at the first instant a hand is seen (zero with an origin).
+    shift: Option<Vector3<f32>>,
+}
+
+impl HandStream {
+    pub fn new(
+        starts: &[(ArmId, Isometry3<f32>)],
+        convention: Convention,
+        origin: Option<Isometry3<f32>>,
+        cfg: &RetargetConfig,
+    ) -> HandStream {
+        HandStream {
+            axes: axes(convention),
+            origin,
+            starts: starts.to_vec(),
+            cfg: *cfg,
+            solvers: starts
+                .iter()
+                .map(|(arm, _)| Retargeter::new(*cfg, *arm))
+                .collect(),
+            shift: origin.map(|_| Vector3::zeros()),
+        }
+    }
+
+    /// Anchor again at the next instant and forget the solvers' history (a new episode).
+    pub fn restart(&mut self) {
+        self.solvers = self
+            .starts
+            .iter()
+            .map(|(arm, _)| Retargeter::new(self.cfg, *arm))
+            .collect();
+        self.shift = self.origin.map(|_| Vector3::zeros());
+    }
+
+    fn to_world(&self, w: &Isometry3<f32>) -> Isometry3<f32> {
+        let w = Isometry3::from_parts(
+            Translation3::from(self.axes * w.translation.vector),
+            self.axes * w.rotation,
+        );
+        self.origin.map_or(w, |o| o * w)
+    }
+
+    /// One instant: `hands` per arm in `starts` order (`None`: not tracked). Returns per arm
+    /// the palm target and the fingers' solve, or `None` where the hand is not tracked.
+    pub fn step(&mut self, hands: &[Option<HandPose>]) -> Vec<Option<(Isometry3<f32>, Solve)>> {
+        let wp = wrist_to_palm();
+        if self.shift.is_none() && hands.iter().any(Option::is_some) {
+            let mut have = Vector3::zeros();
+            let mut want = Vector3::zeros();
+            let mut n = 0.0;
+            for ((_, start), h) in self.starts.iter().zip(hands) {
+                if let Some(h) = h {
+                    have += (self.to_world(&h.wrist) * wp).translation.vector;
+                    want += start.translation.vector;
+                    n += 1.0;
+                }
+            }
+            self.shift = Some((want - have) / n);
+        }
+        let shift = self.shift.unwrap_or_else(Vector3::zeros);
+        let mut out = Vec::with_capacity(self.starts.len());
+        for (k, h) in hands.iter().enumerate().take(self.starts.len()) {
+            out.push(h.as_ref().map(|h| {
+                let mut palm = self.to_world(&h.wrist) * wp;
+                palm.translation.vector += shift;
+                (palm, self.solvers[k].solve(h))
+            }));
+        }
+        out
+    }
+}
+
 /// Retarget `rec` for the arms in `starts` (each with its palm's pose in the world at the
 /// episode's start), sampled at `control_hz` from the recording's first frame to its last.
 /// Call [`Recording::require_hands`] first; an arm whose hand is never tracked keeps its start.
@@ -88,59 +172,26 @@ pub fn retarget(
     control_hz: f32,
     cfg: &RetargetConfig,
 ) -> Retargeted {
-    let axes = axes(rec.convention);
     let t0 = rec.start_s();
     let duration = rec.duration_s();
     let steps = (duration * f64::from(control_hz)).floor() as usize + 1;
-    let wp = wrist_to_palm();
-    let to_world = |w: &Isometry3<f32>| -> Isometry3<f32> {
-        let w = Isometry3::from_parts(
-            Translation3::from(axes * w.translation.vector),
-            axes * w.rotation,
-        );
-        rec.origin.map_or(w, |o| o * w)
-    };
-    // Without an origin, the first frame's palms (their mean, for two hands) land on the start
-    // palms' mean.
-    let shift = if rec.origin.is_some() {
-        Vector3::zeros()
-    } else {
-        let mut have = Vector3::zeros();
-        let mut want = Vector3::zeros();
-        let mut n = 0.0;
-        for (arm, start) in starts {
-            if let Some(h) = rec.hand_at(*arm, t0) {
-                have += (to_world(&h.wrist) * wp).translation.vector;
-                want += start.translation.vector;
-                n += 1.0;
-            }
-        }
-        if n > 0.0 {
-            (want - have) / n
-        } else {
-            Vector3::zeros()
-        }
-    };
-    let mut solvers: Vec<Retargeter> = starts
-        .iter()
-        .map(|(arm, _)| Retargeter::new(*cfg, *arm))
-        .collect();
+    let mut stream = HandStream::new(starts, rec.convention, rec.origin, cfg);
     let mut actions = Vec::with_capacity(steps);
     let (mut sum_r, mut max_r, mut sum_it, mut solves) = (0.0f32, 0.0f32, 0u64, 0usize);
     for k in 0..steps {
         let t = t0 + k as f64 / f64::from(control_hz);
+        let hands: Vec<Option<HandPose>> =
+            starts.iter().map(|(arm, _)| rec.hand_at(*arm, t)).collect();
+        let mapped = stream.step(&hands);
         let mut arms = Vec::with_capacity(starts.len());
-        for ((arm, start), solver) in starts.iter().zip(&mut solvers) {
-            let Some(h) = rec.hand_at(*arm, t) else {
+        for ((_, start), m) in starts.iter().zip(mapped) {
+            let Some((palm, s)) = m else {
                 arms.push(ArmAction {
                     ee_target: Pose::from_isometry(start).normalized(),
                     hand: [0.0; 6],
                 });
                 continue;
             };
-            let mut palm = to_world(&h.wrist) * wp;
-            palm.translation.vector += shift;
-            let s = solver.solve(&h);
             sum_r += s.residual_m;
             max_r = max_r.max(s.residual_m);
             sum_it += u64::from(s.iterations);
