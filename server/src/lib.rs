@@ -24,3 +24,4 @@ mod seeds;
 mod teleop;
 #[cfg(any(test, feature = "fuzzing"))]
 pub mod test_support;
+pub mod tls;

@@ -63,6 +63,13 @@ struct ServeArgs {
     /// How often expired leases are returned to the queue, ms.
     #[arg(long, env = "DEXFLY_REAP_MS", default_value_t = 5000)]
     reap_ms: u64,
+    /// Serve over TLS with this certificate chain (PEM, leaf first): headsets on a LAN need
+    /// HTTPS for WebXR. Workers dial `https://…` with `--server-ca` (docs/teleop.md).
+    #[arg(long, env = "DEXFLY_TLS_CERT", requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// The certificate's private key (PEM).
+    #[arg(long, env = "DEXFLY_TLS_KEY", requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -169,22 +176,40 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
         Duration::from_millis(args.reap_ms.max(100)),
         shutdown_rx,
     ));
+    // The TLS identity is checked before the port is taken: a bad file fails at once.
+    let tls = match (&args.tls_cert, &args.tls_key) {
+        (Some(c), Some(k)) => Some(dexfly_server::tls::acceptor(c, k)?),
+        _ => None,
+    };
     let listener = tokio::net::TcpListener::bind(args.bind)
         .await
         .with_context(|| format!("binding {}", args.bind))?;
     let addr = listener.local_addr()?;
-    tracing::info!(%addr, db, data = %args.data.display(), "dexfly-server listening");
+    let scheme = if tls.is_some() { "https" } else { "http" };
+    tracing::info!(%addr, db, data = %args.data.display(), scheme, "dexfly-server listening");
     // The first stdout line is the base URL (scripts and tests read it).
-    println!("dexfly-server listening on http://{addr}");
+    println!("dexfly-server listening on {scheme}://{addr}");
     let _ = std::io::stdout().flush();
-    axum::serve(listener, app::router(state))
-        .with_graceful_shutdown(async move {
-            shutdown_signal().await;
-            tracing::info!("shutting down: draining requests");
-            let _ = shutdown_tx.send(true);
-        })
-        .await
-        .context("serving")?;
+    let drain = async move {
+        shutdown_signal().await;
+        tracing::info!("shutting down: draining requests");
+        let _ = shutdown_tx.send(true);
+    };
+    match tls {
+        Some(acceptor) => {
+            let listener = dexfly_server::tls::TlsListener::new(listener, acceptor)?;
+            axum::serve(listener, app::router(state))
+                .with_graceful_shutdown(drain)
+                .await
+                .context("serving")?;
+        }
+        None => {
+            axum::serve(listener, app::router(state))
+                .with_graceful_shutdown(drain)
+                .await
+                .context("serving")?;
+        }
+    }
     reaper.abort();
     store.close().await;
     tracing::info!("stopped");

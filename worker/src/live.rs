@@ -40,6 +40,69 @@ pub struct LiveLane {
     pub server: String,
     /// Sessions this lane runs at once (one: a session wants a core of its own).
     pub slots: i64,
+    /// The certificate (or CA) to trust when the server is `https://` (PEM).
+    pub server_ca: Option<std::path::PathBuf>,
+}
+
+/// The socket a lane talks over: plain TCP or TLS.
+trait Io: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send {}
+impl<T: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send> Io for T {}
+
+/// Dials `url` (`ws://` or `wss://`, trusting `ca` for the latter) and opens the WebSocket.
+async fn dial(
+    url: &str,
+    ca: Option<&std::path::Path>,
+) -> Result<tokio_tungstenite::WebSocketStream<Box<dyn Io>>> {
+    let (tls, rest) = if let Some(r) = url.strip_prefix("wss://") {
+        (true, r)
+    } else if let Some(r) = url.strip_prefix("ws://") {
+        (false, r)
+    } else {
+        return Err(anyhow!("not a ws:// or wss:// URL: {url}"));
+    };
+    let authority = rest.split('/').next().unwrap_or(rest);
+    let (host, port) = match authority.rsplit_once(':') {
+        Some((h, p)) if !h.ends_with(']') || h.starts_with('[') => (
+            h.trim_matches(|c| c == '[' || c == ']').to_string(),
+            p.parse::<u16>()
+                .with_context(|| format!("the port of {url}"))?,
+        ),
+        _ => (authority.to_string(), if tls { 443 } else { 80 }),
+    };
+    let tcp = tokio::net::TcpStream::connect((host.as_str(), port)).await?;
+    tcp.set_nodelay(true)?;
+    let io: Box<dyn Io> = if tls {
+        let ca = ca.context(
+            "the server is https: give the worker --server-ca PEM (the certificate the server \
+             was started with, or the CA that signed it)",
+        )?;
+        let mut roots = rustls::RootCertStore::empty();
+        use rustls::pki_types::pem::PemObject;
+        for c in rustls::pki_types::CertificateDer::pem_file_iter(ca)
+            .with_context(|| format!("reading {}", ca.display()))?
+        {
+            roots
+                .add(c.with_context(|| format!("parsing {}", ca.display()))?)
+                .with_context(|| format!("trusting {}", ca.display()))?;
+        }
+        #[allow(deprecated)] // ring, as the server (see dexfly_server::tls::crypto)
+        let provider = std::sync::Arc::new(rustls::crypto::ring::default_provider());
+        let cfg = rustls::ClientConfig::builder_with_provider(provider)
+            .with_safe_default_protocol_versions()?
+            .with_root_certificates(roots)
+            .with_no_client_auth();
+        let name = rustls::pki_types::ServerName::try_from(host.clone())
+            .with_context(|| format!("the server name {host}"))?;
+        let stream = tokio_rustls::TlsConnector::from(std::sync::Arc::new(cfg))
+            .connect(name, tcp)
+            .await
+            .with_context(|| format!("TLS with {host}:{port}"))?;
+        Box::new(stream)
+    } else {
+        Box::new(tcp)
+    };
+    let (ws, _) = tokio_tungstenite::client_async(url, io).await?;
+    Ok(ws)
 }
 
 /// What reaches the session's thread.
@@ -168,16 +231,16 @@ impl LiveLane {
         let url = ws_url(&self.server, id, &key);
         let mut tries = 0;
         let ws = loop {
-            match tokio_tungstenite::connect_async(url.as_str()).await {
-                Ok((ws, _)) => break ws,
+            match dial(&url, self.server_ca.as_deref()).await {
+                Ok(ws) => break ws,
                 Err(e) if tries < 4 => {
                     tries += 1;
-                    tracing::warn!(job = id, error = %e, "dialing the server's bridge");
+                    tracing::warn!(job = id, error = %format!("{e:#}"), "dialing the server's bridge");
                     tokio::time::sleep(Duration::from_millis(250 * tries)).await;
                 }
                 Err(e) => {
                     return Err(anyhow!(
-                        "could not reach the server's teleop bridge at {}: {e}",
+                        "could not reach the server's teleop bridge at {}: {e:#}",
                         self.server
                     ));
                 }

@@ -46,6 +46,9 @@ struct Cli {
     /// The server's URL, which the live lane dials for teleop sessions (outbound only).
     #[arg(long, env = "DEXFLY_SERVER", default_value = "http://127.0.0.1:8080")]
     server: String,
+    /// With an `https://` server: the certificate it serves (or the CA that signed it), PEM.
+    #[arg(long, env = "DEXFLY_SERVER_CA")]
+    server_ca: Option<PathBuf>,
     /// Live teleop sessions this worker runs beside its batch job (0: none).
     #[arg(long, env = "DEXFLY_LIVE_SLOTS", default_value_t = 1)]
     live_slots: u8,
@@ -89,6 +92,7 @@ async fn run(cli: Cli) -> Result<()> {
         worker: worker.clone(),
         server: cli.server.clone(),
         slots: i64::from(cli.live_slots),
+        server_ca: cli.server_ca.clone(),
     });
     // The live lane: its own loop, so a session starts while a batch job runs.
     let live_task = live.clone().map(|lane| {

@@ -68,6 +68,16 @@ impl Reply {
 /// Starts the server on a free loopback port with a fresh database and data directory (the
 /// settings the `dexfly-server` binary defaults to, a 16 MiB upload cap), and a worker on both.
 pub async fn spawn_app() -> TestApp {
+    spawn_app_with(None).await
+}
+
+/// [`spawn_app`] served over TLS with `acceptor` (`dexfly-server --tls-cert --tls-key`); the
+/// plain-HTTP helpers ([`TestApp::request`]) do not speak it.
+pub async fn spawn_app_tls(acceptor: tokio_rustls::TlsAcceptor) -> TestApp {
+    spawn_app_with(Some(acceptor)).await
+}
+
+async fn spawn_app_with(tls: Option<tokio_rustls::TlsAcceptor>) -> TestApp {
     let dir = tempfile::tempdir().expect("a temp directory");
     let data_dir = dir.path().join("data");
     for d in ["tmp", "seeds", "jobs"] {
@@ -101,11 +111,23 @@ pub async fn spawn_app() -> TestApp {
     let addr = listener.local_addr().expect("the bound address");
     let mut stop = shutdown_rx;
     let server = tokio::spawn(async move {
-        let serve = axum::serve(listener, dexfly_server::app::router(state))
-            .with_graceful_shutdown(async move {
-                let _ = stop.changed().await;
-            });
-        if let Err(e) = serve.await {
+        let app = dexfly_server::app::router(state);
+        let stopped = async move {
+            let _ = stop.changed().await;
+        };
+        let served = match tls {
+            None => {
+                axum::serve(listener, app)
+                    .with_graceful_shutdown(stopped)
+                    .await
+            }
+            Some(acceptor) => {
+                let tls = dexfly_server::tls::TlsListener::new(listener, acceptor)
+                    .expect("the TLS listener");
+                axum::serve(tls, app).with_graceful_shutdown(stopped).await
+            }
+        };
+        if let Err(e) = served {
             eprintln!("test server stopped: {e}");
         }
     });
@@ -231,13 +253,12 @@ impl TestApp {
             worker: self.worker.clone(),
             server: format!("http://{}", self.addr),
             slots: 1,
+            server_ca: None,
         }
     }
 
-    /// Runs the live lane in the background (as `dexfly-worker` does beside its batch loop)
-    /// until the handle is aborted; returns once the lane has announced itself.
-    pub async fn spawn_live_lane(&self) -> JoinHandle<()> {
-        let lane = self.live_lane();
+    /// Runs `lane` in the background until the handle is aborted (see [`Self::spawn_live_lane`]).
+    pub async fn spawn_lane(&self, lane: LiveLane) -> JoinHandle<()> {
         lane.announce().await.expect("announcing the live lane");
         tokio::spawn(async move {
             loop {
@@ -250,6 +271,12 @@ impl TestApp {
                 tokio::time::sleep(Duration::from_millis(50)).await;
             }
         })
+    }
+
+    /// Runs the live lane in the background (as `dexfly-worker` does beside its batch loop)
+    /// until the handle is aborted; returns once the lane has announced itself.
+    pub async fn spawn_live_lane(&self) -> JoinHandle<()> {
+        self.spawn_lane(self.live_lane()).await
     }
 
     /// Files directly in `data/<sub>/`.
