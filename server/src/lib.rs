@@ -22,6 +22,6 @@ pub mod openapi;
 mod replay;
 mod seeds;
 mod teleop;
-#[cfg(any(test, feature = "fuzzing"))]
+#[cfg(any(test, feature = "test-support"))]
 pub mod test_support;
 pub mod tls;

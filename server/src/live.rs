@@ -342,6 +342,17 @@ fn session_ended(job: &Job) -> ApiError {
     )
 }
 
+/// Sends `out` on `sink`; false when the bridge's channel closed or the socket is gone.
+async fn forward(
+    sink: &mut futures_util::stream::SplitSink<WebSocket, Message>,
+    out: Option<String>,
+) -> bool {
+    match out {
+        Some(text) => sink.send(Message::text(text)).await.is_ok(),
+        None => false,
+    }
+}
+
 async fn browser_loop(st: AppState, id: i64, socket: WebSocket) {
     let (mut sink, mut stream) = socket.split();
     let (tx, mut rx) = mpsc::unbounded_channel::<String>();
@@ -380,15 +391,8 @@ async fn browser_loop(st: AppState, id: i64, socket: WebSocket) {
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
                 Some(Ok(_)) => {}
             },
-            out = rx.recv() => match out {
-                Some(text) => {
-                    if sink.send(Message::text(text)).await.is_err() {
-                        break;
-                    }
-                }
-                // Replaced by a newer socket of the same session.
-                None => break,
-            },
+            // `None`: replaced by a newer socket of the same session.
+            out = rx.recv() => if !forward(&mut sink, out).await { break },
             _ = poll.tick() => {
                 // A session whose job ended without the worker (it failed before attaching,
                 // its lease expired) says so instead of leaving the browser waiting.
@@ -469,14 +473,7 @@ async fn worker_loop(st: AppState, id: i64, socket: WebSocket) {
                 Some(Ok(Message::Close(_))) | None | Some(Err(_)) => break,
                 Some(Ok(_)) => {}
             },
-            out = rx.recv() => match out {
-                Some(text) => {
-                    if sink.send(Message::text(text)).await.is_err() {
-                        break;
-                    }
-                }
-                None => break,
-            },
+            out = rx.recv() => if !forward(&mut sink, out).await { break },
             _ = shutdown.changed() => break,
         }
     }

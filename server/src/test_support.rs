@@ -1,4 +1,5 @@
-//! Shared by the server's unit tests and fuzz targets: an `AppState` on a temp directory.
+//! Shared by the server's unit tests, fuzz targets and `tests/e2e`: an `AppState` on a temp
+//! directory, a throw-away TLS certificate.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -117,4 +118,44 @@ pub async fn store_seed(st: &AppState, rel: &str, traj: &Trajectory) -> i64 {
         .await
         .unwrap();
     seed.id
+}
+
+/// A self-signed leaf certificate for `localhost` and 127.0.0.1 (two days), made by `openssl`
+/// in `dir`: `(cert.pem, key.pem)`, or `None` where `openssl` is missing.
+pub fn self_signed_cert(dir: &Path) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
+    let (cert, key) = (dir.join("cert.pem"), dir.join("key.pem"));
+    let ok = std::process::Command::new("openssl")
+        .args([
+            "req",
+            "-x509",
+            "-newkey",
+            "ec",
+            "-pkeyopt",
+            "ec_paramgen_curve:prime256v1",
+        ])
+        .args(["-nodes", "-days", "2", "-subj", "/CN=localhost"])
+        .args(["-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1"])
+        // A leaf, not a CA (webpki refuses a CA certificate as the server's).
+        .args(["-addext", "basicConstraints=critical,CA:FALSE"])
+        .arg("-keyout")
+        .arg(&key)
+        .arg("-out")
+        .arg(&cert)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    ok.then_some((cert, key))
+}
+
+/// A rustls client configuration that trusts exactly the certificates in `pem`.
+pub fn client_trusting(pem: &Path) -> rustls::ClientConfig {
+    use rustls::pki_types::pem::PemObject;
+    let mut roots = rustls::RootCertStore::empty();
+    for c in rustls::pki_types::CertificateDer::pem_file_iter(pem).unwrap() {
+        roots.add(c.unwrap()).unwrap();
+    }
+    rustls::ClientConfig::builder_with_provider(crate::tls::crypto())
+        .with_safe_default_protocol_versions()
+        .unwrap()
+        .with_root_certificates(roots)
+        .with_no_client_auth()
 }

@@ -119,31 +119,6 @@ mod tests {
     use super::*;
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
-    /// A self-signed certificate for `localhost` / 127.0.0.1, made by `openssl` for this test.
-    fn self_signed(dir: &Path) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
-        let (cert, key) = (dir.join("cert.pem"), dir.join("key.pem"));
-        let ok = std::process::Command::new("openssl")
-            .args([
-                "req",
-                "-x509",
-                "-newkey",
-                "ec",
-                "-pkeyopt",
-                "ec_paramgen_curve:prime256v1",
-            ])
-            .args(["-nodes", "-days", "2", "-subj", "/CN=localhost"])
-            .args(["-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1"])
-            // A leaf, not a CA (webpki refuses a CA certificate as the server's).
-            .args(["-addext", "basicConstraints=critical,CA:FALSE"])
-            .arg("-keyout")
-            .arg(&key)
-            .arg("-out")
-            .arg(&cert)
-            .output()
-            .is_ok_and(|o| o.status.success());
-        ok.then_some((cert, key))
-    }
-
     fn refused(r: Result<TlsAcceptor>) -> anyhow::Error {
         match r {
             Ok(_) => panic!("accepted"),
@@ -154,7 +129,7 @@ mod tests {
     #[tokio::test]
     async fn the_router_answers_over_tls_and_bad_pem_is_refused_with_a_reason() {
         let dir = tempfile::tempdir().unwrap();
-        let Some((cert, key)) = self_signed(dir.path()) else {
+        let Some((cert, key)) = crate::test_support::self_signed_cert(dir.path()) else {
             eprintln!("openssl is missing: skipped");
             return;
         };
@@ -174,16 +149,7 @@ mod tests {
         let server = tokio::spawn(async move {
             axum::serve(listener, app).await.unwrap();
         });
-        // A client that trusts exactly this certificate.
-        let mut roots = rustls::RootCertStore::empty();
-        for c in CertificateDer::pem_file_iter(&cert).unwrap() {
-            roots.add(c.unwrap()).unwrap();
-        }
-        let cfg = rustls::ClientConfig::builder_with_provider(crypto())
-            .with_safe_default_protocol_versions()
-            .unwrap()
-            .with_root_certificates(roots)
-            .with_no_client_auth();
+        let cfg = crate::test_support::client_trusting(&cert);
         let connector = tokio_rustls::TlsConnector::from(Arc::new(cfg));
         // A plain-text client does not hold the listener up (its handshake just fails).
         let mut plain = TcpStream::connect(addr).await.unwrap();

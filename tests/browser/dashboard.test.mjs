@@ -305,16 +305,20 @@ test("dashboard: a hand-tracking recording becomes a seed", { skip, timeout: 300
   passed = true;
 });
 
-test("dashboard: a live keyboard session records a grasp seed that replays", { skip, timeout: 300_000 }, async () => {
-  passed = false;
+/** The teleop page with the token set (so a test also runs alone), a session of `task` live. */
+async function openTeleopSession(task) {
   await page.goto(`${base}/#/teleop`);
-  // The token the first test entered (set here too, so this test also runs alone).
   await page.evaluate((t) => localStorage.setItem("dexfly.token", t), token);
   await page.reload();
   await page.waitForSelector("#teleop-form");
-  await page.selectOption("#teleop-task", "grasp");
+  await page.selectOption("#teleop-task", task);
   await page.click("#teleop-start");
   await until("the live session", async () => /live/.test(await page.textContent("#teleop-status")), JOB_DEADLINE_MS);
+}
+
+test("dashboard: a live keyboard session records a grasp seed that replays", { skip, timeout: 300_000 }, async () => {
+  passed = false;
+  await openTeleopSession("grasp");
   await until("the drawn scene", async () => Number(await page.getAttribute("#teleop-view", "data-rendered")) > 0);
   const step = async () => Number(await page.getAttribute("#teleop-step", "data-step"));
   await page.click("#teleop-record");
@@ -370,13 +374,7 @@ test("dashboard: WebXR hand tracking (emulated by iwer) drives a live session an
     d.primaryInputMode = "hand";
     window.__xrDevice = d;
   });
-  await page.goto(`${base}/#/teleop`);
-  await page.evaluate((t) => localStorage.setItem("dexfly.token", t), token);
-  await page.reload();
-  await page.waitForSelector("#teleop-form");
-  await page.selectOption("#teleop-task", "grasp");
-  await page.click("#teleop-start");
-  await until("the live session", async () => /live/.test(await page.textContent("#teleop-status")), JOB_DEADLINE_MS);
+  await openTeleopSession("grasp");
   await page.waitForSelector("#teleop-xr:not([disabled])");
   await page.click("#teleop-xr");
   await until("the immersive session", async () => (await page.getAttribute("#teleop-view", "data-xr")) === "on"

@@ -28,7 +28,8 @@ const MARKERS = {
 const KEYS = [
   ["W / S", "palm forward / back (x)"], ["A / D", "palm left / right (y)"], ["R / F", "palm up / down (z)"],
   ["Q / E", "turn (yaw)"], ["I / K", "tilt (pitch)"], ["J / L", "roll"],
-  ["C / V", "close / open the hand (hold)"], ["Shift", "fine: a quarter of the speed"],
+  ["C / V", "close / open the hand (hold)"], ["Ctrl + wheel", "close / open the hand (mouse)"],
+  ["drag, wheel", "orbit and zoom the view (mouse)"], ["Shift", "fine: a quarter of the speed"],
   ["Tab", "the other arm (two-arm tasks)"], ["M", "mirror: the other arm follows, mirrored in y"],
   ["Enter", "record (resets the world first)"],
 ];
@@ -69,6 +70,15 @@ class Keyboard {
   }
 
   touched() { return [...this.down].some((c) => MAPPED.has(c)); }
+
+  /** Ctrl + mouse wheel: closure of the driven arm (a notch is 0.05). */
+  wheel(ev) {
+    if (!this.live()) return;
+    ev.preventDefault();
+    ev.stopPropagation();
+    const a = this.active;
+    this.closure[a] = Math.min(1, Math.max(0, this.closure[a] - Math.sign(ev.deltaY) * 0.05));
+  }
 
   sample(armNames) {
     const nArms = armNames.length;
@@ -454,6 +464,8 @@ export async function render(main) {
       say(`Could not enter VR: ${e.message}`);
     }
   });
+  // Ctrl + wheel over the view closes the hand; the capture phase keeps it from the orbit zoom.
+  holder.addEventListener("wheel", (ev) => { if (ev.ctrlKey) keyboard.wheel(ev); }, { capture: true, passive: false });
   record.addEventListener("click", () => onCommand("record"));
   reset.addEventListener("click", () => send({ type: "reset" }));
   save.addEventListener("click", () => {

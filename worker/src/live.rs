@@ -371,9 +371,17 @@ impl LiveLane {
                     schema: input_schema(),
                     messages: inputs,
                 };
-                // The writer validates the trajectory as an upload is validated.
                 let written = dexfly_dataset::write_trajectory_with(&path, &traj, &[], &[stream])
                     .context("writing the seed")?;
+                // Read back through the reader an uploaded seed goes through.
+                let back = dexfly_dataset::read_trajectory(&path)
+                    .context("the written seed does not read back as a trajectory")?;
+                anyhow::ensure!(
+                    back.steps.len() == traj.steps.len(),
+                    "the written seed reads back with {} steps, not {}",
+                    back.steps.len(),
+                    traj.steps.len()
+                );
                 let meta = &traj.meta;
                 let n = traj.steps.len() as i64;
                 let result = json!({

@@ -1147,35 +1147,10 @@ async fn a_discarded_or_idle_session_stores_nothing_and_frees_its_slot() {
     lane.abort();
 }
 
-/// A self-signed leaf certificate for 127.0.0.1 made by `openssl` (None where it is missing).
-fn self_signed(dir: &std::path::Path) -> Option<(std::path::PathBuf, std::path::PathBuf)> {
-    let (cert, key) = (dir.join("cert.pem"), dir.join("key.pem"));
-    let ok = std::process::Command::new("openssl")
-        .args([
-            "req",
-            "-x509",
-            "-newkey",
-            "ec",
-            "-pkeyopt",
-            "ec_paramgen_curve:prime256v1",
-        ])
-        .args(["-nodes", "-days", "2", "-subj", "/CN=localhost"])
-        .args(["-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1"])
-        .args(["-addext", "basicConstraints=critical,CA:FALSE"])
-        .arg("-keyout")
-        .arg(&key)
-        .arg("-out")
-        .arg(&cert)
-        .output()
-        .is_ok_and(|o| o.status.success());
-    ok.then_some((cert, key))
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_live_session_runs_over_tls_with_the_worker_dialing_wss() {
-    use rustls::pki_types::pem::PemObject;
     let dir = tempfile::tempdir().unwrap();
-    let Some((cert, key)) = self_signed(dir.path()) else {
+    let Some((cert, key)) = dexfly_server::test_support::self_signed_cert(dir.path()) else {
         eprintln!("openssl is missing: skipped");
         return;
     };
@@ -1184,19 +1159,21 @@ async fn a_live_session_runs_over_tls_with_the_worker_dialing_wss() {
     // Without the certificate to trust, the worker cannot dial: the session fails saying so.
     let mut lane = app.live_lane();
     lane.server = base.clone();
+    let open = |key: &'static str| {
+        let store = app.store.clone();
+        async move {
+            let payload = json!({ "task": "grasp", "overrides": {} });
+            let now = dexfly_store::now_ms();
+            store
+                .teleop()
+                .open_session("grasp", &payload, key, now)
+                .await
+                .unwrap()
+                .unwrap()
+        }
+    };
     let lane_task = app.spawn_lane(lane.clone()).await;
-    let job = app
-        .store
-        .teleop()
-        .open_session(
-            "grasp",
-            &json!({ "task": "grasp", "overrides": {} }),
-            "k",
-            dexfly_store::now_ms(),
-        )
-        .await
-        .unwrap()
-        .unwrap();
+    let job = open("k").await;
     let failed = app
         .poll("the session without a CA", DEADLINE, || async {
             let j = app.store.jobs().get(job.id).await.unwrap().unwrap();
@@ -1208,27 +1185,8 @@ async fn a_live_session_runs_over_tls_with_the_worker_dialing_wss() {
     // With it, a browser over wss gets the scene and can end the session.
     lane.server_ca = Some(cert.clone());
     let lane_task = app.spawn_lane(lane).await;
-    let job = app
-        .store
-        .teleop()
-        .open_session(
-            "grasp",
-            &json!({ "task": "grasp", "overrides": {} }),
-            "k2",
-            dexfly_store::now_ms(),
-        )
-        .await
-        .unwrap()
-        .unwrap();
-    let mut roots = rustls::RootCertStore::empty();
-    for c in rustls::pki_types::CertificateDer::pem_file_iter(&cert).unwrap() {
-        roots.add(c.unwrap()).unwrap();
-    }
-    let cfg = rustls::ClientConfig::builder_with_provider(dexfly_server::tls::crypto())
-        .with_safe_default_protocol_versions()
-        .unwrap()
-        .with_root_certificates(roots)
-        .with_no_client_auth();
+    let job = open("k2").await;
+    let cfg = dexfly_server::test_support::client_trusting(&cert);
     let tcp = tokio::net::TcpStream::connect(app.addr).await.unwrap();
     let tls = tokio_rustls::TlsConnector::from(std::sync::Arc::new(cfg))
         .connect(
