@@ -402,6 +402,10 @@ test("dashboard: WebXR hand tracking (emulated by iwer) drives a live session an
   const recorded = await step();
   assert.match(await page.getAttribute("#teleop-view", "data-xr-hands"), /right/, "the emulated right hand is tracked");
   assert.ok(recorded >= 20, `the session stepped while the hand moved (${recorded} steps)`);
+  // Look down at the table (the hands are tracked in the reference space, not the head's).
+  await page.evaluate(() => window.__xrDevice.quaternion.set(Math.sin(-0.4), 0, 0, Math.cos(-0.4)));
+  await page.waitForFunction((n) => Number(document.querySelector("#teleop-view").dataset.xrFrames) > n,
+    Number(await page.getAttribute("#teleop-view", "data-xr-frames")) + 3, { polling: "raf" });
   await shot("teleop-webxr-iwer");
   // A second pinch saves the take.
   await pinch();

@@ -432,14 +432,18 @@ export async function render(main) {
   xrButton.addEventListener("click", async () => {
     if (!view || hands.on) return;
     try {
-      const session = await navigator.xr.requestSession("immersive-vr", { requiredFeatures: ["hand-tracking"] });
+      const session = await navigator.xr.requestSession("immersive-vr", { requiredFeatures: ["hand-tracking"], optionalFeatures: ["local-floor"] });
       const r = view.renderer;
       r.xr.enabled = true;
-      r.xr.setReferenceSpaceType("local");
+      // The floor at y = 0 where the headset offers it (the table at waist height); otherwise
+      // `local` (the origin at the head) with the scene lowered by a standing eye height.
+      const floor = !session.enabledFeatures || session.enabledFeatures.includes("local-floor");
+      r.xr.setReferenceSpaceType(floor ? "local-floor" : "local");
       await r.xr.setSession(session);
       const q = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 1, 0), Math.PI / 2)
         .multiply(new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), -Math.PI / 2));
       view.root.quaternion.copy(q);
+      view.root.position.set(0, floor ? 0 : -1.5, 0);
       hands.on = true;
       device = hands;
       holder.dataset.xr = "on";
@@ -454,6 +458,7 @@ export async function render(main) {
         r.setAnimationLoop(null);
         r.xr.enabled = false;
         view.root.quaternion.identity();
+        view.root.position.set(0, 0, 0);
         hands.on = false;
         hands.latest = {};
         device = keyboard;
