@@ -149,14 +149,16 @@ fn session_of(st: &AppState, job: Job) -> Session {
     }
 }
 
-static POSES: &str = include_str!("../../assets/poses.json");
+/// The pose catalog (`assets/poses.json`), parsed once.
+static POSES: std::sync::LazyLock<serde_json::Value> = std::sync::LazyLock::new(|| {
+    serde_json::from_str(include_str!("../../assets/poses.json")).unwrap_or_default()
+});
 
-/// Poses of `task` in the catalog (`assets/poses.json`).
+/// Poses of `task` in the catalog.
 fn pose_count(task: Task) -> usize {
-    serde_json::from_str::<serde_json::Value>(POSES)
-        .ok()
-        .and_then(|v| v["pose_sets"][task.as_str()].as_array().map(Vec::len))
-        .unwrap_or(0)
+    POSES["pose_sets"][task.as_str()]
+        .as_array()
+        .map_or(0, Vec::len)
 }
 
 fn invalid(message: impl Into<String>) -> ApiError {

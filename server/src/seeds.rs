@@ -132,22 +132,7 @@ async fn upload_seed(
     let (seed, _job) = st
         .store
         .seeds()
-        .create(
-            &NewSeed {
-                task: meta.task.as_str().into(),
-                robot: meta.robot.as_str().into(),
-                object_id: meta.scenario.object_id.to_string(),
-                env_id: i64::from(meta.scenario.env_id.0),
-                pose_id: i64::from(meta.scenario.pose_id.0),
-                steps: traj.steps.len() as i64,
-                recorded_success: meta.success,
-                source: meta.source.as_str().into(),
-                path: rel,
-                size_bytes: size as i64,
-                sha256,
-            },
-            now_ms(),
-        )
+        .create(&NewSeed::of(&traj, rel, size, sha256), now_ms())
         .await?;
     tracing::info!(seed = seed.id, task = %seed.task, size, "seed stored");
     Ok((StatusCode::CREATED, Json(seed)))

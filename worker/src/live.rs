@@ -397,19 +397,7 @@ impl LiveLane {
                     // Control steps per input device (keyboard, gamepad, webxr, script).
                     "input_sources": sources,
                 });
-                let seed = NewSeed {
-                    task: meta.task.as_str().into(),
-                    robot: meta.robot.as_str().into(),
-                    object_id: meta.scenario.object_id.to_string(),
-                    env_id: i64::from(meta.scenario.env_id.0),
-                    pose_id: i64::from(meta.scenario.pose_id.0),
-                    steps: n,
-                    recorded_success: meta.success,
-                    source: meta.source.as_str().into(),
-                    path: rel,
-                    size_bytes: written.size_bytes as i64,
-                    sha256: written.sha256,
-                };
+                let seed = NewSeed::of(&traj, rel, written.size_bytes, written.sha256);
                 let finish = Finish::Succeeded {
                     result,
                     dataset: None,
@@ -568,7 +556,6 @@ fn drive(
         }
         let now = Instant::now();
         let since = now.duration_since(last_step);
-        let gap = if reused { period / 2 } else { period * 9 / 10 };
         if connected && !s.held() && ((pending && since >= gap) || since >= period * 3 / 2) {
             reused = !pending;
             match s.step() {

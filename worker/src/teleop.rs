@@ -85,19 +85,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             "wall_s": t0.elapsed().as_secs_f64(),
         }),
         seed_made: Some(SeedMade {
-            seed: NewSeed {
-                task: meta.task.as_str().into(),
-                robot: meta.robot.as_str().into(),
-                object_id: meta.scenario.object_id.to_string(),
-                env_id: i64::from(meta.scenario.env_id.0),
-                pose_id: i64::from(meta.scenario.pose_id.0),
-                steps,
-                recorded_success: meta.success,
-                source: meta.source.as_str().into(),
-                path: rel,
-                size_bytes: written.size_bytes as i64,
-                sha256: written.sha256,
-            },
+            seed: NewSeed::of(traj, rel, written.size_bytes, written.sha256),
             replay: MadeReplay::Ran {
                 success: meta.success,
                 steps,

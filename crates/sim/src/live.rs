@@ -252,14 +252,16 @@ impl LiveSession {
                 })
                 .collect(),
         };
-        let obs = self.world.observe();
-        let t = self.world.time();
-        let frames = self.world.frames();
+        // What a step records, read before it; practice steps record nothing.
+        let before = self
+            .take
+            .is_some()
+            .then(|| (self.world.observe(), self.world.time(), self.world.frames()));
         let (reward, ok) = self.world.step(&action)?;
         self.success = ok;
         let per = self.world.cfg.physics_per_control() as u64;
         let horizon = self.scenario.task.max_steps();
-        if let Some(take) = self.take.as_mut() {
+        if let (Some(take), Some((obs, t, frames))) = (self.take.as_mut(), before) {
             let k = take.steps.len();
             let (seq, source, arms) = match &self.input {
                 Some((seq, source, arms)) => (*seq, Some(*source), arms.clone()),

@@ -55,6 +55,32 @@ pub struct NewSeed {
     pub sha256: String,
 }
 
+impl NewSeed {
+    /// The row of `traj` stored at `path` (relative to the data directory) as `size_bytes`
+    /// bytes with that SHA-256: an upload's, a retargeted recording's or a live take's.
+    pub fn of(
+        traj: &dexfly_core::Trajectory,
+        path: String,
+        size_bytes: u64,
+        sha256: String,
+    ) -> NewSeed {
+        let meta = &traj.meta;
+        NewSeed {
+            task: meta.task.as_str().into(),
+            robot: meta.robot.as_str().into(),
+            object_id: meta.scenario.object_id.to_string(),
+            env_id: i64::from(meta.scenario.env_id.0),
+            pose_id: i64::from(meta.scenario.pose_id.0),
+            steps: traj.steps.len() as i64,
+            recorded_success: meta.success,
+            source: meta.source.as_str().into(),
+            path,
+            size_bytes: size_bytes as i64,
+            sha256,
+        }
+    }
+}
+
 /// Inserts a seed's row (its replay still pending).
 async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Result<i64> {
     Ok(sqlx::query_scalar(

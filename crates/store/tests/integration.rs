@@ -508,17 +508,8 @@ async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane() {
     }
     // A saved take: the seed and its queued replay appear with the finish.
     let seed = NewSeed {
-        task: "grasp".into(),
-        robot: "panda_inspire".into(),
-        object_id: "o".into(),
-        env_id: 0,
-        pose_id: 0,
-        steps: 90,
-        recorded_success: true,
         source: "teleop".into(),
-        path: "jobs/1/seed.mcap".into(),
-        size_bytes: 10,
-        sha256: "ab".into(),
+        ..seed()
     };
     let done = store
         .jobs()

@@ -58,15 +58,6 @@ pub enum ArmInput {
 }
 
 impl ArmInput {
-    /// The neutral input: stay, hand open.
-    pub fn idle() -> ArmInput {
-        ArmInput::Rate {
-            vel: [0.0; 3],
-            ang: [0.0; 3],
-            closure: 0.0,
-        }
-    }
-
     fn check(&self) -> Result<(), String> {
         let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
         match self {

@@ -1076,54 +1076,43 @@ async fn a_live_keyboard_session_survives_a_reconnect_and_records_a_seed_that_re
 async fn a_discarded_or_idle_session_stores_nothing_and_frees_its_slot() {
     let app = spawn_app().await;
     let lane = app.spawn_live_lane().await;
+    // Opens a session and connects its browser socket: (session id, socket).
     let open = |body: serde_json::Value| {
         let app = &app;
         async move {
             let r = app.post_json("/api/v1/teleop/sessions", &body).await;
             assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
-            r.json()
+            let s = r.json();
+            let socket = s["socket"].as_str().unwrap();
+            let url = format!("ws://{}{socket}?token={}", app.addr, app.token);
+            (s["id"].as_i64().unwrap(), browser::connect(&url).await, url)
         }
     };
-    let s = open(json!({ "task": "lift", "idle_s": 30 })).await;
-    let url = format!(
-        "ws://{}{}?token={}",
-        app.addr,
-        s["socket"].as_str().unwrap(),
-        app.token
-    );
-    let mut ws = browser::connect(&url).await;
+    // Polls until session `id`'s job is no longer running.
+    let ended_job = |id: i64| {
+        let app = &app;
+        async move {
+            app.poll("the session's end", DEADLINE, || async {
+                let j = app.get(&format!("/api/v1/jobs/{id}")).await.json();
+                (j["status"] != "running").then_some(j)
+            })
+            .await
+        }
+    };
+    let (id, mut ws, _) = open(json!({ "task": "lift", "idle_s": 30 })).await;
     let hello = browser::until(&mut ws, "hello", |m| m["type"] == "hello").await;
     assert_eq!(hello["arms"], json!(["right", "left"]));
     browser::send(&mut ws, json!({ "type": "record" })).await;
     browser::send(&mut ws, json!({ "type": "stop", "save": false })).await;
     let ended = browser::until(&mut ws, "the end", |m| m["type"] == "ended").await;
     assert_eq!(ended["reason"], "discarded");
-    let id = s["id"].as_i64().unwrap();
-    let job = app
-        .poll("the discarded session's end", DEADLINE, || async {
-            let j = app.get(&format!("/api/v1/jobs/{id}")).await.json();
-            (j["status"] != "running").then_some(j)
-        })
-        .await;
+    let job = ended_job(id).await;
     assert_eq!(job["status"], "canceled", "{job}");
     // The slot is free again; a session nobody touches times out and fails with the reason.
-    let s = open(json!({ "task": "grasp", "idle_s": 5 })).await;
-    let url = format!(
-        "ws://{}{}?token={}",
-        app.addr,
-        s["socket"].as_str().unwrap(),
-        app.token
-    );
-    let mut ws = browser::connect(&url).await;
+    let (id, mut ws, url) = open(json!({ "task": "grasp", "idle_s": 5 })).await;
     let ended = browser::until(&mut ws, "the idle end", |m| m["type"] == "ended").await;
     assert_eq!(ended["reason"], "idle", "{ended}");
-    let id = s["id"].as_i64().unwrap();
-    let job = app
-        .poll("the idle session's end", DEADLINE, || async {
-            let j = app.get(&format!("/api/v1/jobs/{id}")).await.json();
-            (j["status"] != "running").then_some(j)
-        })
-        .await;
+    let job = ended_job(id).await;
     assert_eq!(job["status"], "failed");
     assert!(
         job["error"]
