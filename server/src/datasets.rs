@@ -4,7 +4,7 @@
 use axum::Json;
 use axum::body::Body;
 use axum::extract::State;
-use axum::http::{HeaderMap, Response};
+use axum::http::{HeaderMap, Response, StatusCode};
 use dexfly_store::spec::{ExportFormat, ExportOverrides};
 use dexfly_store::{Dataset, DatasetSummary, Job, TrajectoryFilter, TrajectoryRecord};
 use serde::Deserialize;
@@ -13,15 +13,16 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use crate::app::AppState;
+use crate::derive::{self, DatasetDeleted, DeriveRequest};
 use crate::error::{ApiError, ApiResult, Code, ErrorBody};
-use crate::extract::{ApiPath, ApiQuery};
+use crate::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::files::{self, TarMember};
 use crate::seeds::Page;
 
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
-        .routes(routes!(list_datasets))
-        .routes(routes!(get_dataset))
+        .routes(routes!(list_datasets, derive_datasets))
+        .routes(routes!(get_dataset, delete_dataset))
         .routes(routes!(list_trajectories))
         .routes(routes!(get_trajectory))
         .routes(routes!(trajectory_file))
@@ -39,7 +40,51 @@ async fn list_datasets(
     Ok(Json(st.store.datasets().list(limit, offset).await?))
 }
 
-/// A dataset: O, E, P, configurations, trajectory and success counts, scenarios.
+/// Derive datasets from stored ones: `filter` (one parent's trajectories matching `select`),
+/// `merge` (two or more parents of one task), `split` (one parent's scenarios into a train and a
+/// validation dataset, none in both) or `sample` (at most `per_scenario` trajectories of each
+/// scenario). Nothing is copied on disk: a derived dataset's trajectories are its parents'
+/// files. It has its own counts, scenarios, lineage (`lineage.parents`, the parent's
+/// `lineage.children`), archive and exports. Answers the new datasets (a split: train, then
+/// validation).
+#[utoipa::path(post, path = "/datasets", tag = "datasets", request_body = DeriveRequest,
+    responses((status = 201, body = Vec<DatasetSummary>),
+              (status = 422, description = "`invalid_derivation` (fields that do not fit the operation, a selection naming a value the parent lacks), `empty_selection` (nothing would be kept; a split of one scenario), `unknown_dataset`, `unknown_task`, `task_mismatch` (a merge across tasks), `empty_dataset`", body = ErrorBody)),
+    security(("bearer" = [])))]
+async fn derive_datasets(
+    State(st): State<AppState>,
+    ApiJson(req): ApiJson<DeriveRequest>,
+) -> ApiResult<(StatusCode, Json<Vec<DatasetSummary>>)> {
+    let made = derive::derive(&st.store, &req).await?;
+    let ids: Vec<i64> = made.iter().map(|d| d.dataset.id).collect();
+    tracing::info!(op = ?req.op, parents = ?req.parents, made = ?ids, "derived datasets");
+    Ok((StatusCode::CREATED, Json(made)))
+}
+
+/// Delete a dataset: its rows, the trajectory files no other dataset references (a derived
+/// dataset's parent keeps the files its children use, and the other way round) and its exports.
+/// Refused with 409 `dataset_in_use` while a queued or running job uses it. The producing job's
+/// other outputs (reports, checkpoints) stay with the job.
+#[utoipa::path(delete, path = "/datasets/{id}", tag = "datasets", params(("id" = i64, Path)),
+    responses((status = 200, body = DatasetDeleted),
+              (status = 404, description = "`not_found`", body = ErrorBody),
+              (status = 409, description = "`dataset_in_use`: a queued or running job uses it (the message names the jobs)", body = ErrorBody)),
+    security(("bearer" = [])))]
+async fn delete_dataset(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<DatasetDeleted>> {
+    let d = derive::delete(&st.store, &st.settings.data_dir, id).await?;
+    tracing::info!(
+        dataset = id,
+        files_removed = d.files_removed,
+        files_kept = d.files_kept,
+        "dataset deleted"
+    );
+    Ok(Json(d))
+}
+
+/// A dataset: O, E, P, configurations, trajectory and success counts, scenarios, lineage.
 #[utoipa::path(get, path = "/datasets/{id}", tag = "datasets", params(("id" = i64, Path)),
     responses((status = 200, body = DatasetSummary), (status = 404, body = ErrorBody)))]
 async fn get_dataset(

@@ -27,6 +27,9 @@ pub enum Code {
     RunNotFinished,
     /// 409: a socket asked of a teleop session that has ended.
     SessionEnded,
+    /// 409: a dataset that a queued or running job uses cannot be deleted (the message names
+    /// the jobs).
+    DatasetInUse,
     /// 413: the upload is larger than the server's cap.
     PayloadTooLarge,
     /// 415: a JSON body sent without `Content-Type: application/json`.
@@ -76,6 +79,12 @@ pub enum Code {
     /// 422: a hand-tracking recording that does not parse or that the task cannot use: the
     /// message names the frame, hand, joint or field (wrong units, too short, a hand missing).
     InvalidRecording,
+    /// 422: a derived dataset request whose fields do not fit its operation, or a selection
+    /// naming a value its parent does not have.
+    InvalidDerivation,
+    /// 422: a derivation that would make an empty dataset (nothing matches the selection; a
+    /// split of fewer than two scenarios).
+    EmptySelection,
     /// 429: the token already has its maximum of requests in flight.
     TooManyRequests,
     /// 500: anything else; the details are in the server log only.
@@ -88,7 +97,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 34] = [
+    pub const ALL: [Code; 37] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -96,6 +105,7 @@ impl Code {
         Code::JobFinished,
         Code::RunNotFinished,
         Code::SessionEnded,
+        Code::DatasetInUse,
         Code::PayloadTooLarge,
         Code::UnsupportedMediaType,
         Code::TruncatedFile,
@@ -119,6 +129,8 @@ impl Code {
         Code::ZeroVolume,
         Code::InvalidObject,
         Code::InvalidRecording,
+        Code::InvalidDerivation,
+        Code::EmptySelection,
         Code::TooManyRequests,
         Code::Internal,
         Code::NoLiveWorker,
@@ -133,14 +145,16 @@ impl Code {
             Unauthorized => StatusCode::UNAUTHORIZED,
             NotFound => StatusCode::NOT_FOUND,
             RequestTimeout => StatusCode::REQUEST_TIMEOUT,
-            JobFinished | RunNotFinished | SessionEnded => StatusCode::CONFLICT,
+            JobFinished | RunNotFinished | SessionEnded | DatasetInUse => StatusCode::CONFLICT,
             PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask
             | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | UnknownDataset
             | InvalidOverrides | UnsupportedFormat | EmptyDataset | UnknownCamera
             | StepOutOfRange | NotRenderable | InvalidMesh | ObjectOutOfScale | ZeroVolume
-            | InvalidObject | InvalidRecording => StatusCode::UNPROCESSABLE_ENTITY,
+            | InvalidObject | InvalidRecording | InvalidDerivation | EmptySelection => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             NoLiveWorker => StatusCode::SERVICE_UNAVAILABLE,

@@ -78,11 +78,25 @@ fn int64(n: &serde_json::Number) -> Option<i64> {
     })
 }
 
-fn int64_list<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<i64>, D::Error> {
+pub(crate) fn int64_list<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<i64>, D::Error> {
     Vec::<serde_json::Number>::deserialize(d)?
         .iter()
         .map(|n| int64(n).ok_or_else(|| serde::de::Error::custom(format!("{n} is not an int64"))))
         .collect()
+}
+
+pub(crate) fn int64_list_opt<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<Vec<i64>>, D::Error> {
+    Option::<Vec<serde_json::Number>>::deserialize(d)?
+        .map(|v| {
+            v.iter()
+                .map(|n| {
+                    int64(n).ok_or_else(|| serde::de::Error::custom(format!("{n} is not an int64")))
+                })
+                .collect()
+        })
+        .transpose()
 }
 
 pub(crate) fn int64_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<i64>, D::Error> {

@@ -7,6 +7,7 @@
 pub mod app;
 mod auth;
 mod datasets;
+pub mod derive;
 mod environments;
 pub mod error;
 mod exports;

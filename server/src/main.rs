@@ -79,8 +79,103 @@ enum Cmd {
         #[command(subcommand)]
         cmd: TokenCmd,
     },
+    /// Derive, inspect and delete datasets (the API's `POST /datasets` and `DELETE
+    /// /datasets/{id}`, on the database and data directory directly; JSON on stdout).
+    Dataset {
+        #[command(subcommand)]
+        cmd: DatasetCmd,
+    },
     /// Load generator against a running server (figures for BENCHMARKS.md).
     Bench(bench::BenchArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum DatasetCmd {
+    /// Datasets, newest first, one JSON line each.
+    List,
+    /// One dataset: counts, scenarios, lineage (one JSON line).
+    Show { id: i64 },
+    /// The trajectories of ID that match every option given (a list option: any of its values).
+    Filter {
+        id: i64,
+        #[command(flatten)]
+        select: SelectArgs,
+    },
+    /// Every trajectory of two or more datasets of one task.
+    Merge {
+        #[arg(num_args = 2.., required = true)]
+        ids: Vec<i64>,
+    },
+    /// ID's scenarios into a train and a validation dataset (no scenario in both).
+    Split {
+        id: i64,
+        /// The validation share of scenarios, 0 < v < 1.
+        #[arg(long, default_value_t = dexfly_server::derive::DEFAULT_VALIDATION)]
+        validation: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: i64,
+    },
+    /// At most N trajectories of each of ID's scenarios.
+    Sample {
+        id: i64,
+        #[arg(long)]
+        per_scenario: i64,
+        #[arg(long, default_value_t = 0)]
+        seed: i64,
+    },
+    /// Delete ID: its rows, the trajectory files no other dataset references, its exports
+    /// (refused while a queued or running job uses it).
+    Delete {
+        id: i64,
+        /// The server's data directory.
+        #[arg(long, env = "DEXFLY_DATA", default_value = "data")]
+        data: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+struct SelectArgs {
+    #[arg(long)]
+    task: Option<String>,
+    /// Object ids (repeat or comma-separate).
+    #[arg(long = "object", value_delimiter = ',')]
+    objects: Vec<String>,
+    #[arg(long = "category", value_delimiter = ',')]
+    categories: Vec<String>,
+    #[arg(long = "env", value_delimiter = ',')]
+    envs: Vec<i64>,
+    #[arg(long = "pose", value_delimiter = ',')]
+    poses: Vec<i64>,
+    #[arg(long = "iteration", value_delimiter = ',')]
+    iterations: Vec<i64>,
+    #[arg(long = "source", value_delimiter = ',')]
+    sources: Vec<String>,
+    /// true (successes only) or false (failures only).
+    #[arg(long)]
+    success: Option<bool>,
+    #[arg(long)]
+    min_length: Option<i64>,
+    #[arg(long)]
+    max_length: Option<i64>,
+}
+
+impl SelectArgs {
+    fn selection(self) -> dexfly_server::derive::Selection {
+        let some = |v: Vec<String>| (!v.is_empty()).then_some(v);
+        let ints = |v: Vec<i64>| (!v.is_empty()).then_some(v);
+        dexfly_server::derive::Selection {
+            task: self.task,
+            objects: some(self.objects),
+            categories: some(self.categories),
+            envs: ints(self.envs),
+            poses: ints(self.poses),
+            iterations: ints(self.iterations),
+            sources: some(self.sources),
+            success: self.success,
+            min_length: self.min_length,
+            max_length: self.max_length,
+        }
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -104,6 +199,7 @@ fn main() -> Result<()> {
         match cli.cmd {
             None => serve(&cli.db, cli.serve).await,
             Some(Cmd::Token { cmd }) => token(&cli.db, cmd).await,
+            Some(Cmd::Dataset { cmd }) => dataset(&cli.db, cmd).await,
             Some(Cmd::Bench(args)) => bench::run(args).await,
         }
     })
@@ -137,6 +233,84 @@ async fn token(db: &str, cmd: TokenCmd) -> Result<()> {
                 println!("{}", serde_json::to_string(&t)?);
             }
         }
+    }
+    store.close().await;
+    Ok(())
+}
+
+async fn dataset(db: &str, cmd: DatasetCmd) -> Result<()> {
+    use dexfly_server::derive::{self, DeriveOp, DeriveRequest};
+    let store = open(db).await?;
+    let request = |op, parents| DeriveRequest {
+        op,
+        parents,
+        select: None,
+        validation: None,
+        per_scenario: None,
+        seed: None,
+    };
+    let refused =
+        |e: dexfly_server::error::ApiError| anyhow::anyhow!("{} ({})", e, e.code().name());
+    let req = match cmd {
+        DatasetCmd::List => {
+            for d in store.datasets().list(i64::MAX, 0).await? {
+                println!("{}", serde_json::to_string(&d)?);
+            }
+            return Ok(());
+        }
+        DatasetCmd::Show { id } => {
+            let d = store
+                .datasets()
+                .summary(id)
+                .await?
+                .with_context(|| format!("no dataset {id}"))?;
+            println!("{}", serde_json::to_string(&d)?);
+            return Ok(());
+        }
+        DatasetCmd::Delete { id, data } => {
+            let d = derive::delete(&store, &data, id).await.map_err(refused)?;
+            eprintln!(
+                "deleted dataset {id}: {} trajectories, {} files removed ({} bytes), {} kept for other datasets",
+                d.trajectories, d.files_removed, d.bytes_freed, d.files_kept
+            );
+            println!("{}", serde_json::to_string(&d)?);
+            return Ok(());
+        }
+        DatasetCmd::Filter { id, select } => DeriveRequest {
+            select: Some(select.selection()),
+            ..request(DeriveOp::Filter, vec![id])
+        },
+        DatasetCmd::Merge { ids } => request(DeriveOp::Merge, ids),
+        DatasetCmd::Split {
+            id,
+            validation,
+            seed,
+        } => DeriveRequest {
+            validation: Some(validation),
+            seed: Some(seed),
+            ..request(DeriveOp::Split, vec![id])
+        },
+        DatasetCmd::Sample {
+            id,
+            per_scenario,
+            seed,
+        } => DeriveRequest {
+            per_scenario: Some(per_scenario),
+            seed: Some(seed),
+            ..request(DeriveOp::Sample, vec![id])
+        },
+    };
+    for d in derive::derive(&store, &req).await.map_err(refused)? {
+        eprintln!(
+            "made dataset {}: {} trajectories, O/E/P {}/{}/{}, {} configurations",
+            d.dataset.id,
+            d.trajectories,
+            d.dataset.objects,
+            d.dataset.envs,
+            d.dataset.poses,
+            d.dataset.configs
+        );
+        println!("{}", serde_json::to_string(&d)?);
     }
     store.close().await;
     Ok(())

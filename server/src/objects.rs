@@ -442,6 +442,20 @@ async fn list_objects(State(st): State<AppState>) -> ApiResult<Json<Vec<CatalogO
     Ok(Json(all))
 }
 
+/// Every object's category by key: the built-in catalog and the uploads.
+pub(crate) async fn categories(
+    store: &dexfly_store::Store,
+) -> ApiResult<std::collections::HashMap<String, String>> {
+    let mut map: std::collections::HashMap<String, String> = BUILTIN
+        .iter()
+        .map(|o| (o.key.clone(), o.category.clone()))
+        .collect();
+    for o in store.objects().list(i64::MAX, 0).await? {
+        map.insert(o.object_key.clone(), o.category.clone());
+    }
+    Ok(map)
+}
+
 pub(crate) async fn find(st: &AppState, key: &str) -> ApiResult<CatalogObject> {
     if let Some(o) = BUILTIN.iter().find(|o| o.key == key) {
         return Ok(o.clone());

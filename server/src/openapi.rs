@@ -366,6 +366,39 @@ fn tighten_schemas(v: &mut Value, int64: &Value) {
         json!({ "minimum": 1 }),
         true,
     );
+    // Derived datasets: every integer within int64 (what the parser reads; counts and ranges
+    // are checked by the handler, a 422), the split's share a fraction.
+    patch(
+        schemas,
+        "DeriveRequest/properties/parents",
+        json!({ "items": int64 }),
+        true,
+    );
+    let int64_range = json!({ "minimum": i64::MIN, "maximum": i64::MAX });
+    for field in ["per_scenario", "seed"] {
+        patch(
+            schemas,
+            &format!("DeriveRequest/properties/{field}"),
+            int64_range.clone(),
+            true,
+        );
+    }
+    for field in ["min_length", "max_length"] {
+        patch(
+            schemas,
+            &format!("Selection/properties/{field}"),
+            int64_range.clone(),
+            true,
+        );
+    }
+    for field in ["envs", "poses", "iterations"] {
+        patch(
+            schemas,
+            &format!("Selection/properties/{field}"),
+            json!({ "items": int64 }),
+            true,
+        );
+    }
 }
 
 /// A vocabulary's names and `null` (an optional field), as JSON enum values.
@@ -489,6 +522,17 @@ mod tests {
             6,
             "null and one overrides schema a kind"
         );
+        let derive = &s["DeriveRequest"];
+        assert_eq!(derive["additionalProperties"], false);
+        assert_eq!(
+            derive["properties"]["parents"]["items"]["maximum"],
+            i64::MAX
+        );
+        assert_eq!(derive["properties"]["seed"]["minimum"], i64::MIN);
+        let select = &s["Selection"];
+        assert_eq!(select["additionalProperties"], false);
+        assert_eq!(select["properties"]["envs"]["items"]["format"], "int64");
+        assert_eq!(select["properties"]["max_length"]["maximum"], i64::MAX);
         let export = &s["ExportOverrides"];
         assert_eq!(export["additionalProperties"], false);
         assert_eq!(export["required"], json!(["dataset_id", "format"]));

@@ -8,7 +8,9 @@
 // hand-tracking recording uploaded on the seeds page and retargeted into a seed by the worker;
 // then a live teleop session on the teleop page, driven from the keyboard to a grasp, saved as a
 // seed whose replay succeeds; and one driven by WebXR hand tracking under Meta's emulator (iwer,
-// from npm): a synthetic hand moved and pinched in the immersive session records a seed.
+// from npm): a synthetic hand moved and pinched in the immersive session records a seed. Also
+// derived datasets from their pages: a filter saved, a split by scenario, the halves merged back
+// from the list, the merge deleted.
 // No console errors allowed
 // beyond the refusals the test provokes. No sleeps as synchronisation: waits poll with deadlines.
 //
@@ -279,6 +281,62 @@ test("dashboard: token, seed upload, augment job, report, dataset, download, 3D 
   assert.deepEqual(unexpected, []);
   assert.equal(consoleErrors.length, refused + rejected + objectRejected, consoleErrors.join("\n"));
   passed = true;
+});
+
+test("dashboard: a dataset filtered, split by scenario, merged back and deleted from its pages", { skip, timeout: 300_000 }, async () => {
+  const errorsBefore = consoleErrors.length;
+  const api = async (p) => fetch(`${base}/api/v1${p}`, { headers: { Authorization: `Bearer ${token}` } });
+  // The first test's augment dataset: the produced one with the most scenarios.
+  const all = await (await api("/datasets")).json();
+  const parent = all.filter((d) => d.job_id != null).sort((a, b) => b.configs - a.configs)[0];
+  assert.ok(parent && parent.configs >= 2, JSON.stringify(all));
+  const idOf = () => Number(new URL(page.url()).hash.match(/#\/datasets\/(\d+)/)?.[1]);
+  const opened = async (what, prev) => {
+    await until(what, async () => Number.isFinite(idOf()) && idOf() !== prev && (await page.$("#lineage-op")) !== null);
+    return idOf();
+  };
+
+  // The filter shown, saved as a dataset: its page names the parent and the operation.
+  await page.goto(`${base}/#/datasets/${parent.id}`);
+  await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");
+  await page.selectOption("#filter-success", "true");
+  await page.waitForSelector("#trajectory-table tr[data-trajectory-id]");
+  await page.click("#save-filter");
+  const child = await opened("the filtered dataset", parent.id);
+  assert.match(await page.textContent("#lineage-op"), new RegExp(`filter of #${parent.id}: successful`));
+  assert.equal(await page.getAttribute(`#lineage a[href="#/datasets/${parent.id}"]`, "href"), `#/datasets/${parent.id}`);
+
+  // Split by scenario: the train half opens; the two halves' scenarios do not meet.
+  await page.fill("#split-validation", "0.5");
+  await page.click("#split-dataset");
+  const train = await opened("the train half", child);
+  assert.match(await page.textContent("#lineage-op"), new RegExp(`train part of a split of #${child}`));
+  await shot("dataset-lineage");
+  const childDs = await (await api(`/datasets/${child}`)).json();
+  const [, val] = childDs.lineage.children;
+  const scen = async (id) => new Set((await (await api(`/datasets/${id}/trajectories`)).json()).map((t) => `${t.object_id}/${t.env_id}/${t.pose_id}`));
+  const [st, sv] = [await scen(train), await scen(val)];
+  assert.ok(st.size >= 1 && sv.size >= 1 && [...st].every((k) => !sv.has(k)), `${[...st]} | ${[...sv]}`);
+
+  // The halves ticked on the list and merged: the child's trajectories again.
+  await page.click('#nav a[data-route="datasets"]');
+  await page.waitForSelector("#merge-datasets");
+  assert.equal(await page.isDisabled("#merge-datasets"), true);
+  await page.check(`input.pick[data-dataset-id="${train}"]`);
+  await page.check(`input.pick[data-dataset-id="${val}"]`);
+  await page.click("#merge-datasets");
+  const merged = await opened("the merged dataset", undefined);
+  assert.match(await page.textContent("#lineage-op"), new RegExp(`merge of #${train} \\+ #${val}`));
+  const m = await (await api(`/datasets/${merged}`)).json();
+  assert.equal(m.trajectories, childDs.trajectories);
+
+  // Deleted from its page (after a confirmation): gone from the API, its parents untouched.
+  page.once("dialog", (d) => d.accept());
+  await page.click("#delete-dataset");
+  await until("the list after the delete", async () => new URL(page.url()).hash === "#/datasets");
+  assert.equal((await api(`/datasets/${merged}`)).status, 404);
+  assert.equal((await api(`/datasets/${train}`)).status, 200);
+  assert.deepEqual(consoleErrors.slice(errorsBefore), []);
 });
 
 test("dashboard: a hand-tracking recording becomes a seed", { skip, timeout: 300_000 }, async () => {

@@ -797,3 +797,58 @@ def test_camera_frames_contact_sheet_and_environment_thumbnails(tmp_path):
         assert status == 404 and json.loads(body)["code"] == "not_found"
     finally:
         svc.close()
+
+
+def dataset_cli(svc, *args, ok=True):
+    """`dexfly-server dataset ...` on the service's database: the JSON lines it prints."""
+    p = subprocess.run([svc.server_bin, "--db", svc.db, "dataset", *map(str, args)],
+                       capture_output=True, text=True, timeout=120)
+    if not ok:
+        assert p.returncode != 0, p.stdout
+        return p.stderr
+    assert p.returncode == 0, p.stderr
+    return [json.loads(line) for line in p.stdout.splitlines() if line.strip()]
+
+
+def test_datasets_derived_and_deleted_from_the_command_line(service, tmp_path):
+    """`dexfly-server dataset filter|split|merge|sample|delete` against the running service's
+    database: what it makes is what the API then serves, its refusals exit non-zero naming the
+    code, and a delete keeps the files a derived dataset uses."""
+    svc = service
+    token, _ = svc.token()
+    seed = svc.upload_grasp_seed(token)
+    job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                            "preset": "smoke", "overrides": {"scenarios": 3, "threads": 1}},
+                   token=token, expect=202)
+    done = wait_job(svc, job["id"])
+    assert done["status"] == "succeeded", done
+    parent = done["result"]["dataset_id"]
+    rows = svc.json("GET", f"/api/v1/datasets/{parent}/trajectories")
+    assert len({(t["object_id"], t["env_id"], t["pose_id"]) for t in rows}) >= 2, rows
+
+    [child] = dataset_cli(svc, "filter", parent, "--success", "true")
+    assert child["operation"] == {"op": "filter", "parents": [parent], "select": {"success": True}}
+    assert child["trajectories"] == sum(t["success"] for t in rows)
+    assert svc.json("GET", f"/api/v1/datasets/{child['id']}")["lineage"]["parents"] == [{"id": parent, "exists": True}]
+    train, val = dataset_cli(svc, "split", child["id"], "--validation", "0.5", "--seed", "2")
+    assert (train["operation"]["part"], val["operation"]["part"]) == ("train", "validation")
+    assert train["trajectories"] + val["trajectories"] == child["trajectories"]
+    [merged] = dataset_cli(svc, "merge", train["id"], val["id"])
+    assert merged["trajectories"] == child["trajectories"]
+    [sampled] = dataset_cli(svc, "sample", merged["id"], "--per-scenario", "1")
+    assert sampled["trajectories"] == sampled["configs"]
+    [shown] = dataset_cli(svc, "show", child["id"])
+    assert shown["lineage"]["children"] == [train["id"], val["id"]]
+
+    err = dataset_cli(svc, "filter", parent, "--object", "no_such_object", ok=False)
+    assert "invalid_derivation" in err and "no_such_object" in err, err
+    err = dataset_cli(svc, "merge", parent, 424242, ok=False)
+    assert "unknown_dataset" in err, err
+
+    # The parent goes; the files the derived datasets use stay and still download.
+    [gone] = dataset_cli(svc, "delete", parent, "--data", svc.data)
+    assert gone["trajectories"] == len(rows) and gone["files_kept"] == child["trajectories"], gone
+    assert svc.request("GET", f"/api/v1/datasets/{parent}")[0] == 404
+    t = svc.json("GET", f"/api/v1/datasets/{child['id']}/trajectories")[0]
+    status, _, body = svc.request("GET", f"/api/v1/trajectories/{t['id']}/file")
+    assert status == 200 and hashlib.sha256(body).hexdigest() == t["sha256"]

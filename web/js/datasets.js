@@ -1,21 +1,60 @@
-// Datasets: the list with O/E/P/config counts, and one dataset with its trajectories filtered by
-// object, environment, success (server side) and source, with downloads and the 3D viewer, and
-// its contact sheet: the first and last camera frame of its first trajectories, rendered by the
-// server.
+// Datasets: the list with O/E/P/config counts (tick two or more of one task to merge them), and
+// one dataset with its trajectories filtered by object, environment, success and source (server
+// side), with downloads and the 3D viewer, its contact sheet (the first and last camera frame of
+// its first trajectories, rendered by the server), its lineage, and the derived datasets made of
+// it: the filter as shown saved as a dataset, a split by scenario, a sample per scenario; delete.
 
-import { get, imageUrl, url } from "./api.js";
+import { get, imageUrl, post, request, url } from "./api.js";
 import { archiveButtons } from "./exports.js";
-import { h, clear, badge, fmtInt, fmtPct, fmtBytes, fmtAgo, table, statCard } from "./ui.js";
+import { h, clear, badge, busy, message, toast, fmtInt, fmtPct, fmtBytes, fmtAgo, table, statCard } from "./ui.js";
+
+/** How a derived dataset was made, in words ("filter of #5: objects cube, mug; successful"). */
+export function describeOperation(op) {
+  if (!op) return null;
+  const of = (op.parents || []).map((p) => `#${p}`).join(" + ");
+  if (op.op === "filter") {
+    const s = op.select || {};
+    const parts = [];
+    const list = (k, label) => { if (s[k]) parts.push(`${label} ${s[k].join(", ")}`); };
+    if (s.task) parts.push(`task ${s.task}`);
+    list("objects", "objects"); list("categories", "categories"); list("envs", "envs"); list("poses", "poses");
+    list("iterations", "iterations"); list("sources", "sources");
+    if (s.success != null) parts.push(s.success ? "successful" : "failed");
+    if (s.min_length != null || s.max_length != null) parts.push(`length ${s.min_length ?? 0}–${s.max_length ?? "∞"}`);
+    return `filter of ${of}: ${parts.join("; ")}`;
+  }
+  if (op.op === "merge") return `merge of ${of}`;
+  if (op.op === "split") return `${op.part} part of a split of ${of} by scenario (validation ${Math.round(100 * (op.validation ?? 0.2))} %, seed ${op.seed ?? 0})`;
+  if (op.op === "sample") return `sample of ${of}: ${op.per_scenario} per scenario (seed ${op.seed ?? 0})`;
+  return `${op.op} of ${of}`;
+}
 
 export async function renderList(main) {
   const ds = await get("/datasets");
+  const picked = new Set();
+  const mergeBtn = h("button.btn#merge-datasets", { disabled: true }, "Merge selected");
+  const msg = h("div#merge-msg", { hidden: true });
+  const sync = () => {
+    const tasks = new Set(ds.filter((d) => picked.has(d.id)).map((d) => d.task));
+    mergeBtn.disabled = picked.size < 2 || tasks.size !== 1;
+    mergeBtn.title = tasks.size > 1 ? "a merge is of one task" : "";
+  };
+  mergeBtn.addEventListener("click", () => busy(mergeBtn, msg, "Merging…", async () => {
+    const made = await post("/datasets", { op: "merge", parents: [...picked].sort((a, b) => a - b) });
+    toast(`merged into dataset #${made[0].id}`);
+    location.hash = `#/datasets/${made[0].id}`;
+  }));
   clear(main,
-    h("div.page-head", h("div", h("h1", "Datasets"), h("span.sub", `${ds.length} datasets`))),
+    h("div.page-head", h("div", h("h1", "Datasets"), h("span.sub", `${ds.length} datasets`)), mergeBtn),
+    msg,
     h("section.panel.flush", table(
-      ["Dataset", "Task", "Source", "Job", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
+      ["", "Dataset", "Task", "Source", "Job", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
         { label: "Configs", class: "num" }, { label: "Gen. SR", class: "num" }, "Created", "Download"],
-      ds.map((d) => h("tr.clickable", { on: { click: (ev) => { if (!ev.target.closest("a,button")) location.hash = `#/datasets/${d.id}`; } } },
-        h("td", h("a", { href: `#/datasets/${d.id}` }, `#${d.id}`)), h("td", d.task), h("td", d.source),
+      ds.map((d) => h("tr.clickable", { on: { click: (ev) => { if (!ev.target.closest("a,button,input")) location.hash = `#/datasets/${d.id}`; } } },
+        h("td", h("input.pick", { type: "checkbox", title: "select to merge", dataset: { datasetId: d.id },
+          on: { change: (ev) => { if (ev.target.checked) picked.add(d.id); else picked.delete(d.id); sync(); } } })),
+        h("td", h("a", { href: `#/datasets/${d.id}` }, `#${d.id}`)), h("td", d.task),
+        h("td", { title: describeOperation(d.operation) || "" }, d.source),
         h("td", d.job_id != null ? h("a", { href: `#/jobs/${d.job_id}` }, `#${d.job_id}`) : "—"),
         h("td.num", fmtInt(d.objects)), h("td.num", fmtInt(d.envs)), h("td.num", fmtInt(d.poses)), h("td.num", fmtInt(d.configs)),
         h("td.num", d.attempts ? fmtPct(d.successes / d.attempts, 1) : "—"),
@@ -100,10 +139,56 @@ export async function renderOne(main, { id }) {
   for (const f of [fObject, fEnv, fSuccess, fSource]) f.addEventListener("change", load);
   let sheet = null;
 
+  // Derived datasets of this one, each opened when made.
+  const deriveMsg = h("div#derive-msg", { hidden: true });
+  const made = (list) => {
+    toast(list.length > 1 ? `made datasets ${list.map((d) => `#${d.id}`).join(", ")}` : `made dataset #${list[0].id}`);
+    location.hash = `#/datasets/${list[0].id}`;
+  };
+  const saveFilter = h("button.btn.small#save-filter", "Save as dataset");
+  saveFilter.addEventListener("click", () => busy(saveFilter, deriveMsg, "Saving…", async () => {
+    const select = {};
+    if (fObject.value) select.objects = [fObject.value];
+    if (fEnv.value) select.envs = [Number(fEnv.value)];
+    if (fSuccess.value) select.success = fSuccess.value === "true";
+    if (fSource.value) select.sources = [fSource.value];
+    if (!Object.keys(select).length) throw new Error("choose a filter first: a copy of the dataset is not a filter");
+    made(await post("/datasets", { op: "filter", parents: [ds.id], select }));
+  }));
+  const share = h("input#split-validation", { type: "number", min: "0.05", max: "0.95", step: "0.05", value: "0.2", style: { width: "5em" } });
+  const seed = h("input#derive-seed", { type: "number", step: "1", value: "0", style: { width: "5em" } });
+  const perScenario = h("input#sample-per-scenario", { type: "number", min: "1", step: "1", value: "1", style: { width: "5em" } });
+  const splitBtn = h("button.btn.small#split-dataset", "Split by scenario");
+  splitBtn.addEventListener("click", () => busy(splitBtn, deriveMsg, "Splitting…", async () =>
+    made(await post("/datasets", { op: "split", parents: [ds.id], validation: Number(share.value), seed: Number(seed.value) }))));
+  const sampleBtn = h("button.btn.small#sample-dataset", "Sample");
+  sampleBtn.addEventListener("click", () => busy(sampleBtn, deriveMsg, "Sampling…", async () =>
+    made(await post("/datasets", { op: "sample", parents: [ds.id], per_scenario: Number(perScenario.value), seed: Number(seed.value) }))));
+  const deleteBtn = h("button.btn.small.danger#delete-dataset", "Delete dataset");
+  deleteBtn.addEventListener("click", () => {
+    const kids = ds.lineage?.children?.length ? ` Datasets derived from it (${ds.lineage.children.map((c) => `#${c}`).join(", ")}) keep the files they use.` : "";
+    if (!confirm(`Delete dataset #${ds.id}, its exports and the trajectory files no other dataset uses?${kids}`)) return;
+    busy(deleteBtn, deriveMsg, "Deleting…", async () => {
+      const r = await request("DELETE", `/datasets/${ds.id}`);
+      toast(`deleted dataset #${ds.id}: ${r.files_removed} files removed (${fmtBytes(r.bytes_freed)}), ${r.files_kept} kept for other datasets`);
+      location.hash = "#/datasets";
+    });
+  });
+  const lineage = ds.lineage || { parents: [], children: [] };
+  const link = (id, exists = true) => exists
+    ? h("a.lineage-link", { href: `#/datasets/${id}` }, `#${id}`)
+    : h("span.lineage-link", `#${id} `, badge("deleted", "bad"));
+  const lineageBox = (lineage.parents.length || lineage.children.length) ? h("section.panel#lineage", { style: { marginTop: "16px" } },
+    h("div.panel-head", h("h2", "Lineage")),
+    ds.operation ? h("p#lineage-op", describeOperation(ds.operation)) : null,
+    lineage.parents.length ? h("div.row", h("span.k", "made from"), lineage.parents.map((p) => link(p.id, p.exists))) : null,
+    lineage.children.length ? h("div.row", h("span.k", "derived from it"), lineage.children.map((c) => link(c))) : null) : null;
+
   clear(main,
     h("div.page-head",
       h("div", h("h1", `Dataset #${ds.id} · ${ds.task}`),
-        h("span.sub", `${ds.source} · config ${ds.config_hash.slice(0, 12)} · `, ds.job_id != null ? h("a", { href: `#/jobs/${ds.job_id}` }, `job #${ds.job_id}`) : "no job")),
+        h("span.sub", `${ds.source} · config ${ds.config_hash.slice(0, 12)} · `, ds.job_id != null ? h("a", { href: `#/jobs/${ds.job_id}` }, `job #${ds.job_id}`)
+          : (ds.operation ? describeOperation(ds.operation) : "no job"))),
       archiveButtons(ds.id, { ids: true })),
     h("div.stats#dataset-stats",
       statCard("objects (O)", fmtInt(ds.objects)), statCard("environments (E)", fmtInt(ds.envs)), statCard("poses (P)", fmtInt(ds.poses)),
@@ -112,7 +197,11 @@ export async function renderOne(main, { id }) {
       statCard("generation SR", ds.attempts ? fmtPct(ds.successes / ds.attempts, 1) : "—"), statCard("size", fmtBytes(ds.total_bytes))),
     h("section.panel", { style: { marginTop: "16px" } },
       h("div.row", { style: { marginBottom: "12px" } }, h("label", "Object", fObject), h("label", "Environment", fEnv),
-        h("label", "Success", fSuccess), h("label", "Source", fSource), shown)),
+        h("label", "Success", fSuccess), h("label", "Source", fSource), shown, saveFilter),
+      h("div.row#derive-row", h("label", "Validation share", share), splitBtn, h("label", "Per scenario", perScenario), sampleBtn,
+        h("label", "Seed", seed), deleteBtn),
+      deriveMsg),
+    lineageBox,
     h("section.panel.flush", { style: { marginTop: "16px" } }, listBox),
     ds.trajectories ? (sheet = contactSheet(id, abort.signal)).box : null,
     scen.length ? h("section.panel.flush", { style: { marginTop: "16px" } }, h("h2", "Scenarios"), table(

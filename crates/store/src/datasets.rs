@@ -1,6 +1,9 @@
-//! Datasets (what one job produced), their scenarios and their trajectories. Rows hold metadata,
-//! relative file paths, sizes and SHA-256: never the bulk data. Rows are only written by
-//! [`crate::Jobs::finish`], inside the transaction that ends the producing job.
+//! Datasets (what one job produced, or derived from stored datasets), their scenarios and their
+//! trajectories. Rows hold metadata, relative file paths, sizes and SHA-256: never the bulk data.
+//! A job's dataset is written by [`crate::Jobs::finish`], inside the transaction that ends the
+//! producing job; a derived one by [`Datasets::insert_derived`], whose trajectory rows point at
+//! its parents' files, so a file belongs to every row naming its path and is freed with the last
+//! ([`Datasets::delete`]).
 
 use serde::Serialize;
 use sqlx::SqlitePool;
@@ -11,11 +14,38 @@ use crate::Result;
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
 pub struct Dataset {
     pub id: i64,
+    /// The job that produced it; null for a derived dataset.
     pub job_id: Option<i64>,
     #[serde(flatten)]
     #[sqlx(flatten)]
     pub meta: NewDataset,
+    /// How a derived dataset was made: the request (`op`, `parents`, and the operation's own
+    /// fields; a split's halves add `part`). Null for a dataset a job produced.
+    #[sqlx(try_from = "Option<String>")]
+    #[schema(value_type = Option<Object>)]
+    pub operation: Operation,
     pub created_at: i64,
+}
+
+/// A dataset's `operation` column: JSON text in the row, a JSON value on the wire.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+#[serde(transparent)]
+pub struct Operation(pub Option<serde_json::Value>);
+
+impl TryFrom<Option<String>> for Operation {
+    type Error = serde_json::Error;
+    fn try_from(text: Option<String>) -> Result<Self, Self::Error> {
+        text.map(|t| serde_json::from_str(&t))
+            .transpose()
+            .map(Operation)
+    }
+}
+
+impl Dataset {
+    /// Made by a filter, merge, split or sample of other datasets (not by a job).
+    pub fn is_derived(&self) -> bool {
+        self.operation.0.is_some()
+    }
 }
 
 impl std::ops::Deref for Dataset {
@@ -34,6 +64,64 @@ pub struct DatasetSummary {
     pub successful_trajectories: i64,
     pub total_bytes: i64,
     pub scenarios: Vec<ScenarioRow>,
+    pub lineage: Lineage,
+}
+
+/// Where a dataset comes from and what was made of it.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+pub struct Lineage {
+    /// The datasets it was derived from, in the operation's order (empty for a job's dataset).
+    pub parents: Vec<ParentRef>,
+    /// The datasets derived from it, oldest first.
+    pub children: Vec<i64>,
+}
+
+/// One parent of a derived dataset; `exists` is false once the parent was deleted (its files
+/// that this dataset references are kept).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+pub struct ParentRef {
+    pub id: i64,
+    pub exists: bool,
+}
+
+/// A derived dataset to register: its row (source `derived`), the operation, its parents, and
+/// the rows it holds (copies of its parents' rows, pointing at the same files).
+#[derive(Debug, Clone)]
+pub struct NewDerived {
+    pub meta: NewDataset,
+    pub operation: serde_json::Value,
+    pub parents: Vec<i64>,
+    pub scenarios: Vec<NewScenario>,
+    pub trajectories: Vec<NewTrajectory>,
+}
+
+/// What registering derived datasets came to.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Derived {
+    /// Their ids, in the order given.
+    Made(Vec<i64>),
+    /// A parent was deleted before the transaction: nothing was registered.
+    ParentGone(i64),
+}
+
+/// What deleting a dataset came to.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Deletion {
+    NotFound,
+    /// Queued or running jobs use it (their ids): nothing was deleted.
+    InUse(Vec<i64>),
+    Deleted(Deleted),
+}
+
+/// A deleted dataset's rows and the files no row references any more (for the caller to
+/// remove, after the commit).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Deleted {
+    pub trajectories: i64,
+    /// Relative paths (and sizes) of the files only this dataset referenced.
+    pub unreferenced: Vec<(String, i64)>,
+    /// Its files that other datasets still reference (kept).
+    pub shared: i64,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, sqlx::FromRow, utoipa::ToSchema)]
@@ -158,19 +246,148 @@ impl Datasets<'_> {
         .bind(id)
         .fetch_one(self.pool)
         .await?;
-        let scenarios = sqlx::query_as::<_, ScenarioRow>(
-            "SELECT scenario_index, object_id, env_id, pose_id, attempts, successes \
-             FROM scenarios WHERE dataset_id = ?1 ORDER BY scenario_index",
-        )
-        .bind(id)
-        .fetch_all(self.pool)
-        .await?;
+        let scenarios = self.scenarios(id).await?;
+        let lineage = self.lineage(id).await?;
         Ok(Some(DatasetSummary {
             dataset,
             trajectories,
             successful_trajectories: successful,
             total_bytes: bytes,
             scenarios,
+            lineage,
+        }))
+    }
+
+    pub async fn scenarios(&self, id: i64) -> Result<Vec<ScenarioRow>> {
+        Ok(sqlx::query_as::<_, ScenarioRow>(
+            "SELECT scenario_index, object_id, env_id, pose_id, attempts, successes \
+             FROM scenarios WHERE dataset_id = ?1 ORDER BY scenario_index",
+        )
+        .bind(id)
+        .fetch_all(self.pool)
+        .await?)
+    }
+
+    /// Every trajectory row of a dataset, in insertion order.
+    pub async fn all_trajectories(&self, id: i64) -> Result<Vec<TrajectoryRecord>> {
+        let all = TrajectoryFilter {
+            limit: i64::MAX,
+            ..Default::default()
+        };
+        self.trajectories(id, &all).await
+    }
+
+    pub async fn lineage(&self, id: i64) -> Result<Lineage> {
+        let parents = sqlx::query_as::<_, (i64, bool)>(
+            "SELECT p.parent_id, EXISTS (SELECT 1 FROM datasets d WHERE d.id = p.parent_id) \
+             FROM dataset_parents p WHERE p.dataset_id = ?1 ORDER BY p.position",
+        )
+        .bind(id)
+        .fetch_all(self.pool)
+        .await?
+        .into_iter()
+        .map(|(id, exists)| ParentRef { id, exists })
+        .collect();
+        let children = sqlx::query_scalar(
+            "SELECT DISTINCT dataset_id FROM dataset_parents WHERE parent_id = ?1 \
+             ORDER BY dataset_id",
+        )
+        .bind(id)
+        .fetch_all(self.pool)
+        .await?;
+        Ok(Lineage { parents, children })
+    }
+
+    /// Registers derived datasets in one transaction, after checking that every parent still
+    /// exists (a parent deleted meanwhile registers nothing: its files may be gone).
+    pub async fn insert_derived(&self, made: &[NewDerived], now: i64) -> Result<Derived> {
+        let mut tx = self.pool.begin().await?;
+        for d in made {
+            for &p in &d.parents {
+                let exists: bool =
+                    sqlx::query_scalar("SELECT EXISTS (SELECT 1 FROM datasets WHERE id = ?1)")
+                        .bind(p)
+                        .fetch_one(&mut *tx)
+                        .await?;
+                if !exists {
+                    return Ok(Derived::ParentGone(p));
+                }
+            }
+        }
+        let mut ids = Vec::with_capacity(made.len());
+        for d in made {
+            let id = insert_row(&mut tx, None, &d.meta, Some(&d.operation), now).await?;
+            for (k, p) in d.parents.iter().enumerate() {
+                sqlx::query(
+                    "INSERT INTO dataset_parents (dataset_id, position, parent_id) \
+                     VALUES (?1, ?2, ?3)",
+                )
+                .bind(id)
+                .bind(k as i64)
+                .bind(p)
+                .execute(&mut *tx)
+                .await?;
+            }
+            insert_contents(&mut tx, id, &d.scenarios, &d.trajectories, now).await?;
+            ids.push(id);
+        }
+        tx.commit().await?;
+        Ok(Derived::Made(ids))
+    }
+
+    /// Deletes a dataset's rows (scenarios, trajectories, its own lineage rows; the lineage of
+    /// its children keeps its id) unless a queued or running job names it, and says which of
+    /// its files no row references any more. Check and delete are one transaction, so a job
+    /// queued for it meanwhile is either seen or queued after the rows are gone.
+    pub async fn delete(&self, id: i64) -> Result<Deletion> {
+        let mut tx = self.pool.begin().await?;
+        // A write first, so the transaction holds the write lock from its start.
+        let touched = sqlx::query("UPDATE datasets SET created_at = created_at WHERE id = ?1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        if touched == 0 {
+            return Ok(Deletion::NotFound);
+        }
+        let users: Vec<i64> = sqlx::query_scalar(
+            "SELECT id FROM jobs WHERE status IN ('queued', 'running') \
+             AND json_extract(payload, '$.overrides.dataset_id') = ?1 ORDER BY id",
+        )
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
+        if !users.is_empty() {
+            return Ok(Deletion::InUse(users));
+        }
+        let files: Vec<(String, i64, bool)> = sqlx::query_as(
+            "SELECT t.path, MAX(t.size_bytes), EXISTS (SELECT 1 FROM trajectories o \
+               WHERE o.path = t.path AND o.dataset_id != ?1) \
+             FROM trajectories t WHERE t.dataset_id = ?1 GROUP BY t.path ORDER BY t.path",
+        )
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
+        let trajectories = sqlx::query("DELETE FROM trajectories WHERE dataset_id = ?1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected() as i64;
+        sqlx::query("DELETE FROM datasets WHERE id = ?1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        let shared = files.iter().filter(|f| f.2).count() as i64;
+        let unreferenced = files
+            .into_iter()
+            .filter(|f| !f.2)
+            .map(|(path, size, _)| (path, size))
+            .collect();
+        Ok(Deletion::Deleted(Deleted {
+            trajectories,
+            unreferenced,
+            shared,
         }))
     }
 
@@ -213,10 +430,22 @@ pub(crate) async fn insert(
     trajectories: &[NewTrajectory],
     now: i64,
 ) -> Result<i64> {
-    let id: i64 = sqlx::query_scalar(
+    let id = insert_row(tx, Some(job_id), d, None, now).await?;
+    insert_contents(tx, id, scenarios, trajectories, now).await?;
+    Ok(id)
+}
+
+async fn insert_row(
+    tx: &mut sqlx::SqliteConnection,
+    job_id: Option<i64>,
+    d: &NewDataset,
+    operation: Option<&serde_json::Value>,
+    now: i64,
+) -> Result<i64> {
+    Ok(sqlx::query_scalar(
         "INSERT INTO datasets (job_id, task, source, dir, config_hash, objects, envs, poses, \
-           configs, attempts, successes, created_at) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) RETURNING id",
+           configs, attempts, successes, operation, created_at) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13) RETURNING id",
     )
     .bind(job_id)
     .bind(&d.task)
@@ -229,9 +458,19 @@ pub(crate) async fn insert(
     .bind(d.configs)
     .bind(d.attempts)
     .bind(d.successes)
+    .bind(operation.map(|o| o.to_string()))
     .bind(now)
     .fetch_one(&mut *tx)
-    .await?;
+    .await?)
+}
+
+async fn insert_contents(
+    tx: &mut sqlx::SqliteConnection,
+    id: i64,
+    scenarios: &[NewScenario],
+    trajectories: &[NewTrajectory],
+    now: i64,
+) -> Result<()> {
     for s in scenarios {
         sqlx::query(
             "INSERT INTO scenarios (dataset_id, scenario_index, object_id, env_id, pose_id, \
@@ -274,5 +513,5 @@ pub(crate) async fn insert(
         .execute(&mut *tx)
         .await?;
     }
-    Ok(id)
+    Ok(())
 }

@@ -17,8 +17,9 @@ use std::time::Duration;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 
 pub use datasets::{
-    Dataset, DatasetSummary, Datasets, NewDataset, NewScenario, NewTrajectory, ScenarioRow,
-    TrajectoryFilter, TrajectoryRecord,
+    Dataset, DatasetSummary, Datasets, Deleted, Deletion, Derived, Lineage, NewDataset, NewDerived,
+    NewScenario, NewTrajectory, Operation, ParentRef, ScenarioRow, TrajectoryFilter,
+    TrajectoryRecord,
 };
 pub use events::{JobEvent, JobEvents};
 pub use jobs::{

@@ -5,8 +5,9 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use dexfly_store::{
-    CancelOutcome, Claimed, Finish, Heartbeat, JobKind, JobStatus, NewDataset, NewJob, NewScenario,
-    NewSeed, NewTrajectory, Store, StoreOptions, TrajectoryFilter,
+    CancelOutcome, Claimed, Deletion, Derived, Finish, Heartbeat, JobKind, JobStatus, NewDataset,
+    NewDerived, NewJob, NewScenario, NewSeed, NewTrajectory, ParentRef, Store, StoreOptions,
+    TrajectoryFilter,
 };
 use serde_json::json;
 
@@ -549,4 +550,128 @@ async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane() {
     );
     t.retire("w1:live").await.unwrap();
     assert_eq!(t.capacity(10_010).await.unwrap().workers, 0);
+}
+
+#[tokio::test]
+async fn derived_datasets_reference_their_parents_files_and_a_file_goes_with_its_last_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = open(&dir).await;
+    let ds = store.datasets();
+    let traj = |name: &str| NewTrajectory {
+        name: name.into(),
+        task: "grasp".into(),
+        source: "augmented".into(),
+        object_id: "box_small".into(),
+        env_id: 1,
+        pose_id: 2,
+        iteration: 1,
+        sim_seed: "7".into(),
+        success: true,
+        length: 100,
+        config_hash: "h".into(),
+        parent: None,
+        path: format!("jobs/1/{name}.mcap"),
+        size_bytes: 10,
+        sha256: "ab".into(),
+    };
+    let derived = |parents: Vec<i64>, names: &[&str]| NewDerived {
+        meta: NewDataset {
+            task: "grasp".into(),
+            source: "derived".into(),
+            dir: String::new(),
+            config_hash: "h".into(),
+            objects: 1,
+            envs: 1,
+            poses: 1,
+            configs: 1,
+            attempts: 0,
+            successes: 0,
+        },
+        operation: json!({ "op": "filter", "parents": parents }),
+        parents,
+        scenarios: vec![],
+        trajectories: names.iter().map(|n| traj(n)).collect(),
+    };
+    let Derived::Made(root) = ds
+        .insert_derived(&[derived(vec![], &["a", "b"])], 1)
+        .await
+        .unwrap()
+    else {
+        panic!()
+    };
+    let root = root[0];
+    // A parent that is gone registers nothing, not even the request's other datasets.
+    let r = ds
+        .insert_derived(
+            &[derived(vec![root], &["a"]), derived(vec![999], &["b"])],
+            2,
+        )
+        .await
+        .unwrap();
+    assert_eq!(r, Derived::ParentGone(999));
+    assert_eq!(ds.list(10, 0).await.unwrap().len(), 1);
+    let Derived::Made(child) = ds
+        .insert_derived(&[derived(vec![root], &["a"])], 3)
+        .await
+        .unwrap()
+    else {
+        panic!()
+    };
+    let child = child[0];
+    let got = ds.get(child).await.unwrap().unwrap();
+    assert!(got.is_derived() && got.job_id.is_none());
+    assert_eq!(got.operation.0.as_ref().unwrap()["parents"], json!([root]));
+    assert_eq!(
+        ds.lineage(child).await.unwrap().parents,
+        [ParentRef {
+            id: root,
+            exists: true
+        }]
+    );
+    assert_eq!(ds.lineage(root).await.unwrap().children, [child]);
+
+    // A queued job naming the dataset holds it; once it ended, the delete goes through.
+    let export = store
+        .jobs()
+        .enqueue(
+            NewJob {
+                kind: JobKind::Export,
+                task: Some("grasp".into()),
+                payload: json!({ "task": "grasp", "overrides": { "dataset_id": root, "format": "hdf5" } }),
+                max_attempts: 3,
+            },
+            4,
+        )
+        .await
+        .unwrap();
+    assert_eq!(
+        ds.delete(root).await.unwrap(),
+        Deletion::InUse(vec![export.id])
+    );
+    assert_eq!(
+        ds.all_trajectories(root).await.unwrap().len(),
+        2,
+        "nothing deleted"
+    );
+    store.jobs().cancel(export.id, 5).await.unwrap();
+    let Deletion::Deleted(d) = ds.delete(root).await.unwrap() else {
+        panic!()
+    };
+    // `a` is the child's too: kept. `b` was only the root's.
+    assert_eq!(
+        (d.trajectories, d.unreferenced, d.shared),
+        (2, vec![("jobs/1/b.mcap".to_string(), 10)], 1)
+    );
+    assert_eq!(
+        ds.lineage(child).await.unwrap().parents,
+        [ParentRef {
+            id: root,
+            exists: false
+        }]
+    );
+    let Deletion::Deleted(d) = ds.delete(child).await.unwrap() else {
+        panic!()
+    };
+    assert_eq!(d.unreferenced, vec![("jobs/1/a.mcap".to_string(), 10)]);
+    assert_eq!(ds.delete(child).await.unwrap(), Deletion::NotFound);
 }

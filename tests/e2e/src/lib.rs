@@ -198,6 +198,13 @@ impl TestApp {
             .unwrap_or_else(|e| panic!("POST {path}: {e:#}"))
     }
 
+    /// DELETE with the token.
+    pub async fn delete(&self, path: &str) -> Reply {
+        self.request("DELETE", path, None, true)
+            .await
+            .unwrap_or_else(|e| panic!("DELETE {path}: {e:#}"))
+    }
+
     /// Uploads `mcap` as a raw body with the token (`POST /seeds?task=`).
     pub async fn upload_seed(&self, task: &str, mcap: &[u8]) -> Reply {
         let path = format!("/api/v1/seeds?task={task}");

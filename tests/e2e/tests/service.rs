@@ -1216,3 +1216,325 @@ async fn a_live_session_runs_over_tls_with_the_worker_dialing_wss() {
     assert_eq!(ended["reason"], "discarded");
     lane_task.abort();
 }
+
+/// The scenarios (object, environment, pose) of a dataset's trajectories.
+async fn scenarios_of(app: &TestApp, ds: i64) -> std::collections::BTreeSet<(String, i64, i64)> {
+    let rows = app
+        .get(&format!("/api/v1/datasets/{ds}/trajectories"))
+        .await
+        .json();
+    rows.as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t["object_id"].as_str().unwrap().to_owned(),
+                t["env_id"].as_i64().unwrap(),
+                t["pose_id"].as_i64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Issue 24's derived datasets on a smoke flywheel's dataset: a filter to the successes of two
+/// objects, its split by scenario, the train split exported; the parent refused deletion while
+/// its export job is queued, then deleted with its children's files kept, and the last reference
+/// taking the files with it.
+#[tokio::test]
+async fn a_flywheel_dataset_is_filtered_split_exported_and_deleted_by_reference() {
+    let app = spawn_app().await;
+    let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
+    // `introduced` A_EP edits the seed's demos onto the objects iteration 1 brings in, so the
+    // final dataset holds more than the seed's object.
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
+                    "preset": "smoke", "overrides": {"aep_objects": "introduced"}}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let fly = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{fly}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let parent_id = done["result"]["dataset_id"].as_i64().unwrap();
+    let parent = app
+        .get(&format!("/api/v1/datasets/{parent_id}"))
+        .await
+        .json();
+    let rows = app
+        .get(&format!("/api/v1/datasets/{parent_id}/trajectories"))
+        .await
+        .json();
+    let rows = rows.as_array().unwrap();
+    let objects: std::collections::BTreeSet<&str> = rows
+        .iter()
+        .map(|t| t["object_id"].as_str().unwrap())
+        .collect();
+    assert!(objects.len() >= 2, "{parent}");
+    let two: Vec<&str> = objects.iter().take(2).copied().collect();
+    let expected = rows
+        .iter()
+        .filter(|t| two.contains(&t["object_id"].as_str().unwrap()) && t["success"] == true)
+        .count();
+
+    // Filter: the successes of two objects.
+    let r = app
+        .post_json(
+            "/api/v1/datasets",
+            &json!({"op": "filter", "parents": [parent_id],
+                    "select": {"objects": two, "success": true}}),
+        )
+        .await;
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    let made = r.json();
+    let child = &made[0];
+    let child_id = child["id"].as_i64().unwrap();
+    assert_eq!(child["trajectories"], expected);
+    assert_eq!(child["source"], "derived");
+    assert_eq!(child["job_id"], serde_json::Value::Null);
+    assert_eq!(child["operation"]["op"], "filter");
+    assert_eq!(
+        child["lineage"]["parents"],
+        json!([{"id": parent_id, "exists": true}])
+    );
+    let parent = app
+        .get(&format!("/api/v1/datasets/{parent_id}"))
+        .await
+        .json();
+    assert_eq!(parent["lineage"]["children"], json!([child_id]));
+    // No file was copied: the child's rows point at the parent's files (same SHA-256).
+    let child_rows = app
+        .get(&format!("/api/v1/datasets/{child_id}/trajectories"))
+        .await
+        .json();
+    for t in child_rows.as_array().unwrap() {
+        assert!(rows.iter().any(|p| p["sha256"] == t["sha256"]), "{t}");
+    }
+
+    // Split by scenario: none in both, together the child's.
+    let r = app
+        .post_json(
+            "/api/v1/datasets",
+            &json!({"op": "split", "parents": [child_id], "validation": 0.5}),
+        )
+        .await;
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    let parts = r.json();
+    let (train, val) = (
+        parts[0]["id"].as_i64().unwrap(),
+        parts[1]["id"].as_i64().unwrap(),
+    );
+    assert_eq!(parts[0]["operation"]["part"], "train");
+    assert_eq!(parts[1]["operation"]["part"], "validation");
+    let (st, sv) = (
+        scenarios_of(&app, train).await,
+        scenarios_of(&app, val).await,
+    );
+    assert!(st.is_disjoint(&sv), "{st:?} {sv:?}");
+    let all: std::collections::BTreeSet<_> = st.union(&sv).cloned().collect();
+    assert_eq!(all, scenarios_of(&app, child_id).await);
+
+    // Merged back, the halves are the child again; a sample keeps one trajectory a scenario.
+    // Both only reference files, so deleting them removes none.
+    let r = app
+        .post_json(
+            "/api/v1/datasets",
+            &json!({"op": "merge", "parents": [train, val]}),
+        )
+        .await;
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    let merged = r.json()[0].clone();
+    let merged_id = merged["id"].as_i64().unwrap();
+    assert_eq!(merged["trajectories"], expected);
+    assert_eq!(scenarios_of(&app, merged_id).await, all);
+    let r = app
+        .post_json(
+            "/api/v1/datasets",
+            &json!({"op": "sample", "parents": [merged_id], "per_scenario": 1, "seed": 7}),
+        )
+        .await;
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    let sampled = r.json()[0].clone();
+    assert_eq!(sampled["trajectories"], all.len());
+    assert_eq!(
+        sampled["lineage"]["parents"],
+        json!([{"id": merged_id, "exists": true}])
+    );
+    for id in [sampled["id"].as_i64().unwrap(), merged_id] {
+        let r = app.delete(&format!("/api/v1/datasets/{id}")).await;
+        assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+        assert_eq!(r.json()["files_removed"], 0, "{}", r.json());
+    }
+
+    // Refusals name what is wrong and store nothing.
+    let before = app
+        .get("/api/v1/datasets")
+        .await
+        .json()
+        .as_array()
+        .unwrap()
+        .len();
+    for (body, status, code) in [
+        (
+            json!({"op": "filter", "parents": [parent_id], "select": {"objects": ["mgu"]}}),
+            422,
+            "invalid_derivation",
+        ),
+        (
+            json!({"op": "filter", "parents": [parent_id], "select": {"success": false}}),
+            422,
+            "empty_selection",
+        ),
+        (
+            json!({"op": "merge", "parents": [parent_id]}),
+            422,
+            "invalid_derivation",
+        ),
+        (
+            json!({"op": "sample", "parents": [424242], "per_scenario": 1}),
+            422,
+            "unknown_dataset",
+        ),
+        (
+            json!({"op": "filter", "parents": [parent_id], "where": {}}),
+            400,
+            "bad_request",
+        ),
+    ] {
+        let r = app.post_json("/api/v1/datasets", &body).await;
+        assert_eq!(
+            r.status,
+            status,
+            "{body}: {}",
+            String::from_utf8_lossy(&r.body)
+        );
+        assert_eq!(r.json()["code"], code, "{body}");
+    }
+    let after = app
+        .get("/api/v1/datasets")
+        .await
+        .json()
+        .as_array()
+        .unwrap()
+        .len();
+    assert_eq!(before, after);
+
+    // The train split exports like any dataset (its own export folder).
+    let url = format!("/api/v1/datasets/{train}/archive?format=lerobot");
+    assert_eq!(app.get(&url).await.status, 202);
+    // An export of the parent holds it: deleting it is refused while that job is queued.
+    let r = app
+        .get(&format!("/api/v1/datasets/{parent_id}/archive?format=hdf5"))
+        .await;
+    assert_eq!(r.status, 202);
+    let holder = r.json()["id"].as_i64().unwrap();
+    let r = app.delete(&format!("/api/v1/datasets/{parent_id}")).await;
+    assert_eq!(r.status, 409, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(r.json()["code"], "dataset_in_use");
+    assert!(
+        r.json()["message"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("job {holder}")),
+        "{}",
+        r.json()
+    );
+    assert_eq!(app.drain_queue(DEADLINE).await.unwrap(), 2);
+    let tar = app.get(&url).await;
+    assert_eq!(tar.status, 200);
+    let member = format!("dataset-{train}-lerobot/");
+    assert_eq!(&tar.body[..member.len()], member.as_bytes());
+
+    // Now the parent goes, with its export; the files its children use stay.
+    let mcaps = mcap_files(&app.data_dir.join(format!("jobs/{fly}")));
+    let r = app.delete(&format!("/api/v1/datasets/{parent_id}")).await;
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let gone = r.json();
+    assert_eq!(gone["trajectories"], rows.len());
+    assert_eq!(gone["files_kept"], expected);
+    assert_eq!(gone["files_removed"], rows.len() - expected);
+    assert_eq!(
+        gone["exports_removed"],
+        json!([format!("exports/dataset-{parent_id}-hdf5")])
+    );
+    assert_eq!(
+        mcap_files(&app.data_dir.join(format!("jobs/{fly}"))),
+        mcaps - (rows.len() - expected)
+    );
+    assert_eq!(
+        app.get(&format!("/api/v1/datasets/{parent_id}"))
+            .await
+            .status,
+        404
+    );
+    let child = app
+        .get(&format!("/api/v1/datasets/{child_id}"))
+        .await
+        .json();
+    assert_eq!(
+        child["lineage"]["parents"],
+        json!([{"id": parent_id, "exists": false}])
+    );
+    // The child's files still download whole; so does the train split's export.
+    let t = &child_rows[0];
+    let file = app
+        .get(&format!("/api/v1/trajectories/{}/file", t["id"]))
+        .await;
+    assert_eq!(file.status, 200);
+    assert_eq!(file.body.len() as i64, t["size_bytes"].as_i64().unwrap());
+    assert_eq!(app.get(&url).await.status, 200);
+
+    // The child and its halves reference the same files: each file goes with the last row
+    // that references it (the halves' scenarios are disjoint).
+    let r = app
+        .delete(&format!("/api/v1/datasets/{child_id}"))
+        .await
+        .json();
+    assert_eq!(
+        (&r["files_removed"], &r["files_kept"]),
+        (&json!(0), &json!(expected)),
+        "{r}"
+    );
+    let r = app
+        .delete(&format!("/api/v1/datasets/{train}"))
+        .await
+        .json();
+    assert_eq!(r["files_removed"], parts[0]["trajectories"], "{r}");
+    assert_eq!(
+        r["exports_removed"],
+        json!([format!("exports/dataset-{train}-lerobot")])
+    );
+    let r = app.delete(&format!("/api/v1/datasets/{val}")).await.json();
+    assert_eq!(r["files_removed"], parts[1]["trajectories"], "{r}");
+    assert_eq!(
+        app.delete(&format!("/api/v1/datasets/{val}")).await.status,
+        404
+    );
+    assert_eq!(
+        mcap_files(&app.data_dir.join(format!("jobs/{fly}"))),
+        mcaps - rows.len()
+    );
+    let file = app
+        .get(&format!("/api/v1/trajectories/{}/file", t["id"]))
+        .await;
+    assert_eq!(file.status, 404);
+}
+
+/// `.mcap` files under `dir`, recursively.
+fn mcap_files(dir: &std::path::Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |entries| {
+        entries
+            .flatten()
+            .map(|e| {
+                let p = e.path();
+                if p.is_dir() {
+                    mcap_files(&p)
+                } else {
+                    usize::from(p.extension().is_some_and(|x| x == "mcap"))
+                }
+            })
+            .sum()
+    })
+}
