@@ -84,6 +84,35 @@ PYEOF
   "$VPY" -m pip install --quiet --disable-pip-version-check --no-deps "lerobot==$LEROBOT_VERSION"
 fi
 
+# The current lerobot release (issue 24) reads our LeRobot export too. It needs Python >= 3.12
+# and its own torch, so it lives in a venv of its own (pyenv's 3.12 on these machines), used only
+# by the export tests through tests/python/lerobot_check.py ($DEXFLY_LEROBOT_PYTHON).
+LEROBOT_CURRENT_VERSION="0.7.1"
+DEXFLY_LEROBOT_VENV="${DEXFLY_LEROBOT_VENV:-$DEXFLY_CACHE/venv-lerobot}"
+if ! "$DEXFLY_LEROBOT_VENV/bin/python" - <<PYEOF 2>/dev/null; then
+import importlib.metadata as m
+assert m.version("lerobot") == "$LEROBOT_CURRENT_VERSION"
+m.version("datasets")
+PYEOF
+  PY312=""
+  for c in python3.13 python3.12 "$HOME"/.pyenv/versions/3.13*/bin/python "$HOME"/.pyenv/versions/3.12*/bin/python; do
+    if command -v "$c" >/dev/null 2>&1 && "$c" -c 'import sys; sys.exit(sys.version_info < (3, 12))' 2>/dev/null; then
+      PY312="$c"
+      break
+    fi
+  done
+  if [ -z "$PY312" ]; then
+    log "no Python >= 3.12 found: the current lerobot ($LEROBOT_CURRENT_VERSION) cannot be installed"
+    exit 1
+  fi
+  log "installing lerobot[dataset]==$LEROBOT_CURRENT_VERSION into $DEXFLY_LEROBOT_VENV ($PY312; about 2.5 min, 5.7 GB)"
+  rm -rf "$DEXFLY_LEROBOT_VENV"
+  "$PY312" -m venv "$DEXFLY_LEROBOT_VENV"
+  "$DEXFLY_LEROBOT_VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
+    "lerobot[dataset]==$LEROBOT_CURRENT_VERSION"
+fi
+export DEXFLY_LEROBOT_PYTHON="$DEXFLY_LEROBOT_VENV/bin/python"
+
 TORCH_LIB="$("$VPY" -c 'import os, torch; print(os.path.join(os.path.dirname(torch.__file__), "lib"))')"
 export PATH="$DEXFLY_VENV/bin:$PATH"
 export LIBTORCH_USE_PYTORCH=1

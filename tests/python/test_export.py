@@ -1,5 +1,6 @@
 """`dexfly export`, checked with the readers users train with: the LeRobot export loads with the real
-`lerobot` package (LeRobotDataset on the local folder, offline), the HDF5 export reads with h5py in
+`lerobot` package (LeRobotDataset on the local folder, offline; 0.4.4 in this venv and the current
+release in its own, through lerobot_check.py), the HDF5 export reads with h5py in
 robomimic's layout, and both carry the values of the MCAP source frame for frame.
 
 The fixture is a real dataset: `dexfly augment` (smoke preset) on the bundled grasp seed. The binary
@@ -30,6 +31,22 @@ def dexfly(*args, check=True):
     if check and proc.returncode != 0:
         raise AssertionError(f"dexfly {args} failed: {proc.stderr}")
     return proc
+
+
+def read_with_current_lerobot(root, probes=()):
+    """What the current lerobot release (its own venv, $DEXFLY_LEROBOT_PYTHON) reads of a LeRobot
+    folder: tests/python/lerobot_check.py's JSON. Its torch is not ours: our LD_LIBRARY_PATH (torch
+    2.13's lib folder, for the Rust binaries) must not reach it."""
+    python = os.environ.get("DEXFLY_LEROBOT_PYTHON")
+    if not python:
+        if os.environ.get("CI"):
+            raise AssertionError("DEXFLY_LEROBOT_PYTHON not set: scripts/setup.sh installs the current lerobot")
+        pytest.skip("DEXFLY_LEROBOT_PYTHON not set (scripts/setup.sh sets it)")
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_LIBRARY_PATH", "PYTHONPATH")}
+    proc = subprocess.run([python, str(ROOT / "tests" / "python" / "lerobot_check.py"), str(root), *probes],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, f"the current lerobot could not read {root}:\n{proc.stderr[-4000:]}"
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def last_json(proc):
@@ -70,6 +87,26 @@ def test_export_reports_its_figures(exported):
         assert fig["episodes"] == len(exported["files"])
         assert fig["frames"] == frames
         assert fig["wall_s"] > 0 and fig["frames_per_s"] > 0
+
+
+def test_lerobot_export_loads_with_the_current_lerobot_release(exported):
+    """The same export in the current lerobot (0.7.x, Python 3.12, its own torch): counts, names
+    and a frame of every episode equal to the MCAP source."""
+    sources = exported["sources"]
+    probes = [f"{ep}:{len(steps) // 2}" for ep, (_, steps) in enumerate(sources)]
+    got = read_with_current_lerobot(exported["tmp"] / "lerobot", probes)
+    assert got["lerobot"].split(".")[:2] >= ["0", "7"], got["lerobot"]
+    assert (got["episodes"], got["frames"], got["len"]) == (
+        len(sources), sum(len(s) for _, s in sources), sum(len(s) for _, s in sources))
+    assert got["fps"] == round(sources[0][0]["control_hz"]) and got["robot_type"] == "panda_inspire"
+    assert got["state_names"] == exported["layout"]["obs_names"]
+    assert got["action_names"] == exported["layout"]["action_names"]
+    for item, (_, steps) in zip(got["items"], sources):
+        k = item["frame"]
+        assert (item["episode_index"], item["frame_index"]) == (item["episode"], k)
+        np.testing.assert_array_equal(np.array(item["state"], dtype=np.float32), np.array(steps[k]["obs"], dtype=np.float32))
+        np.testing.assert_array_equal(np.array(item["action"], dtype=np.float32), np.array(steps[k]["action"], dtype=np.float32))
+        assert item["timestamp"] == pytest.approx(steps[k]["t"])
 
 
 def test_lerobot_dataset_loads_with_lerobot(exported):

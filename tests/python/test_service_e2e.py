@@ -852,3 +852,59 @@ def test_datasets_derived_and_deleted_from_the_command_line(service, tmp_path):
     t = svc.json("GET", f"/api/v1/datasets/{child['id']}/trajectories")[0]
     status, _, body = svc.request("GET", f"/api/v1/trajectories/{t['id']}/file")
     assert status == 200 and hashlib.sha256(body).hexdigest() == t["sha256"]
+
+
+def test_a_flywheel_dataset_filtered_and_split_exports_to_the_current_lerobot(tmp_path):
+    """Issue 24's acceptance, as a user scripts it: a smoke flywheel's dataset filtered to the
+    successes of two objects, split by scenario, the train split exported to LeRobot and loaded by
+    the current lerobot release; the parent cannot be deleted while a job holds it, and can after."""
+    from test_export import read_with_current_lerobot
+
+    svc = Service(tmp_path, worker=False)
+    try:
+        token, _ = svc.token()
+        worker = start_worker(svc, "w1", 10_000)
+        seed = svc.upload_grasp_seed(token)
+        fly = svc.json("POST", "/api/v1/jobs", {"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]],
+                                                "preset": "smoke", "overrides": {"aep_objects": "introduced"}},
+                       token=token, expect=202)
+        done = wait_job(svc, fly["id"])
+        assert done["status"] == "succeeded", f"{done}; see {tmp_path / 'w1.log'}"
+        worker.send_signal(signal.SIGTERM)
+        worker.wait(timeout=60)
+        parent = done["result"]["dataset_id"]
+        rows = svc.json("GET", f"/api/v1/datasets/{parent}/trajectories")
+        two = sorted({t["object_id"] for t in rows})[:2]
+        assert len(two) == 2, rows
+
+        [child] = svc.json("POST", "/api/v1/datasets", {"op": "filter", "parents": [parent],
+                                                        "select": {"objects": two, "success": True}},
+                           token=token, expect=201)
+        assert child["trajectories"] == sum(t["object_id"] in two and t["success"] for t in rows)
+        train, val = svc.json("POST", "/api/v1/datasets", {"op": "split", "parents": [child["id"]], "validation": 0.5},
+                              token=token, expect=201)
+        scen = lambda d: {(t["object_id"], t["env_id"], t["pose_id"])
+                          for t in svc.json("GET", f"/api/v1/datasets/{d['id']}/trajectories")}
+        assert scen(train) and scen(val) and not scen(train) & scen(val)
+
+        # Exports are jobs: queued now, built once a worker runs. The parent's holds the parent.
+        export = svc.json("GET", f"/api/v1/datasets/{train['id']}/archive?format=lerobot", expect=202)
+        holder = svc.json("GET", f"/api/v1/datasets/{parent}/archive?format=hdf5", expect=202)
+        status, _, body = svc.request("DELETE", f"/api/v1/datasets/{parent}", token=token)
+        assert status == 409 and json.loads(body)["code"] == "dataset_in_use", body
+        assert f"job {holder['id']}" in json.loads(body)["message"]
+        start_worker(svc, "w2", 10_000)
+        for j in (export, holder):
+            assert wait_job(svc, j["id"])["status"] == "succeeded"
+        status, _, tar = svc.request("GET", f"/api/v1/datasets/{train['id']}/archive?format=lerobot")
+        assert status == 200
+        with tarfile.open(fileobj=io.BytesIO(tar)) as t:
+            t.extractall(tmp_path / "download", filter="data")
+        got = read_with_current_lerobot(tmp_path / "download" / f"dataset-{train['id']}-lerobot", ["0:0"])
+        assert got["episodes"] == train["trajectories"], got
+        assert got["items"][0]["frame_index"] == 0
+
+        gone = svc.json("DELETE", f"/api/v1/datasets/{parent}", token=token)
+        assert gone["files_kept"] == child["trajectories"] and gone["exports_removed"] == [f"exports/dataset-{parent}-hdf5"]
+    finally:
+        svc.close()

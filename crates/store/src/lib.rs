@@ -3,6 +3,7 @@
 //! register what a job produced (datasets, trajectories, replay results) in the same transaction
 //! that finishes the job, so a job's artifacts appear exactly once or not at all.
 
+pub mod callbacks;
 pub mod datasets;
 pub mod events;
 pub mod jobs;
@@ -16,6 +17,7 @@ use std::time::Duration;
 
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 
+pub use callbacks::{Callback, Callbacks, DueCallback};
 pub use datasets::{
     Dataset, DatasetSummary, Datasets, Deleted, Deletion, Derived, Lineage, NewDataset, NewDerived,
     NewScenario, NewTrajectory, Operation, ParentRef, ScenarioRow, TrajectoryFilter,
@@ -131,6 +133,10 @@ impl Store {
 
     pub fn datasets(&self) -> Datasets<'_> {
         Datasets { pool: &self.pool }
+    }
+
+    pub fn callbacks(&self) -> Callbacks<'_> {
+        Callbacks { pool: &self.pool }
     }
 
     pub fn teleop(&self) -> Teleop<'_> {
