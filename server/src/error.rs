@@ -79,6 +79,9 @@ pub enum Code {
     /// 422: a hand-tracking recording that does not parse or that the task cannot use: the
     /// message names the frame, hand, joint or field (wrong units, too short, a hand missing).
     InvalidRecording,
+    /// 422: a job's `callback_url` that is not an http(s) URL with a host, or a
+    /// `callback_secret` of the wrong length or characters.
+    InvalidCallback,
     /// 422: a derived dataset request whose fields do not fit its operation, or a selection
     /// naming a value its parent does not have.
     InvalidDerivation,
@@ -97,7 +100,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 37] = [
+    pub const ALL: [Code; 38] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -129,6 +132,7 @@ impl Code {
         Code::ZeroVolume,
         Code::InvalidObject,
         Code::InvalidRecording,
+        Code::InvalidCallback,
         Code::InvalidDerivation,
         Code::EmptySelection,
         Code::TooManyRequests,
@@ -152,9 +156,8 @@ impl Code {
             | UnsupportedKind | UnknownPreset | UnknownSeed | UnknownJob | UnknownDataset
             | InvalidOverrides | UnsupportedFormat | EmptyDataset | UnknownCamera
             | StepOutOfRange | NotRenderable | InvalidMesh | ObjectOutOfScale | ZeroVolume
-            | InvalidObject | InvalidRecording | InvalidDerivation | EmptySelection => {
-                StatusCode::UNPROCESSABLE_ENTITY
-            }
+            | InvalidObject | InvalidRecording | InvalidCallback | InvalidDerivation
+            | EmptySelection => StatusCode::UNPROCESSABLE_ENTITY,
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             NoLiveWorker => StatusCode::SERVICE_UNAVAILABLE,

@@ -16,16 +16,18 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use dexfly_core::Task;
 use dexfly_store::spec::Preset;
 use dexfly_store::{
-    AugmentOverrides, BaselineOverrides, CancelOutcome, EvaluateOverrides, ExportOverrides,
-    FlywheelOverrides, Job, JobEvent, JobKind, JobPayload, JobStatus, NewJob, now_ms,
+    AugmentOverrides, BaselineOverrides, Callback, CancelOutcome, EvaluateOverrides,
+    ExportOverrides, FlywheelOverrides, Job, JobEvent, JobKind, JobPayload, JobStatus, NewJob,
+    now_ms,
 };
 use futures_util::Stream;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use crate::app::AppState;
+use crate::callbacks;
 use crate::error::{ApiError, ApiResult, Code, ErrorBody};
 use crate::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::files;
@@ -34,6 +36,7 @@ pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(create_job, list_jobs))
         .routes(routes!(get_job))
+        .routes(routes!(job_callbacks))
         .routes(routes!(cancel_job))
         .routes(routes!(job_events))
         .routes(routes!(job_report))
@@ -61,6 +64,30 @@ pub struct JobRequest {
     /// 1..=20).
     #[serde(default, deserialize_with = "int64_opt")]
     max_attempts: Option<i64>,
+    /// An `http://` or `https://` URL that the server POSTs a signed JSON summary to when the
+    /// job ends (succeeded, failed or canceled), retrying with backoff (docs/callbacks.md).
+    callback_url: Option<String>,
+    /// The HMAC-SHA256 key of the callback's `X-Dexfly-Signature` (16–256 printable ASCII
+    /// characters); without it one is made and shown once, in this request's answer.
+    callback_secret: Option<String>,
+}
+
+/// A queued job, and with a `callback_url` its delivery and signing secret (shown only here).
+#[derive(Debug, Serialize, ToSchema)]
+pub struct QueuedJob {
+    #[serde(flatten)]
+    pub job: Job,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub callback: Option<NewCallback>,
+}
+
+/// A callback as registered, with its secret.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct NewCallback {
+    #[serde(flatten)]
+    pub delivery: Callback,
+    /// The signing key (the one given, or the one made): keep it to check signatures.
+    pub secret: String,
 }
 
 /// JSON has one number type, and JSON Schema's `integer` includes `3.0`: an id or count written
@@ -107,14 +134,42 @@ pub(crate) fn int64_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option
 
 /// Queue a job.
 #[utoipa::path(post, path = "/jobs", tag = "jobs", request_body = JobRequest,
-    responses((status = 202, body = Job),
+    responses((status = 202, body = QueuedJob),
               (status = 409, description = "`run_not_finished`: an evaluate job's `run_job` has not succeeded", body = ErrorBody),
-              (status = 422, description = "`unsupported_kind`, `unknown_task`, `unknown_preset`, `unknown_seed`, `unknown_job`, `unknown_dataset`, `task_mismatch`, `invalid_overrides`, `empty_dataset`", body = ErrorBody)),
+              (status = 422, description = "`unsupported_kind`, `unknown_task`, `unknown_preset`, `unknown_seed`, `unknown_job`, `unknown_dataset`, `task_mismatch`, `invalid_overrides`, `empty_dataset`, `invalid_callback`", body = ErrorBody)),
     security(("bearer" = [])))]
 async fn create_job(
     State(st): State<AppState>,
     ApiJson(req): ApiJson<JobRequest>,
-) -> ApiResult<(StatusCode, Json<Job>)> {
+) -> ApiResult<(StatusCode, Json<QueuedJob>)> {
+    let callback = match &req.callback_url {
+        Some(url) => {
+            callbacks::check_url(url)?;
+            Some((
+                url.clone(),
+                callbacks::secret_or_new(req.callback_secret.clone())?,
+            ))
+        }
+        None if req.callback_secret.is_some() => {
+            return Err(ApiError::new(
+                Code::InvalidCallback,
+                "callback_secret without a callback_url",
+            ));
+        }
+        None => None,
+    };
+    let (job, callback) = queue(&st, req, callback).await?;
+    tracing::info!(job = job.id, kind = %job.kind, callback = callback.is_some(), "job queued");
+    Ok((StatusCode::ACCEPTED, Json(QueuedJob { job, callback })))
+}
+
+/// The job a checked request queues (or, for an export, joins), with its callback registered.
+async fn queue(
+    st: &AppState,
+    req: JobRequest,
+    callback: Option<(String, String)>,
+) -> ApiResult<(Job, Option<NewCallback>)> {
+    let with = |delivery: Callback, secret: String| NewCallback { delivery, secret };
     if matches!(
         req.kind,
         JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed | JobKind::Teleop
@@ -236,8 +291,18 @@ async fn create_job(
                 ));
             }
             let max_attempts = req.max_attempts.unwrap_or(3).clamp(1, 20);
-            let job = crate::exports::queue(&st, &ds, o, max_attempts).await?;
-            return Ok((StatusCode::ACCEPTED, Json(job)));
+            let job = crate::exports::queue(st, &ds, o, max_attempts).await?;
+            let cb = match callback {
+                Some((url, secret)) => Some(with(
+                    st.store
+                        .callbacks()
+                        .add(job.id, &url, &secret, now_ms())
+                        .await?,
+                    secret,
+                )),
+                None => None,
+            };
+            return Ok((job, cb));
         }
         JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed | JobKind::Teleop => {}
     }
@@ -247,22 +312,35 @@ async fn create_job(
         preset,
         overrides,
     };
-    let job = st
-        .store
-        .jobs()
-        .enqueue(
-            NewJob {
-                kind: req.kind,
-                task: Some(task.as_str().into()),
-                payload: serde_json::to_value(&payload)
-                    .map_err(|e| ApiError::internal("encoding a payload", e))?,
-                max_attempts: req.max_attempts.unwrap_or(3).clamp(1, 20),
-            },
-            now_ms(),
-        )
-        .await?;
-    tracing::info!(job = job.id, kind = %job.kind, "job queued");
-    Ok((StatusCode::ACCEPTED, Json(job)))
+    let new = NewJob {
+        kind: req.kind,
+        task: Some(task.as_str().into()),
+        payload: serde_json::to_value(&payload)
+            .map_err(|e| ApiError::internal("encoding a payload", e))?,
+        max_attempts: req.max_attempts.unwrap_or(3).clamp(1, 20),
+    };
+    Ok(match callback {
+        None => (st.store.jobs().enqueue(new, now_ms()).await?, None),
+        Some((url, secret)) => {
+            let (job, cb) = st
+                .store
+                .callbacks()
+                .enqueue_job(new, &url, &secret, now_ms())
+                .await?;
+            (job, Some(with(cb, secret)))
+        }
+    })
+}
+
+/// A job's callbacks: where each is sent, whether it was delivered, its tries and last answer.
+#[utoipa::path(get, path = "/jobs/{id}/callbacks", tag = "jobs", params(("id" = i64, Path)),
+    responses((status = 200, body = Vec<Callback>), (status = 404, body = ErrorBody)))]
+async fn job_callbacks(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+) -> ApiResult<Json<Vec<Callback>>> {
+    load(&st, id).await?;
+    Ok(Json(st.store.callbacks().of_job(id).await?))
 }
 
 #[derive(Debug, Deserialize, IntoParams)]

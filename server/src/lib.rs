@@ -6,6 +6,7 @@
 
 pub mod app;
 mod auth;
+pub mod callbacks;
 mod datasets;
 pub mod derive;
 mod environments;

@@ -63,6 +63,22 @@ struct ServeArgs {
     /// How often expired leases are returned to the queue, ms.
     #[arg(long, env = "DEXFLY_REAP_MS", default_value_t = 5000)]
     reap_ms: u64,
+    /// Job callbacks: how often due deliveries are looked for, ms.
+    #[arg(long, env = "DEXFLY_CALLBACK_POLL_MS", default_value_t = 1000)]
+    callback_poll_ms: u64,
+    /// Job callbacks: the wait after the first failed try, ms (doubled after each, at most 5 min).
+    #[arg(long, env = "DEXFLY_CALLBACK_BACKOFF_MS", default_value_t = 1000)]
+    callback_backoff_ms: u64,
+    /// Job callbacks: tries in all before a delivery is marked failed.
+    #[arg(long, env = "DEXFLY_CALLBACK_ATTEMPTS", default_value_t = 8)]
+    callback_attempts: i64,
+    /// Job callbacks to `https://` trust the system's CA bundle and these PEM files.
+    #[arg(
+        long = "callback-ca",
+        env = "DEXFLY_CALLBACK_CA",
+        value_delimiter = ','
+    )]
+    callback_ca: Vec<PathBuf>,
     /// Serve over TLS with this certificate chain (PEM, leaf first): headsets on a LAN need
     /// HTTPS for WebXR. Workers dial `https://…` with `--server-ca` (docs/teleop.md).
     #[arg(long, env = "DEXFLY_TLS_CERT", requires = "tls_key")]
@@ -350,6 +366,15 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
         Duration::from_millis(args.reap_ms.max(100)),
         shutdown_rx,
     ));
+    let mut delivery = dexfly_server::callbacks::Delivery::new(&args.callback_ca)?;
+    delivery.poll = Duration::from_millis(args.callback_poll_ms.max(10));
+    delivery.backoff = Duration::from_millis(args.callback_backoff_ms.max(1));
+    delivery.max_attempts = args.callback_attempts.clamp(1, 100);
+    let deliveries = tokio::spawn(dexfly_server::callbacks::run(
+        store.clone(),
+        delivery,
+        shutdown_tx.subscribe(),
+    ));
     // The TLS identity is checked before the port is taken: a bad file fails at once.
     let tls = match (&args.tls_cert, &args.tls_key) {
         (Some(c), Some(k)) => Some(dexfly_server::tls::acceptor(c, k)?),
@@ -385,6 +410,7 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
         }
     }
     reaper.abort();
+    deliveries.abort();
     store.close().await;
     tracing::info!("stopped");
     Ok(())

@@ -1538,3 +1538,325 @@ fn mcap_files(dir: &std::path::Path) -> usize {
             .sum()
     })
 }
+
+/// What a callback receiver got: the request head's lines and the body.
+type Received = (Vec<String>, Vec<u8>);
+
+/// A loopback callback receiver (plain, or TLS with `acceptor`) answering the `statuses` in turn
+/// (the last one from then on), sending every request it got down the channel.
+async fn callback_receiver(
+    statuses: Vec<u16>,
+    acceptor: Option<tokio_rustls::TlsAcceptor>,
+) -> (u16, tokio::sync::mpsc::UnboundedReceiver<Received>) {
+    use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
+    async fn serve<S: AsyncRead + AsyncWrite + Unpin>(mut s: S, status: u16) -> Option<Received> {
+        let mut buf = Vec::new();
+        let mut chunk = [0u8; 4096];
+        let head_end = loop {
+            if let Some(p) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+                break p;
+            }
+            let n = s.read(&mut chunk).await.ok()?;
+            if n == 0 {
+                return None;
+            }
+            buf.extend_from_slice(&chunk[..n]);
+        };
+        let head: Vec<String> = String::from_utf8_lossy(&buf[..head_end])
+            .split("\r\n")
+            .map(str::to_owned)
+            .collect();
+        let len: usize = head
+            .iter()
+            .find_map(|l| {
+                l.to_ascii_lowercase()
+                    .strip_prefix("content-length: ")
+                    .map(|v| v.trim().parse().unwrap())
+            })
+            .unwrap_or(0);
+        let mut body = buf[head_end + 4..].to_vec();
+        while body.len() < len {
+            let n = s.read(&mut chunk).await.ok()?;
+            if n == 0 {
+                break;
+            }
+            body.extend_from_slice(&chunk[..n]);
+        }
+        let reply =
+            format!("HTTP/1.1 {status} X\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
+        s.write_all(reply.as_bytes()).await.ok()?;
+        let _ = s.shutdown().await;
+        Some((head, body))
+    }
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+    tokio::spawn(async move {
+        for k in 0.. {
+            let Ok((tcp, _)) = listener.accept().await else {
+                return;
+            };
+            let status = statuses[k.min(statuses.len() - 1)];
+            let got = match &acceptor {
+                Some(a) => match a.accept(tcp).await {
+                    Ok(tls) => serve(tls, status).await,
+                    Err(_) => None,
+                },
+                None => serve(tcp, status).await,
+            };
+            if let Some(got) = got {
+                let _ = tx.send(got);
+            }
+        }
+    });
+    (port, rx)
+}
+
+fn header<'a>(head: &'a [String], name: &str) -> Option<&'a str> {
+    head.iter().find_map(|l| {
+        let (k, v) = l.split_once(": ")?;
+        k.eq_ignore_ascii_case(name).then_some(v)
+    })
+}
+
+/// Issue 24's `callback_url`: a job's end POSTed, signed, to a loopback receiver that fails the
+/// first try (retried after the backoff) and takes the second; a delivery to a closed port
+/// spends its tries and is marked failed; an `https://` receiver with its own CA; refusals at the
+/// edge. Deliveries are driven by hand (`deliver_due`), not by a clock.
+#[tokio::test]
+async fn a_job_end_is_posted_signed_to_its_callback_with_retries() {
+    use hmac::Mac;
+    let app = spawn_app().await;
+    let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
+    app.drain_queue(DEADLINE).await.unwrap(); // the seed's replay
+    let mut delivery = dexfly_server::callbacks::Delivery::new(&[]).unwrap();
+    delivery.backoff = Duration::from_millis(1);
+    delivery.max_attempts = 3;
+    let augment = |callback: serde_json::Value| {
+        let mut job = json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                             "preset": "smoke", "overrides": {"scenarios": 1, "threads": 1}});
+        job.as_object_mut()
+            .unwrap()
+            .extend(callback.as_object().unwrap().clone());
+        job
+    };
+
+    // Refused at the edge, nothing queued.
+    for (cb, word) in [
+        (json!({"callback_url": "ftp://127.0.0.1/x"}), "scheme"),
+        (
+            json!({"callback_url": "http://user:pw@127.0.0.1/x"}),
+            "user info",
+        ),
+        (
+            json!({"callback_url": "http://127.0.0.1:9/x", "callback_secret": "short"}),
+            "callback_secret",
+        ),
+        (
+            json!({"callback_secret": "0123456789abcdef"}),
+            "without a callback_url",
+        ),
+    ] {
+        let r = app.post_json("/api/v1/jobs", &augment(cb.clone())).await;
+        assert_eq!(r.status, 422, "{cb}: {}", String::from_utf8_lossy(&r.body));
+        assert_eq!(r.json()["code"], "invalid_callback");
+        assert!(
+            r.json()["message"].as_str().unwrap().contains(word),
+            "{}",
+            r.json()
+        );
+    }
+    assert!(
+        app.get("/api/v1/jobs?status=queued")
+            .await
+            .json()
+            .as_array()
+            .unwrap()
+            .is_empty()
+    );
+
+    // A receiver that answers 503 once, then 204.
+    let (port, mut got) = callback_receiver(vec![503, 204], None).await;
+    let secret = "0123456789abcdef-secret";
+    let url = format!("http://127.0.0.1:{port}/hooks/dexfly?run=7");
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &augment(json!({"callback_url": url, "callback_secret": secret})),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let queued = r.json();
+    let job = queued["id"].as_i64().unwrap();
+    assert_eq!(queued["callback"]["secret"], secret);
+    assert_eq!(queued["callback"]["state"], "pending");
+    // Nothing is sent while the job runs.
+    assert_eq!(
+        dexfly_server::callbacks::deliver_due(&app.store, &delivery)
+            .await
+            .unwrap(),
+        0
+    );
+    app.drain_queue(DEADLINE).await.unwrap();
+    assert_eq!(
+        dexfly_server::callbacks::deliver_due(&app.store, &delivery)
+            .await
+            .unwrap(),
+        1
+    );
+    let cbs = app
+        .get(&format!("/api/v1/jobs/{job}/callbacks"))
+        .await
+        .json();
+    assert_eq!(
+        (
+            &cbs[0]["state"],
+            &cbs[0]["attempts"],
+            &cbs[0]["last_status"]
+        ),
+        (&json!("pending"), &json!(1), &json!(503))
+    );
+    assert!(
+        cbs[0].get("secret").is_none(),
+        "the secret is shown only once: {cbs}"
+    );
+    let cbs = app
+        .poll("the retried delivery", DEADLINE, || async {
+            dexfly_server::callbacks::deliver_due(&app.store, &delivery)
+                .await
+                .unwrap();
+            let cbs = app
+                .get(&format!("/api/v1/jobs/{job}/callbacks"))
+                .await
+                .json();
+            (cbs[0]["state"] == "delivered").then_some(cbs)
+        })
+        .await;
+    assert_eq!(
+        (&cbs[0]["attempts"], &cbs[0]["last_status"]),
+        (&json!(2), &json!(204))
+    );
+    let (first, _) = got.recv().await.unwrap();
+    let (head, body) = got.recv().await.unwrap();
+    assert_eq!(head[0], "POST /hooks/dexfly?run=7 HTTP/1.1");
+    assert_eq!(
+        header(&first, "x-dexfly-delivery"),
+        Some(format!("{}-1", cbs[0]["id"]).as_str())
+    );
+    assert_eq!(
+        header(&head, "x-dexfly-delivery"),
+        Some(format!("{}-2", cbs[0]["id"]).as_str())
+    );
+    // The signature: HMAC-SHA256 of "<t>.<body>" under the secret, checked here independently.
+    let sig = header(&head, "x-dexfly-signature").unwrap();
+    let (t, v1) = sig.split_once(",v1=").unwrap();
+    let t = t.strip_prefix("t=").unwrap();
+    let mut mac = hmac::Hmac::<sha2::Sha256>::new_from_slice(secret.as_bytes()).unwrap();
+    mac.update(format!("{t}.").as_bytes());
+    mac.update(&body);
+    mac.verify_slice(&hex::decode(v1).unwrap())
+        .expect("the signature verifies");
+    let summary: serde_json::Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(summary["event"], "job.ended");
+    assert_eq!(summary["sent_at"].to_string(), t);
+    assert_eq!(summary["attempt"], 2);
+    assert_eq!(summary["job"]["id"], job);
+    assert_eq!(summary["job"]["status"], "succeeded");
+    let ds = summary["job"]["result"]["dataset_id"].as_i64().unwrap();
+    assert_eq!(
+        summary["links"]["dataset"],
+        format!("/api/v1/datasets/{ds}")
+    );
+
+    // A canceled job, a receiver that is gone, no secret given (one is made): every try fails,
+    // then the delivery is failed with the reason.
+    let closed = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let gone = format!("http://127.0.0.1:{}/x", closed.local_addr().unwrap().port());
+    drop(closed);
+    let r = app
+        .post_json("/api/v1/jobs", &augment(json!({"callback_url": gone})))
+        .await;
+    let queued = r.json();
+    assert_eq!(queued["callback"]["secret"].as_str().unwrap().len(), 64);
+    let job = queued["id"].as_i64().unwrap();
+    let r = app
+        .request("POST", &format!("/api/v1/jobs/{job}/cancel"), None, true)
+        .await
+        .unwrap();
+    assert_eq!(
+        r.json()["status"],
+        "canceled",
+        "{}",
+        String::from_utf8_lossy(&r.body)
+    );
+    let cbs = app
+        .poll("the failed delivery", DEADLINE, || async {
+            dexfly_server::callbacks::deliver_due(&app.store, &delivery)
+                .await
+                .unwrap();
+            let cbs = app
+                .get(&format!("/api/v1/jobs/{job}/callbacks"))
+                .await
+                .json();
+            (cbs[0]["state"] != "pending").then_some(cbs)
+        })
+        .await;
+    assert_eq!(
+        (&cbs[0]["state"], &cbs[0]["attempts"]),
+        (&json!("failed"), &json!(3))
+    );
+    assert!(
+        cbs[0]["last_error"]
+            .as_str()
+            .unwrap()
+            .contains("connecting"),
+        "{cbs}"
+    );
+
+    // https: the receiver's certificate is trusted through the server's extra CA files.
+    let dir = tempfile::tempdir().unwrap();
+    let Some((cert, key)) = dexfly_server::test_support::self_signed_cert(dir.path()) else {
+        eprintln!("openssl is missing: https part skipped");
+        return;
+    };
+    let (port, mut got) = callback_receiver(
+        vec![200],
+        Some(dexfly_server::tls::acceptor(&cert, &key).unwrap()),
+    )
+    .await;
+    let mut tls_delivery = dexfly_server::callbacks::Delivery::new(&[cert]).unwrap();
+    tls_delivery.backoff = Duration::from_millis(1);
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &augment(json!({"callback_url": format!("https://localhost:{port}/tls")})),
+        )
+        .await;
+    let job = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    // Without the CA, the handshake fails and the try is counted.
+    dexfly_server::callbacks::deliver_due(&app.store, &delivery)
+        .await
+        .unwrap();
+    let cbs = app
+        .get(&format!("/api/v1/jobs/{job}/callbacks"))
+        .await
+        .json();
+    assert!(
+        cbs[0]["last_error"].as_str().unwrap().contains("TLS"),
+        "{cbs}"
+    );
+    app.poll("the https delivery", DEADLINE, || async {
+        dexfly_server::callbacks::deliver_due(&app.store, &tls_delivery)
+            .await
+            .unwrap();
+        let cbs = app
+            .get(&format!("/api/v1/jobs/{job}/callbacks"))
+            .await
+            .json();
+        (cbs[0]["state"] == "delivered").then_some(())
+    })
+    .await;
+    let (head, _) = got.recv().await.unwrap();
+    assert_eq!(head[0], "POST /tls HTTP/1.1");
+}
