@@ -113,6 +113,28 @@ PYEOF
 fi
 export DEXFLY_LEROBOT_PYTHON="$DEXFLY_LEROBOT_VENV/bin/python"
 
+# The Python client (clients/python, issue 24): its generated half is made by
+# openapi-python-client, whose output depends on its version and its ruff's, both pinned; its
+# tests run in this venv (httpx < 0.29 as the generated code asks; the main venv has 0.29).
+OPENAPI_CLIENT_VERSION="0.29.1"
+RUFF_VERSION="0.17.8"
+DEXFLY_CLIENT_VENV="${DEXFLY_CLIENT_VENV:-$DEXFLY_CACHE/venv-client}"
+if ! "$DEXFLY_CLIENT_VENV/bin/python" - <<PYEOF 2>/dev/null; then
+import importlib.metadata as m
+assert m.version("openapi-python-client") == "$OPENAPI_CLIENT_VERSION"
+assert m.version("ruff") == "$RUFF_VERSION"
+for p in ["pytest", "httpx", "attrs", "python-dateutil"]:
+    m.version(p)
+PYEOF
+  log "installing openapi-python-client==$OPENAPI_CLIENT_VERSION into $DEXFLY_CLIENT_VENV (Python client)"
+  rm -rf "$DEXFLY_CLIENT_VENV"
+  python3 -m venv "$DEXFLY_CLIENT_VENV"
+  "$DEXFLY_CLIENT_VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
+    "openapi-python-client==$OPENAPI_CLIENT_VERSION" "ruff==$RUFF_VERSION" pytest "python-dateutil>=2.8"
+fi
+export DEXFLY_CLIENT_VENV
+export DEXFLY_CLIENT_PYTHON="$DEXFLY_CLIENT_VENV/bin/python"
+
 TORCH_LIB="$("$VPY" -c 'import os, torch; print(os.path.join(os.path.dirname(torch.__file__), "lib"))')"
 export PATH="$DEXFLY_VENV/bin:$PATH"
 export LIBTORCH_USE_PYTORCH=1

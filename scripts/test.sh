@@ -29,6 +29,10 @@ export DEXFLY_WORKER_BIN="$CARGO_TARGET_DIR/debug/dexfly-worker"
 export DEXFLY_BIN="$CARGO_TARGET_DIR/debug/dexfly"
 export DEXFLY_DATASET_EXAMPLE="$CARGO_TARGET_DIR/debug/examples/write_fixture"
 python -m pytest -q tests/python
+stage "python client (generated from the OpenAPI document: no drift; its tests)"
+bash scripts/gen-client.sh --check
+# Its own venv and torch-free: our LD_LIBRARY_PATH (torch 2.13's libs) stays out of it.
+(cd clients/python && PYTHONPATH=. env -u LD_LIBRARY_PATH "$DEXFLY_CLIENT_PYTHON" -m pytest -q tests)
 stage "dashboard browser tests"
 node --test tests/browser/
 stage "done"

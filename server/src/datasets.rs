@@ -181,7 +181,8 @@ pub struct ArchiveQuery {
     image_size: Option<u32>,
 }
 
-/// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`;
+/// The whole dataset as one streamed tar: `dataset.json` (the records) and `trajectories/*.mcap`
+/// (byte ranges and a strong ETag, so an interrupted download resumes);
 /// or, with `format=lerobot|hdf5`, its export. An export is built once by an `export` job of
 /// the worker and kept under `data/exports/` (a stored dataset never changes): until it exists
 /// the answer is 202 with that job (queued by the first request, joined by later ones); ask
@@ -189,6 +190,9 @@ pub struct ArchiveQuery {
 #[utoipa::path(get, path = "/datasets/{id}/archive", tag = "datasets",
     params(("id" = i64, Path), ArchiveQuery),
     responses((status = 200, content_type = "application/x-tar", body = Vec<u8>),
+              (status = 206, description = "The `Range` asked for (the ETag names the archive's bytes: resume with `If-Range`)"),
+              (status = 304, description = "`If-None-Match` names the archive's ETag"),
+              (status = 416, description = "A `Range` outside the archive"),
               (status = 202, description = "The export is being built: the `export` job building it", body = Job,
                headers(("Location" = String, description = "The job's URL"),
                        ("Retry-After" = u32, description = "Seconds to wait before asking again"))),
@@ -198,6 +202,7 @@ async fn dataset_archive(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
     ApiQuery(q): ApiQuery<ArchiveQuery>,
+    headers: HeaderMap,
 ) -> ApiResult<Response<Body>> {
     let format = match q.format.as_deref().unwrap_or("mcap") {
         "mcap" => None,
@@ -228,7 +233,7 @@ async fn dataset_archive(
                 "cameras and image_size go with format=lerobot or format=hdf5",
             ));
         }
-        return mcap_archive(&st, &ds).await;
+        return mcap_archive(&st, &ds, &headers).await;
     };
     let ov = ExportOverrides {
         dataset_id: id,
@@ -236,11 +241,15 @@ async fn dataset_archive(
         cameras,
         image_size: q.image_size,
     };
-    crate::exports::archive(&st, &ds, ov).await
+    crate::exports::archive(&st, &ds, ov, &headers).await
 }
 
 /// The dataset's own files as a tar: `dataset.json` and `trajectories/*.mcap`.
-async fn mcap_archive(st: &AppState, ds: &DatasetSummary) -> ApiResult<Response<Body>> {
+async fn mcap_archive(
+    st: &AppState,
+    ds: &DatasetSummary,
+    headers: &HeaderMap,
+) -> ApiResult<Response<Body>> {
     let id = ds.dataset.id;
     let all = TrajectoryFilter {
         limit: i64::MAX,
@@ -259,10 +268,10 @@ async fn mcap_archive(st: &AppState, ds: &DatasetSummary) -> ApiResult<Response<
     }];
     for t in &trajectories {
         let path = st.data_path(&t.path)?;
-        let size = tokio::fs::metadata(&path)
+        let meta = tokio::fs::metadata(&path)
             .await
-            .map_err(|e| ApiError::internal("stat of a trajectory file", e))?
-            .len();
+            .map_err(|e| ApiError::internal("stat of a trajectory file", e))?;
+        let size = meta.len();
         if size != t.size_bytes as u64 {
             return Err(ApiError::Internal(format!(
                 "trajectory {} is {size} bytes on disk, {} recorded",
@@ -273,7 +282,8 @@ async fn mcap_archive(st: &AppState, ds: &DatasetSummary) -> ApiResult<Response<
             name: format!("{root}/trajectories/{}.mcap", t.name),
             path,
             size,
+            mtime: files::mtime_s(&meta),
         });
     }
-    Ok(files::tar_response(members, &root))
+    Ok(files::tar_response(members, &root, headers))
 }

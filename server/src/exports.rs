@@ -24,10 +24,11 @@ pub async fn archive(
     st: &AppState,
     ds: &DatasetSummary,
     ov: ExportOverrides,
+    headers: &axum::http::HeaderMap,
 ) -> ApiResult<Response<Body>> {
     let dir = st.data_path(&ov.rel_dir())?;
     if dir.is_dir() {
-        return stream_folder(&dir, &ov.dir_name()).await;
+        return stream_folder(&dir, &ov.dir_name(), headers).await;
     }
     let job = queue(st, ds, ov, 3).await?;
     Ok((
@@ -109,7 +110,11 @@ pub async fn queue(
 }
 
 /// A finished export folder as a tar whose members sit under `name/`, in name order.
-async fn stream_folder(dir: &std::path::Path, name: &str) -> ApiResult<Response<Body>> {
+async fn stream_folder(
+    dir: &std::path::Path,
+    name: &str,
+    headers: &axum::http::HeaderMap,
+) -> ApiResult<Response<Body>> {
     let mut members = Vec::new();
     let mut stack = vec![dir.to_owned()];
     while let Some(d) = stack.pop() {
@@ -136,10 +141,11 @@ async fn stream_folder(dir: &std::path::Path, name: &str) -> ApiResult<Response<
                     name: format!("{name}/{}", rel.to_string_lossy()),
                     path,
                     size: meta.len(),
+                    mtime: files::mtime_s(&meta),
                 });
             }
         }
     }
     members.sort_by(|a, b| a.name().cmp(b.name()));
-    Ok(files::tar_response(members, name))
+    Ok(files::tar_response(members, name, headers))
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use axum::body::{Body, Bytes};
 use axum::http::{HeaderMap, HeaderValue, Request, Response, StatusCode, header};
-use tokio::io::AsyncReadExt;
+use tokio::io::{AsyncReadExt, AsyncSeekExt};
 use tokio::sync::mpsc;
 use tower::ServiceExt;
 use tower_http::services::ServeFile;
@@ -111,15 +111,16 @@ pub async fn serve_inline(path: PathBuf) -> ApiResult<Response<Body>> {
 /// One member of a tar archive.
 #[derive(Debug, Clone)]
 pub enum TarMember {
+    /// A file on disk; `mtime` (unix s) goes into its header, so the archive's bytes are the
+    /// same on every request and a download can resume.
     File {
         name: String,
         path: PathBuf,
         size: u64,
+        mtime: u64,
     },
-    Bytes {
-        name: String,
-        data: Vec<u8>,
-    },
+    /// Bytes made for the archive (`dataset.json`): dated like its newest file.
+    Bytes { name: String, data: Vec<u8> },
 }
 
 impl TarMember {
@@ -138,6 +139,14 @@ impl TarMember {
 }
 
 const BLOCK: u64 = 512;
+
+/// A file's modification time in whole seconds (0 where the platform has none).
+pub fn mtime_s(meta: &std::fs::Metadata) -> u64 {
+    meta.modified()
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_secs())
+}
 
 /// Exact byte length of the archive of `members`.
 pub fn tar_len(members: &[TarMember]) -> u64 {
@@ -177,29 +186,131 @@ fn tar_header(name: &str, size: u64, mtime: u64) -> io::Result<[u8; 512]> {
     Ok(h)
 }
 
-/// The tar of `members` as a download named `<name>.tar`, with its exact length.
-pub fn tar_response(members: Vec<TarMember>, name: &str) -> Response<Body> {
-    let len = tar_len(&members);
-    let mut resp = Response::new(tar_body(members));
-    let h = resp.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/x-tar"),
-    );
-    h.insert(header::CONTENT_LENGTH, HeaderValue::from(len));
-    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}.tar\"")) {
-        h.insert(header::CONTENT_DISPOSITION, v);
+/// The ETag of the archive of `members`: a hash of every header field and of each member's
+/// identity (a file's path, size and mtime; made bytes themselves). The files behind an archive
+/// never change in place (trajectories are immutable, exports are published by one rename), so
+/// equal ETags mean equal bytes.
+pub fn tar_etag(members: &[TarMember]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for m in members {
+        h.update(m.name().as_bytes());
+        h.update([0]);
+        h.update(m.size().to_le_bytes());
+        match m {
+            TarMember::File { path, mtime, .. } => {
+                h.update(path.to_string_lossy().as_bytes());
+                h.update(mtime.to_le_bytes());
+            }
+            TarMember::Bytes { data, .. } => h.update(Sha256::digest(data)),
+        }
     }
-    resp
+    format!("\"tar-{}\"", hex::encode(&h.finalize()[..16]))
 }
 
-/// Streams the tar of `members` as a response body. A producer task reads the files in 256 KiB
-/// pieces into a channel of depth 4, so memory stays bounded whatever the dataset's size.
-pub fn tar_body(members: Vec<TarMember>) -> Body {
+/// A byte range `[start, end)` of the archive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Window {
+    start: u64,
+    end: u64,
+}
+
+/// The one `bytes=` range of `Range` within `len`: `Ok(None)` for none (or one this server does
+/// not serve: several ranges, other units — answered whole, as RFC 9110 allows), `Err(())` for
+/// one that lies outside (416).
+fn parse_range(v: &str, len: u64) -> Result<Option<Window>, ()> {
+    let Some(spec) = v.trim().strip_prefix("bytes=") else {
+        return Ok(None);
+    };
+    if spec.contains(',') {
+        return Ok(None);
+    }
+    let Some((a, b)) = spec.trim().split_once('-') else {
+        return Ok(None);
+    };
+    let (a, b) = (a.trim(), b.trim());
+    let w = if a.is_empty() {
+        let n: u64 = b.parse().map_err(|_| ())?;
+        if n == 0 {
+            return Err(());
+        }
+        Window {
+            start: len.saturating_sub(n),
+            end: len,
+        }
+    } else {
+        let start: u64 = a.parse().map_err(|_| ())?;
+        let end = if b.is_empty() {
+            len
+        } else {
+            b.parse::<u64>().map_err(|_| ())?.saturating_add(1).min(len)
+        };
+        if start >= len || end <= start {
+            return Err(());
+        }
+        Window { start, end }
+    };
+    Ok(Some(w))
+}
+
+/// The tar of `members` as a download named `<name>.tar`, with its exact length, a strong ETag
+/// (`If-None-Match` → 304) and byte ranges (`Range` → 206 unless `If-Range` names another
+/// version; outside the archive → 416), so an interrupted download resumes.
+pub fn tar_response(members: Vec<TarMember>, name: &str, headers: &HeaderMap) -> Response<Body> {
+    let len = tar_len(&members);
+    let etag = tar_etag(&members);
+    let mut builder = Response::builder()
+        .header(header::CONTENT_TYPE, "application/x-tar")
+        .header(header::ACCEPT_RANGES, "bytes")
+        .header(header::ETAG, &etag);
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{name}.tar\"")) {
+        builder = builder.header(header::CONTENT_DISPOSITION, v);
+    }
+    if if_none_match(headers, &etag) {
+        return builder
+            .status(StatusCode::NOT_MODIFIED)
+            .body(Body::empty())
+            .unwrap_or_default();
+    }
+    let same_version = headers
+        .get(header::IF_RANGE)
+        .is_none_or(|v| v.to_str().is_ok_and(|v| v.trim() == etag));
+    let range = match headers.get(header::RANGE).and_then(|v| v.to_str().ok()) {
+        Some(v) if same_version => parse_range(v, len),
+        _ => Ok(None),
+    };
+    match range {
+        Err(()) => builder
+            .status(StatusCode::RANGE_NOT_SATISFIABLE)
+            .header(header::CONTENT_RANGE, format!("bytes */{len}"))
+            .body(Body::empty())
+            .unwrap_or_default(),
+        Ok(Some(w)) => builder
+            .status(StatusCode::PARTIAL_CONTENT)
+            .header(
+                header::CONTENT_RANGE,
+                format!("bytes {}-{}/{len}", w.start, w.end - 1),
+            )
+            .header(header::CONTENT_LENGTH, w.end - w.start)
+            .body(tar_body(members, w))
+            .unwrap_or_default(),
+        Ok(None) => builder
+            .header(header::CONTENT_LENGTH, len)
+            .body(tar_body(members, Window { start: 0, end: len }))
+            .unwrap_or_default(),
+    }
+}
+
+/// Streams bytes `w` of the tar of `members`. A producer task reads the files in 256 KiB pieces
+/// into a channel of depth 4, so memory stays bounded whatever the dataset's size; a range
+/// seeks into the files it starts in instead of reading what it skips.
+fn tar_body(members: Vec<TarMember>, w: Window) -> Body {
     let (tx, rx) = mpsc::channel::<io::Result<Bytes>>(4);
     tokio::spawn(async move {
-        if let Err(e) = write_tar(&members, &tx).await {
-            tracing::error!(error = %e, "archive stream failed");
+        if let Err(e) = write_tar(&members, w, &tx).await {
+            if e.kind() != io::ErrorKind::BrokenPipe {
+                tracing::error!(error = %e, "archive stream failed");
+            }
             let _ = tx.send(Err(e)).await;
         }
     });
@@ -209,41 +320,79 @@ pub fn tar_body(members: Vec<TarMember>) -> Body {
     Body::from_stream(stream)
 }
 
-async fn write_tar(members: &[TarMember], tx: &mpsc::Sender<io::Result<Bytes>>) -> io::Result<()> {
+/// `[lo, hi)` ∩ `w`, as offsets from `lo` (empty when they do not meet).
+fn overlap(lo: u64, hi: u64, w: Window) -> (u64, u64) {
+    let (a, b) = (lo.max(w.start), hi.min(w.end));
+    if a < b { (a - lo, b - lo) } else { (0, 0) }
+}
+
+async fn write_tar(
+    members: &[TarMember],
+    w: Window,
+    tx: &mpsc::Sender<io::Result<Bytes>>,
+) -> io::Result<()> {
     let send = |b: Bytes| async move {
         tx.send(Ok(b))
             .await
             .map_err(|_| io::Error::new(io::ErrorKind::BrokenPipe, "client went away"))
     };
-    let mtime = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
+    let newest = members
+        .iter()
+        .filter_map(|m| match m {
+            TarMember::File { mtime, .. } => Some(*mtime),
+            TarMember::Bytes { .. } => None,
+        })
+        .max()
         .unwrap_or(0);
+    let zeros = |n: u64| Bytes::from(vec![0u8; n as usize]);
+    let mut pos = 0u64;
     for m in members {
+        if pos >= w.end {
+            return Ok(());
+        }
         let size = m.size();
-        match m {
-            TarMember::File { name, path, .. } => {
-                send(Bytes::copy_from_slice(&tar_header(name, size, mtime)?)).await?;
-                let mut f = tokio::fs::File::open(path).await?;
-                let mut left = size;
-                while left > 0 {
-                    let mut buf = vec![0u8; left.min(256 * 1024) as usize];
-                    f.read_exact(&mut buf).await?;
-                    left -= buf.len() as u64;
-                    send(Bytes::from(buf)).await?;
+        let mtime = match m {
+            TarMember::File { mtime, .. } => *mtime,
+            TarMember::Bytes { .. } => newest,
+        };
+        let (a, b) = overlap(pos, pos + BLOCK, w);
+        if a < b {
+            let h = tar_header(m.name(), size, mtime)?;
+            send(Bytes::copy_from_slice(&h[a as usize..b as usize])).await?;
+        }
+        pos += BLOCK;
+        let (a, b) = overlap(pos, pos + size, w);
+        if a < b {
+            match m {
+                TarMember::File { path, .. } => {
+                    let mut f = tokio::fs::File::open(path).await?;
+                    f.seek(io::SeekFrom::Start(a)).await?;
+                    let mut left = b - a;
+                    while left > 0 {
+                        let mut buf = vec![0u8; left.min(256 * 1024) as usize];
+                        f.read_exact(&mut buf).await?;
+                        left -= buf.len() as u64;
+                        send(Bytes::from(buf)).await?;
+                    }
+                }
+                TarMember::Bytes { data, .. } => {
+                    send(Bytes::copy_from_slice(&data[a as usize..b as usize])).await?;
                 }
             }
-            TarMember::Bytes { name, data } => {
-                send(Bytes::copy_from_slice(&tar_header(name, size, mtime)?)).await?;
-                send(Bytes::copy_from_slice(data)).await?;
-            }
         }
+        pos += size;
         let pad = (BLOCK - size % BLOCK) % BLOCK;
-        if pad > 0 {
-            send(Bytes::from(vec![0u8; pad as usize])).await?;
+        let (a, b) = overlap(pos, pos + pad, w);
+        if a < b {
+            send(zeros(b - a)).await?;
         }
+        pos += pad;
     }
-    send(Bytes::from(vec![0u8; 2 * BLOCK as usize])).await
+    let (a, b) = overlap(pos, pos + 2 * BLOCK, w);
+    if a < b {
+        send(zeros(b - a)).await?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -259,6 +408,90 @@ mod tests {
         let mut blank = h;
         blank[148..156].fill(b' ');
         assert_eq!(stored, blank.iter().map(|&b| u32::from(b)).sum::<u32>());
+    }
+
+    async fn body_of(r: Response<Body>) -> Vec<u8> {
+        axum::body::to_bytes(r.into_body(), usize::MAX)
+            .await
+            .unwrap()
+            .to_vec()
+    }
+
+    #[tokio::test]
+    async fn an_archive_serves_any_range_of_the_same_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.mcap");
+        std::fs::write(&file, (0..1500u32).map(|i| i as u8).collect::<Vec<_>>()).unwrap();
+        let members = vec![
+            TarMember::Bytes {
+                name: "d/dataset.json".into(),
+                data: b"{\"x\": 1}".to_vec(),
+            },
+            TarMember::File {
+                name: "d/a.mcap".into(),
+                path: file,
+                size: 1500,
+                mtime: 1_700_000_000,
+            },
+        ];
+        let none = HeaderMap::new();
+        let full = tar_response(members.clone(), "d", &none);
+        assert_eq!(full.status(), StatusCode::OK);
+        let etag = full.headers()[header::ETAG].to_str().unwrap().to_owned();
+        let whole = body_of(full).await;
+        assert_eq!(whole.len() as u64, tar_len(&members));
+        // The same bytes on every request (dates from the files, not the clock).
+        assert_eq!(
+            body_of(tar_response(members.clone(), "d", &none)).await,
+            whole
+        );
+        let ranged = |range: &str, if_range: Option<&str>| {
+            let mut h = HeaderMap::new();
+            h.insert(header::RANGE, range.parse().unwrap());
+            if let Some(v) = if_range {
+                h.insert(header::IF_RANGE, v.parse().unwrap());
+            }
+            tar_response(members.clone(), "d", &h)
+        };
+        let len = whole.len();
+        for (range, lo, hi) in [
+            ("bytes=0-", 0, len),
+            ("bytes=100-700", 100, 701),
+            ("bytes=511-1600", 511, 1601),
+            ("bytes=2000-", 2000, len),
+            (&*format!("bytes={}-", len - 1), len - 1, len),
+            ("bytes=-700", len - 700, len),
+            ("bytes=900-99999", 900, len),
+        ] {
+            let r = ranged(range, Some(&etag));
+            assert_eq!(r.status(), StatusCode::PARTIAL_CONTENT, "{range}");
+            assert_eq!(
+                r.headers()[header::CONTENT_RANGE],
+                format!("bytes {lo}-{}/{len}", hi - 1),
+                "{range}"
+            );
+            assert_eq!(body_of(r).await, whole[lo..hi], "{range}");
+        }
+        // Another version's If-Range gets the whole archive; outside it is a 416.
+        assert_eq!(
+            ranged("bytes=10-", Some("\"tar-other\"")).status(),
+            StatusCode::OK
+        );
+        let r = ranged(&format!("bytes={len}-"), None);
+        assert_eq!(r.status(), StatusCode::RANGE_NOT_SATISFIABLE);
+        assert_eq!(r.headers()[header::CONTENT_RANGE], format!("bytes */{len}"));
+        let mut h = HeaderMap::new();
+        h.insert(header::IF_NONE_MATCH, etag.parse().unwrap());
+        assert_eq!(
+            tar_response(members.clone(), "d", &h).status(),
+            StatusCode::NOT_MODIFIED
+        );
+        // A changed member changes the ETag.
+        let mut other = members.clone();
+        if let TarMember::File { mtime, .. } = &mut other[1] {
+            *mtime += 1;
+        }
+        assert_ne!(tar_etag(&other), etag);
     }
 
     #[test]

@@ -101,6 +101,9 @@ enum Cmd {
         #[command(subcommand)]
         cmd: DatasetCmd,
     },
+    /// Print the OpenAPI document the server serves at /api/v1/openapi.json (the Python
+    /// client is generated from it: scripts/gen-client.sh).
+    Openapi,
     /// Load generator against a running server (figures for BENCHMARKS.md).
     Bench(bench::BenchArgs),
 }
@@ -216,6 +219,7 @@ fn main() -> Result<()> {
             None => serve(&cli.db, cli.serve).await,
             Some(Cmd::Token { cmd }) => token(&cli.db, cmd).await,
             Some(Cmd::Dataset { cmd }) => dataset(&cli.db, cmd).await,
+            Some(Cmd::Openapi) => openapi(cli.serve).await,
             Some(Cmd::Bench(args)) => bench::run(args).await,
         }
     })
@@ -251,6 +255,34 @@ async fn token(db: &str, cmd: TokenCmd) -> Result<()> {
         }
     }
     store.close().await;
+    Ok(())
+}
+
+/// The document as served with these settings (on a throw-away in-memory database: the
+/// document does not depend on what is stored).
+async fn openapi(args: ServeArgs) -> Result<()> {
+    let store = open("sqlite::memory:").await?;
+    let (_shutdown, shutdown_rx) = watch::channel(false);
+    let state = app::AppState {
+        store,
+        settings: Arc::new(app::Settings {
+            data_dir: args.data,
+            web_dir: args.web,
+            max_upload_bytes: args.max_upload_bytes,
+            auth_reads: args.auth_reads,
+            sse_poll: Duration::from_millis(args.sse_poll_ms.max(10)),
+            max_inflight_per_token: args.max_inflight_per_token.max(1),
+            request_timeout: Duration::from_millis(args.request_timeout_ms.max(1)),
+        }),
+        shutdown: shutdown_rx,
+        inflight: Default::default(),
+        frames: Default::default(),
+        live: Default::default(),
+    };
+    let (_, doc) = app::api(&state);
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer_pretty(&mut out, &doc)?;
+    writeln!(out)?;
     Ok(())
 }
 

@@ -169,10 +169,18 @@ fn complete_operation(path: &str, op: &mut Value, int64: &Value, auth_reads: boo
     if let Some(rs) = responses.as_object_mut() {
         for (status, r) in rs.iter_mut() {
             if r.get("description").is_none() {
+                // Never empty: utoipa drops an empty description when it writes the document,
+                // and OpenAPI requires one (generators refuse the document without it).
                 r["description"] = json!(match status.as_str() {
                     "404" => "`not_found`".to_string(),
                     s if s.starts_with('2') => "OK".to_string(),
-                    _ => String::new(),
+                    s => s
+                        .parse::<u16>()
+                        .ok()
+                        .and_then(|n| axum::http::StatusCode::from_u16(n).ok())
+                        .and_then(|c| c.canonical_reason())
+                        .unwrap_or("Error")
+                        .to_string(),
                 });
             }
         }
@@ -441,6 +449,16 @@ mod tests {
     #[tokio::test]
     async fn every_operation_lists_the_statuses_of_the_shared_layers() {
         let doc = document(false).await;
+        // OpenAPI requires a description on every response (the Python client's generator
+        // refuses a document without one).
+        for (path, item) in doc["paths"].as_object().unwrap() {
+            for (method, op) in item.as_object().unwrap() {
+                for (status, r) in op["responses"].as_object().into_iter().flatten() {
+                    let d = r["description"].as_str().unwrap_or("");
+                    assert!(!d.is_empty(), "{method} {path} {status}: no description");
+                }
+            }
+        }
         let ops = operations(&doc);
         assert!(ops.len() >= 17, "{} operations", ops.len());
         for (method, path, op) in &ops {

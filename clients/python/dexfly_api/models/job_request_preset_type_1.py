@@ -1,0 +1,10 @@
+from enum import StrEnum
+
+
+class JobRequestPresetType1(StrEnum):
+    PAPER = "paper"
+    QUICK = "quick"
+    SMOKE = "smoke"
+
+    def __str__(self) -> str:
+        return str(self.value)
