@@ -224,44 +224,31 @@ async fn deliver_one(store: &Store, d: &Delivery, c: DueCallback) -> dexfly_stor
     .await
     .unwrap_or_else(|_| Err(format!("no answer within {:?}", d.timeout)));
     let cb = store.callbacks();
-    match outcome {
-        Ok(status) if (200..300).contains(&status) => {
-            tracing::info!(
-                job = c.job.id,
-                callback = c.callback.id,
-                attempt,
-                status,
-                "callback delivered"
-            );
-            cb.delivered(c.callback.id, i64::from(status), now_ms())
-                .await
-        }
-        other => {
-            let (status, error) = match other {
-                Ok(s) => (Some(i64::from(s)), format!("answered {s}")),
-                Err(e) => (None, e),
-            };
-            if attempt >= d.max_attempts {
-                tracing::warn!(
-                    job = c.job.id,
-                    callback = c.callback.id,
-                    attempt,
-                    error,
-                    "callback failed: no tries left"
-                );
-                cb.give_up(c.callback.id, status, &error).await
-            } else {
-                let next = now_ms() + d.backoff_after(attempt).as_millis() as i64;
-                tracing::info!(
-                    job = c.job.id,
-                    callback = c.callback.id,
-                    attempt,
-                    error,
-                    "callback will be retried"
-                );
-                cb.retry(c.callback.id, status, &error, next).await
-            }
-        }
+    let (status, error) = match outcome {
+        Ok(s) if (200..300).contains(&s) => (i64::from(s), None),
+        Ok(s) => (i64::from(s), Some(format!("answered {s}"))),
+        Err(e) => (0, Some(e)),
+    };
+    let (id, job) = (c.callback.id, c.job.id);
+    let Some(error) = error else {
+        tracing::info!(job, callback = id, attempt, status, "callback delivered");
+        return cb.delivered(id, status, now_ms()).await;
+    };
+    let status = (status > 0).then_some(status);
+    let last = attempt >= d.max_attempts;
+    tracing::info!(
+        job,
+        callback = id,
+        attempt,
+        error,
+        last,
+        "callback try failed"
+    );
+    if last {
+        cb.give_up(id, status, &error).await
+    } else {
+        let next = now_ms() + d.backoff_after(attempt).as_millis() as i64;
+        cb.retry(id, status, &error, next).await
     }
 }
 

@@ -81,6 +81,15 @@ class Service:
                                                   "preset": "smoke", "overrides": {"iterations": 2}},
                          token=token, expect=202)
 
+    def smoke_augment(self, token, seed, scenarios):
+        """A smoke augment job of `seed` over `scenarios` scenarios, run to its end: its dataset id."""
+        job = self.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                                                 "preset": "smoke", "overrides": {"scenarios": scenarios, "threads": 1}},
+                        token=token, expect=202)
+        done = wait_job(self, job["id"])
+        assert done["status"] == "succeeded", f"{done}; see {self.tmp}"
+        return done["result"]["dataset_id"]
+
     def conn(self, timeout=120):
         return http.client.HTTPConnection(self.base.hostname, self.base.port, timeout=timeout)
 
@@ -693,12 +702,7 @@ def test_an_export_cut_off_by_a_crash_is_swept_and_rebuilt(tmp_path):
     try:
         token, _ = svc.token()
         seed = svc.upload_grasp_seed(token)
-        job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
-                                                "preset": "smoke", "overrides": {"scenarios": 1, "threads": 1}},
-                       token=token, expect=202)
-        done = wait_job(svc, job["id"])
-        assert done["status"] == "succeeded", done
-        ds_id = done["result"]["dataset_id"]
+        ds_id = svc.smoke_augment(token, seed, 1)
         svc.worker.send_signal(signal.SIGKILL)
         svc.worker.wait(timeout=30)
     finally:
@@ -817,12 +821,7 @@ def test_datasets_derived_and_deleted_from_the_command_line(service, tmp_path):
     svc = service
     token, _ = svc.token()
     seed = svc.upload_grasp_seed(token)
-    job = svc.json("POST", "/api/v1/jobs", {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
-                                            "preset": "smoke", "overrides": {"scenarios": 3, "threads": 1}},
-                   token=token, expect=202)
-    done = wait_job(svc, job["id"])
-    assert done["status"] == "succeeded", done
-    parent = done["result"]["dataset_id"]
+    parent = svc.smoke_augment(token, seed, 3)
     rows = svc.json("GET", f"/api/v1/datasets/{parent}/trajectories")
     assert len({(t["object_id"], t["env_id"], t["pose_id"]) for t in rows}) >= 2, rows
 

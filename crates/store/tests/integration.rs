@@ -295,6 +295,27 @@ fn seed() -> NewSeed {
     }
 }
 
+/// A trajectory row of a grasp dataset at `jobs/1/<name>.mcap`.
+fn trajectory(name: &str, success: bool) -> NewTrajectory {
+    NewTrajectory {
+        name: name.into(),
+        task: "grasp".into(),
+        source: "augmented".into(),
+        object_id: "box_small".into(),
+        env_id: 1,
+        pose_id: 2,
+        iteration: 1,
+        sim_seed: u64::MAX.to_string(),
+        success,
+        length: 100,
+        config_hash: "h".into(),
+        parent: None,
+        path: format!("jobs/1/{name}.mcap"),
+        size_bytes: 10,
+        sha256: "ab".into(),
+    }
+}
+
 #[tokio::test]
 async fn artifacts_register_with_the_finish_and_only_then() {
     let dir = tempfile::tempdir().unwrap();
@@ -332,23 +353,7 @@ async fn artifacts_register_with_the_finish_and_only_then() {
     let Claimed::Job(_) = q.claim("w", 3, 10_000).await.unwrap() else {
         panic!()
     };
-    let traj = |name: &str, success| NewTrajectory {
-        name: name.into(),
-        task: "grasp".into(),
-        source: "augmented".into(),
-        object_id: "box_small".into(),
-        env_id: 1,
-        pose_id: 2,
-        iteration: 1,
-        sim_seed: u64::MAX.to_string(),
-        success,
-        length: 100,
-        config_hash: "h".into(),
-        parent: None,
-        path: format!("jobs/1/{name}.mcap"),
-        size_bytes: 10,
-        sha256: "ab".into(),
-    };
+    let traj = trajectory;
     let ds = NewDataset {
         task: "grasp".into(),
         source: "augmented".into(),
@@ -557,23 +562,6 @@ async fn derived_datasets_reference_their_parents_files_and_a_file_goes_with_its
     let dir = tempfile::tempdir().unwrap();
     let store = open(&dir).await;
     let ds = store.datasets();
-    let traj = |name: &str| NewTrajectory {
-        name: name.into(),
-        task: "grasp".into(),
-        source: "augmented".into(),
-        object_id: "box_small".into(),
-        env_id: 1,
-        pose_id: 2,
-        iteration: 1,
-        sim_seed: "7".into(),
-        success: true,
-        length: 100,
-        config_hash: "h".into(),
-        parent: None,
-        path: format!("jobs/1/{name}.mcap"),
-        size_bytes: 10,
-        sha256: "ab".into(),
-    };
     let derived = |parents: Vec<i64>, names: &[&str]| NewDerived {
         meta: NewDataset {
             task: "grasp".into(),
@@ -590,7 +578,7 @@ async fn derived_datasets_reference_their_parents_files_and_a_file_goes_with_its
         operation: json!({ "op": "filter", "parents": parents }),
         parents,
         scenarios: vec![],
-        trajectories: names.iter().map(|n| traj(n)).collect(),
+        trajectories: names.iter().map(|n| trajectory(n, true)).collect(),
     };
     let Derived::Made(root) = ds
         .insert_derived(&[derived(vec![], &["a", "b"])], 1)

@@ -1376,41 +1376,49 @@ async fn a_flywheel_dataset_is_filtered_split_exported_and_deleted_by_reference(
         .as_array()
         .unwrap()
         .len();
-    for (body, status, code) in [
+    for (body, status, code, word) in [
         (
             json!({"op": "filter", "parents": [parent_id], "select": {"objects": ["mgu"]}}),
             422,
             "invalid_derivation",
+            "`mgu`",
         ),
         (
             json!({"op": "filter", "parents": [parent_id], "select": {"success": false}}),
             422,
             "empty_selection",
+            "matches",
         ),
         (
             json!({"op": "merge", "parents": [parent_id]}),
             422,
             "invalid_derivation",
+            "2 to 16",
         ),
         (
             json!({"op": "sample", "parents": [424242], "per_scenario": 1}),
             422,
             "unknown_dataset",
+            "424242",
         ),
         (
             json!({"op": "filter", "parents": [parent_id], "where": {}}),
             400,
             "bad_request",
+            "where",
         ),
     ] {
-        let r = app.post_json("/api/v1/datasets", &body).await;
-        assert_eq!(
-            r.status,
+        let bytes = serde_json::to_vec(&body).unwrap();
+        assert_refused(
+            &app,
+            "/api/v1/datasets",
+            "application/json",
+            &bytes,
             status,
-            "{body}: {}",
-            String::from_utf8_lossy(&r.body)
-        );
-        assert_eq!(r.json()["code"], code, "{body}");
+            code,
+            word,
+        )
+        .await;
     }
     let after = app
         .get("/api/v1/datasets")
