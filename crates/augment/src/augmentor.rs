@@ -41,6 +41,10 @@ pub struct AttemptRecord {
     /// Id of the source demo the attempt edited.
     pub source: String,
     pub success: bool,
+    /// Why a failed attempt failed, in the success test's terms ("object lifted 0.12 m of
+    /// 0.20 m while held"); absent for successes (and in records written before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
     /// Control steps simulated.
     pub steps: u32,
     /// Id the trajectory has (successes only).
@@ -475,6 +479,7 @@ impl<'a> Augmentor<'a> {
         let mut ctl = ActionReplay { actions };
         let ep = run_episode(&mut world, &mut ctl, EpisodeLimits::for_task(self.task))?;
         let (success, steps) = (ep.success, ep.steps.len() as u32);
+        let failure = ep.failure.clone();
 
         let mut record = AttemptRecord {
             scenario_index: s,
@@ -486,6 +491,7 @@ impl<'a> Augmentor<'a> {
             sim_seed,
             source: src.id.clone(),
             success,
+            failure,
             steps,
             trajectory_id: None,
             kept: false,

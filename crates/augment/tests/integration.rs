@@ -227,6 +227,10 @@ fn tiny_runs_are_identical_on_one_and_two_threads_and_write_a_valid_dataset() {
     assert_eq!(without_wall(&a.attempts), without_wall(&b.attempts));
     assert_eq!(a.files, b.files);
 
+    // A failed attempt says why; a success does not.
+    for att in &a.attempts {
+        assert_eq!(att.failure.is_some(), !att.success, "{att:?}");
+    }
     let r = &a.report;
     assert_eq!(r.scenarios, 2);
     assert!(r.attempts >= 2 && r.attempts <= 4, "{r:?}");
@@ -263,6 +267,44 @@ fn tiny_runs_are_identical_on_one_and_two_threads_and_write_a_valid_dataset() {
         again.run(dir, &|_| {}),
         Err(Error::OutputExists(_))
     ));
+}
+
+/// Attempts wrecked by 10 cm of action noise fail, each with the success test's reason in
+/// `attempts.jsonl` ("object lifted 0.03 m of 0.20 m while held", "the hand never held …").
+#[test]
+fn failed_attempts_record_the_success_tests_reason() {
+    let cat = catalog();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = AugmentConfig {
+        noise: ActionNoise {
+            pos_sigma_m: 0.10,
+            rot_sigma_rad: 0.5,
+        },
+        max_tries: 2,
+        successes_per_scenario: 1,
+        ..tiny_config(1)
+    };
+    let aug = Augmentor::new(cat, Task::Grasp, vec![source(Task::Grasp).clone()], cfg).unwrap();
+    let out = aug.run_detailed(dir.path(), &|_| {}).unwrap();
+    let failed: Vec<&AttemptRecord> = out.attempts.iter().filter(|a| !a.success).collect();
+    assert!(
+        !failed.is_empty(),
+        "10 cm of noise should break a grasp: {:?}",
+        out.attempts
+    );
+    let lines = std::fs::read_to_string(dir.path().join("attempts.jsonl")).unwrap();
+    for (a, line) in out.attempts.iter().zip(lines.lines()) {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(v["failure"].as_str(), a.failure.as_deref(), "{line}");
+        if let Some(f) = &a.failure {
+            assert!(
+                f.starts_with("object lifted ")
+                    || f.starts_with("the hand never held")
+                    || f.starts_with("passed at step "),
+                "{f}"
+            );
+        }
+    }
 }
 
 /// A target of 3 from one scenario of one success: the fixed budget (cap = 1 × 2 tries) stops

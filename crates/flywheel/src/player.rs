@@ -213,6 +213,8 @@ impl JobEnv<'_> {
             let ep = Episode {
                 steps: std::mem::take(&mut self.steps),
                 success: false,
+                // The trajectory file does not carry it; rollout records do not yet either.
+                failure: None,
                 physics_steps: self.physics_steps,
             };
             let prov = Provenance {

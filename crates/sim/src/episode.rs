@@ -53,6 +53,8 @@ impl EpisodeLimits {
 pub struct Episode {
     pub steps: Vec<Step>,
     pub success: bool,
+    /// Why it is not a success, in words (`tasks::failure_reason` at its end).
+    pub failure: Option<String>,
     /// Physics steps simulated (for speed figures).
     pub physics_steps: u64,
 }
@@ -93,9 +95,15 @@ pub fn run_episode(
             break;
         }
     }
+    let failure = if success {
+        None
+    } else {
+        crate::tasks::failure_reason(world)
+    };
     Ok(Episode {
         steps,
         success,
+        failure,
         physics_steps,
     })
 }

@@ -342,6 +342,8 @@ impl LiveSession {
         let episode = Episode {
             steps: take.steps,
             success,
+            // A take is judged by its replay, which states its own reason.
+            failure: None,
             physics_steps: take.physics_steps,
         };
         let prov = Provenance {

@@ -133,12 +133,44 @@ pub struct TaskState {
     /// Largest tilt (deg) of the lifted box seen so far (lift penalty).
     pub max_tilt_deg: f32,
     pub success: bool,
+    /// What the episode got closest to, for a failure's reason (`failure_reason`); bookkeeping
+    /// only, never read by the success test or the reward.
+    pub progress: Progress,
+}
+
+/// The best an episode came to on each condition of its task's success test.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Progress {
+    /// Control steps evaluated.
+    pub steps: u32,
+    /// Highest lift (m above the start) while the success test's holding condition held
+    /// (grasp: two hand links in contact; lift: both palms; handover: the receiving hand), and
+    /// at all.
+    pub best_lift_held_m: f32,
+    pub best_lift_m: f32,
+    /// The most hand links (palm included) in contact with the object at once (grasp: the
+    /// right hand; handover: the receiving left hand).
+    pub max_contacts: usize,
+    /// Lift: a step with both palms on the object.
+    pub both_palms: bool,
+    /// Pour: the smallest horizontal distance of a ball to the bowl's centre (m).
+    pub best_ball_m: f32,
+    /// Handover: the largest distance of the giving palm from the object while it was up.
+    pub best_release_m: f32,
+    /// Handover: the longest run of steps the handover condition held.
+    pub best_streak: u32,
+    /// The first step the success test passed (an episode may lose it again).
+    pub first_success_step: Option<u32>,
 }
 
 impl TaskState {
     pub fn start(w: &SimWorld) -> TaskState {
         TaskState {
             z_start: w.object_pose(0).translation.z,
+            progress: Progress {
+                best_ball_m: f32::INFINITY,
+                ..Default::default()
+            },
             ..Default::default()
         }
     }
@@ -158,8 +190,14 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
         Task::Grasp => {
             // Held = at least two hand links (palm included) in contact; a thrown or pushed
             // object is not held.
-            let held = w.hand_contacts(0, 0) >= 2;
+            let contacts = w.hand_contacts(0, 0);
+            let held = contacts >= 2;
             let success = dz > GRASP_LIFT_M && held;
+            let pr = &mut w.state.progress;
+            pr.max_contacts = pr.max_contacts.max(contacts);
+            if held {
+                pr.best_lift_held_m = pr.best_lift_held_m.max(dz);
+            }
             let d: f32 = w.fingertips(0).iter().map(|t| (*t - p).length()).sum();
             let z_target = w.state.z_start + GRASP_LIFT_M;
             let r = (-5.0 * (d - 0.05).max(0.0)).exp()
@@ -183,6 +221,8 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
                     inside = true;
                 }
             }
+            let pr = &mut w.state.progress;
+            pr.best_ball_m = pr.best_ball_m.min(d_min);
             let tips = w.fingertips(0);
             let d_thumb = tips.first().map(|t| (*t - p).length()).unwrap_or(1.0);
             let d_finger = tips.get(1).map(|t| (*t - p).length()).unwrap_or(1.0);
@@ -202,6 +242,11 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
             w.state.max_tilt_deg = w.state.max_tilt_deg.max(tilt);
             let both = w.palm_touches_object(0) && w.palm_touches_object(1);
             let success = dz > DUAL_LIFT_M && both;
+            let pr = &mut w.state.progress;
+            pr.both_palms |= both;
+            if both {
+                pr.best_lift_held_m = pr.best_lift_held_m.max(dz);
+            }
             let avg = |r: usize| {
                 let t = w.fingertips(r);
                 t.iter().map(|t| (*t - p).length()).sum::<f32>() / t.len().max(1) as f32
@@ -222,9 +267,20 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
         Task::Handover => {
             let d_right = (w.palm_pose(0).translation - p).length();
             let d_left = (w.palm_pose(1).translation - p).length();
-            let left_holds = d_left < HANDOVER_HOLD_M && w.hand_contacts(1, 0) >= 2;
+            let left_contacts = w.hand_contacts(1, 0);
+            let left_holds = d_left < HANDOVER_HOLD_M && left_contacts >= 2;
             let cond = dz > DUAL_LIFT_M && d_right > HANDOVER_RELEASE_M && left_holds;
             w.state.handover_streak = if cond { w.state.handover_streak + 1 } else { 0 };
+            let streak = w.state.handover_streak;
+            let pr = &mut w.state.progress;
+            pr.max_contacts = pr.max_contacts.max(left_contacts);
+            if left_holds {
+                pr.best_lift_held_m = pr.best_lift_held_m.max(dz);
+            }
+            if dz > DUAL_LIFT_M {
+                pr.best_release_m = pr.best_release_m.max(d_right);
+            }
+            pr.best_streak = pr.best_streak.max(streak);
             // Not in the paper's appendix: grasp-style shaping, first for the giving (right)
             // hand, then for the receiving (left) hand once the object is up.
             let r = (-5.0 * (d_right - 0.05).max(0.0)).exp()
@@ -239,7 +295,86 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
         }
     };
     w.state.success = success_now;
+    let pr = &mut w.state.progress;
+    pr.best_lift_m = pr.best_lift_m.max(dz);
+    if success_now && pr.first_success_step.is_none() {
+        pr.first_success_step = Some(pr.steps);
+    }
+    pr.steps += 1;
     (reward, success_now)
+}
+
+/// Why an episode that ends now is not a success, in the success test's own terms and numbers
+/// ("object lifted 0.12 m of 0.20 m while held"); `None` when the test passes now.
+pub fn failure_reason(w: &SimWorld) -> Option<String> {
+    if w.state.success {
+        return None;
+    }
+    let pr = &w.state.progress;
+    let cm = |m: f32| 100.0 * m;
+    if let Some(k) = pr.first_success_step {
+        let dz = w.object_pose(0).translation.z - w.state.z_start;
+        return Some(format!(
+            "passed at step {k} but not at the end (step {}): the object ended {dz:.2} m above \
+             its start",
+            pr.steps
+        ));
+    }
+    let reason = match w.task {
+        Task::Grasp if pr.max_contacts < 2 => format!(
+            "the hand never held the object (at most {} hand link(s) touched it, 2 needed; \
+             it rose {:.1} cm)",
+            pr.max_contacts,
+            cm(pr.best_lift_m)
+        ),
+        Task::Grasp => format!(
+            "object lifted {:.2} m of {GRASP_LIFT_M:.2} m while held",
+            pr.best_lift_held_m
+        ),
+        Task::Pour if pr.best_ball_m.is_finite() => format!(
+            "no ball in the bowl: the nearest came {:.1} cm from its centre ({:.0} cm needed; \
+             the cup rose {:.1} cm)",
+            cm(pr.best_ball_m),
+            cm(POUR_BALL_RADIUS_M),
+            cm(pr.best_lift_m)
+        ),
+        Task::Pour => "no ball in the bowl (no balls simulated)".to_string(),
+        Task::Lift if !pr.both_palms => format!(
+            "the two palms never touched the box together (it rose {:.1} cm)",
+            cm(pr.best_lift_m)
+        ),
+        Task::Lift => {
+            let tilt = if w.state.max_tilt_deg > 30.0 {
+                format!(", tilted up to {:.0}°", w.state.max_tilt_deg)
+            } else {
+                String::new()
+            };
+            format!(
+                "box lifted {:.2} m of {DUAL_LIFT_M:.2} m with both palms on it{tilt}",
+                pr.best_lift_held_m
+            )
+        }
+        Task::Handover if pr.best_lift_m <= DUAL_LIFT_M => format!(
+            "the object rose {:.2} m of the {DUAL_LIFT_M:.2} m a handover starts from",
+            pr.best_lift_m
+        ),
+        Task::Handover if pr.max_contacts < 2 => format!(
+            "the receiving hand never held the object (at most {} of its links touched it, \
+             2 needed)",
+            pr.max_contacts
+        ),
+        Task::Handover if pr.best_release_m <= HANDOVER_RELEASE_M => format!(
+            "the giving hand never let go: its palm stayed within {:.1} cm of the object \
+             ({:.0} cm needed)",
+            cm(pr.best_release_m),
+            cm(HANDOVER_RELEASE_M)
+        ),
+        Task::Handover => format!(
+            "the handover held for {} of {HANDOVER_CONSECUTIVE} consecutive steps",
+            pr.best_streak
+        ),
+    };
+    Some(reason)
 }
 
 /// (height, outer radius) of a container, used for the "inside the bowl" test.

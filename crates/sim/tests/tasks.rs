@@ -46,15 +46,103 @@ fn assert_thrown_up_is_no_success(w: &mut SimWorld, hold: &Action, what: &str) {
 }
 
 fn run_actions(cat: &Catalog, task: Task, actions: Vec<Action>) -> bool {
+    episode_of(cat, task, actions).success
+}
+
+fn episode_of(cat: &Catalog, task: Task, actions: Vec<Action>) -> dexfly_sim::episode::Episode {
     let mut w = seed_world(cat, task);
     let limits = EpisodeLimits {
         max_steps: task.max_steps(),
         stop_on_success: true,
         record_frames: false,
     };
-    run_episode(&mut w, &mut ActionReplay { actions }, limits)
-        .unwrap()
-        .success
+    run_episode(&mut w, &mut ActionReplay { actions }, limits).unwrap()
+}
+
+/// The seed's actions up to the start of its subtask `cut`, then its last command held for as
+/// long as the seed took in all and 3 s more.
+fn cut_before(cat: &Catalog, task: Task, cut: &str) -> Vec<Action> {
+    let traj = record_seed(cat, task, 0, SimConfig::default()).unwrap();
+    let start = traj
+        .meta
+        .subtasks
+        .iter()
+        .find(|s| s.name == cut)
+        .unwrap_or_else(|| panic!("the {task} seed has no subtask {cut}"))
+        .start;
+    let mut actions: Vec<Action> = traj.steps[..start as usize]
+        .iter()
+        .map(|s| s.action.clone())
+        .collect();
+    let last = actions.last().cloned().unwrap();
+    actions.resize(traj.steps.len() + 60, last);
+    actions
+}
+
+#[test]
+fn a_failed_episode_says_why_in_the_success_tests_terms() {
+    let cat = catalog();
+    // A success has no reason.
+    for task in Task::ALL {
+        let traj = record_seed(&cat, task, 0, SimConfig::default()).unwrap();
+        let ep = episode_of(
+            &cat,
+            task,
+            traj.steps.iter().map(|s| s.action.clone()).collect(),
+        );
+        assert!(
+            ep.success && ep.failure.is_none(),
+            "{task}: {:?}",
+            ep.failure
+        );
+    }
+    let reason = |task, actions| {
+        let ep = episode_of(&cat, task, actions);
+        assert!(!ep.success, "{task} succeeded");
+        ep.failure.expect("a failure has a reason")
+    };
+    let lifted = |r: &str| -> f32 {
+        assert!(r.ends_with("of 0.20 m while held"), "{r}");
+        r.strip_prefix("object lifted ")
+            .and_then(|t| t.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{r}"))
+    };
+    // Grasp with the arm kept at home: never touched.
+    let w = seed_world(&cat, Task::Grasp);
+    let r = reason(Task::Grasp, vec![hold_open(&w); 30]);
+    assert!(
+        r.starts_with("the hand never held the object (at most 0 hand link(s)"),
+        "{r}"
+    );
+    // The seed's motion with the hand open: palm and fingers touch it (the test's "held" is
+    // two links in contact), but it does not come up.
+    let traj = record_seed(&cat, Task::Grasp, 0, SimConfig::default()).unwrap();
+    let mut open: Vec<Action> = traj.steps.iter().map(|s| s.action.clone()).collect();
+    for a in &mut open {
+        a.arms[0].hand = [0.0; 6];
+    }
+    let r = reason(Task::Grasp, open);
+    assert!(lifted(&r) < 0.05, "{r}");
+    // Grasp stopped before its lift: held, short of the height.
+    let r = reason(Task::Grasp, cut_before(&cat, Task::Grasp, "lift"));
+    assert!(lifted(&r) < 0.20, "{r}");
+    // Pour without the tilt: the nearest ball, in cm from the bowl's centre.
+    let r = reason(Task::Pour, cut_before(&cat, Task::Pour, "pour"));
+    assert!(
+        r.starts_with("no ball in the bowl: the nearest came "),
+        "{r}"
+    );
+    // Handover without the release: the giving hand kept hold.
+    let r = reason(Task::Handover, cut_before(&cat, Task::Handover, "release"));
+    assert!(r.starts_with("the giving hand never let go"), "{r}");
+    // Lift with nothing done: the palms never met the box.
+    let w = seed_world(&cat, Task::Lift);
+    let r = reason(Task::Lift, vec![hold_open(&w); 30]);
+    assert!(
+        r.starts_with("the two palms never touched the box together"),
+        "{r}"
+    );
 }
 
 #[test]
@@ -119,22 +207,7 @@ fn lift_fails_when_the_box_rises_without_both_palms() {
 fn pour_fails_without_the_tilt_and_handover_fails_without_the_release() {
     let cat = catalog();
     for (task, cut) in [(Task::Pour, "pour"), (Task::Handover, "release")] {
-        let traj = record_seed(&cat, task, 0, SimConfig::default()).unwrap();
-        let start = traj
-            .meta
-            .subtasks
-            .iter()
-            .find(|s| s.name == cut)
-            .expect("seed has the subtask")
-            .start;
-        // Keep everything before the cut, then hold the last command for as long as the seed
-        // took in all, and 3 s more.
-        let mut actions: Vec<Action> = traj.steps[..start as usize]
-            .iter()
-            .map(|s| s.action.clone())
-            .collect();
-        let last = actions.last().cloned().unwrap();
-        actions.resize(traj.steps.len() + 60, last);
+        let actions = cut_before(&cat, task, cut);
         assert!(
             !run_actions(&cat, task, actions),
             "{task} succeeded without its {cut}"
