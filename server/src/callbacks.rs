@@ -209,60 +209,50 @@ async fn deliver_one(store: &Store, d: &Delivery, c: DueCallback) -> dexfly_stor
     let sent_at = now_ms();
     let body = summary(&c.job, c.callback.id, attempt, sent_at).to_string();
     let signature = sign(&c.secret, sent_at, body.as_bytes());
-    let outcome = tokio::time::timeout(
-        d.timeout,
-        post(
-            d,
-            &c.callback.url,
-            &body,
-            &signature,
-            &c.job,
-            c.callback.id,
-            attempt,
-        ),
-    )
-    .await
-    .unwrap_or_else(|_| Err(format!("no answer within {:?}", d.timeout)));
-    let cb = store.callbacks();
-    let (status, error) = match outcome {
-        Ok(s) if (200..300).contains(&s) => (i64::from(s), None),
-        Ok(s) => (i64::from(s), Some(format!("answered {s}"))),
-        Err(e) => (0, Some(e)),
+    let outcome = tokio::time::timeout(d.timeout, post(d, &c, attempt, &body, &signature))
+        .await
+        .unwrap_or_else(|_| Err(format!("no answer within {:?}", d.timeout)));
+    // A 2xx, or the status (if one came) and why the try failed.
+    let delivered = match outcome {
+        Ok(s) if (200..300).contains(&s) => Ok(i64::from(s)),
+        Ok(s) => Err((Some(i64::from(s)), format!("answered {s}"))),
+        Err(e) => Err((None, e)),
     };
-    let (id, job) = (c.callback.id, c.job.id);
-    let Some(error) = error else {
-        tracing::info!(job, callback = id, attempt, status, "callback delivered");
-        return cb.delivered(id, status, now_ms()).await;
-    };
-    let status = (status > 0).then_some(status);
-    let last = attempt >= d.max_attempts;
-    tracing::info!(
-        job,
-        callback = id,
-        attempt,
-        error,
-        last,
-        "callback try failed"
-    );
-    if last {
-        cb.give_up(id, status, &error).await
-    } else {
-        let next = now_ms() + d.backoff_after(attempt).as_millis() as i64;
-        cb.retry(id, status, &error, next).await
+    let (cb, id, job) = (store.callbacks(), c.callback.id, c.job.id);
+    match delivered {
+        Ok(status) => {
+            tracing::info!(job, callback = id, attempt, status, "callback delivered");
+            cb.delivered(id, status, now_ms()).await
+        }
+        Err((status, error)) => {
+            let last = attempt >= d.max_attempts;
+            tracing::info!(
+                job,
+                callback = id,
+                attempt,
+                error,
+                last,
+                "callback try failed"
+            );
+            if last {
+                cb.give_up(id, status, &error).await
+            } else {
+                let next = now_ms() + d.backoff_after(attempt).as_millis() as i64;
+                cb.retry(id, status, &error, next).await
+            }
+        }
     }
 }
 
-/// One POST; the answer's status, or why none came.
+/// One POST of try `attempt` of `c`; the answer's status, or why none came.
 async fn post(
     d: &Delivery,
-    url: &str,
+    c: &DueCallback,
+    attempt: i64,
     body: &str,
     signature: &str,
-    job: &Job,
-    callback_id: i64,
-    attempt: i64,
 ) -> Result<u16, String> {
-    let uri = check_url(url).map_err(|e| e.to_string())?;
+    let uri = check_url(&c.callback.url).map_err(|e| e.to_string())?;
     let https = uri.scheme_str() == Some("https");
     let auth = uri.authority().expect("checked: a host");
     let host = auth.host().trim_start_matches('[').trim_end_matches(']');
@@ -271,11 +261,12 @@ async fn post(
     let head = format!(
         "POST {path} HTTP/1.1\r\nHost: {auth}\r\nUser-Agent: dexfly-server/{}\r\n\
          Content-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\
-         X-Dexfly-Event: job.ended\r\nX-Dexfly-Job: {}\r\nX-Dexfly-Delivery: {callback_id}-{attempt}\r\n\
+         X-Dexfly-Event: job.ended\r\nX-Dexfly-Job: {}\r\nX-Dexfly-Delivery: {}-{attempt}\r\n\
          X-Dexfly-Signature: {signature}\r\n\r\n",
         env!("CARGO_PKG_VERSION"),
         body.len(),
-        job.id,
+        c.job.id,
+        c.callback.id,
     );
     let tcp = TcpStream::connect((host, port))
         .await
@@ -391,14 +382,8 @@ mod tests {
 
     #[test]
     fn backoff_doubles_up_to_its_cap() {
-        let d = Delivery {
-            poll: Duration::from_millis(1),
-            backoff: Duration::from_secs(1),
-            max_backoff: Duration::from_secs(300),
-            max_attempts: 8,
-            timeout: Duration::from_secs(1),
-            tls: Arc::new(client_config(&[]).unwrap()),
-        };
+        // The defaults: 1 s doubling, at most 5 min.
+        let d = Delivery::new(&[]).unwrap();
         let waits: Vec<u64> = (1..=10).map(|a| d.backoff_after(a).as_secs()).collect();
         assert_eq!(waits, [1, 2, 4, 8, 16, 32, 64, 128, 256, 300]);
     }

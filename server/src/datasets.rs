@@ -251,11 +251,7 @@ async fn mcap_archive(
     headers: &HeaderMap,
 ) -> ApiResult<Response<Body>> {
     let id = ds.dataset.id;
-    let all = TrajectoryFilter {
-        limit: i64::MAX,
-        ..Default::default()
-    };
-    let trajectories = st.store.datasets().trajectories(id, &all).await?;
+    let trajectories = st.store.datasets().all_trajectories(id).await?;
     let root = format!("dataset-{id}");
     let manifest = serde_json::to_vec_pretty(&serde_json::json!({
         "dataset": ds,

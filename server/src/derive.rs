@@ -39,6 +39,17 @@ pub enum DeriveOp {
     Sample,
 }
 
+impl DeriveOp {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            DeriveOp::Filter => "filter",
+            DeriveOp::Merge => "merge",
+            DeriveOp::Split => "split",
+            DeriveOp::Sample => "sample",
+        }
+    }
+}
+
 /// A derived dataset request (`POST /datasets`). Fields another operation uses are refused.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -171,7 +182,12 @@ pub async fn derive(store: &Store, req: &DeriveRequest) -> ApiResult<Vec<Dataset
             scenarios: datasets.scenarios(id).await?,
         });
     }
-    let categories = crate::objects::categories(store).await?;
+    // The object catalog only when a filter names categories.
+    let categories = if req.select.as_ref().is_some_and(|s| s.categories.is_some()) {
+        crate::objects::categories(store).await?
+    } else {
+        HashMap::new()
+    };
     let made = plan(req, &parents, &categories)?;
     let ids = match store
         .datasets()
@@ -201,8 +217,7 @@ pub async fn derive(store: &Store, req: &DeriveRequest) -> ApiResult<Vec<Dataset
 
 /// The request's fields against its operation, before anything is read.
 pub fn check_shape(req: &DeriveRequest) -> ApiResult<()> {
-    let op = serde_json::to_value(req.op).unwrap_or_default();
-    let op = op.as_str().unwrap_or("?");
+    let op = req.op.as_str();
     let n = req.parents.len();
     match req.op {
         DeriveOp::Merge if !(2..=MAX_PARENTS).contains(&n) => {
@@ -441,55 +456,35 @@ pub fn plan(
 
 /// Every value a selection names occurs in the parent.
 fn check_values(s: &Selection, p: &Parent) -> ApiResult<()> {
-    fn check<T: Ord + std::fmt::Display>(
+    /// The parent's values of one field (`of` each row), built only when the selection names
+    /// some.
+    fn check<'r, T: Ord + std::fmt::Display + 'r>(
         name: &str,
         asked: Option<&Vec<T>>,
-        have: BTreeSet<T>,
-        id: i64,
+        p: &'r Parent,
+        of: impl Fn(&'r TrajectoryRecord) -> T,
     ) -> ApiResult<()> {
-        for v in asked.into_iter().flatten() {
-            if !have.contains(v) {
+        let Some(asked) = asked else {
+            return Ok(());
+        };
+        let have: BTreeSet<T> = p.rows.iter().map(of).collect();
+        match asked.iter().find(|v| !have.contains(v)) {
+            None => Ok(()),
+            Some(v) => {
                 let list: Vec<String> = have.iter().take(20).map(|v| v.to_string()).collect();
-                return Err(invalid(format!(
-                    "select.{name}: `{v}` does not occur in dataset {id} (it has {})",
+                Err(invalid(format!(
+                    "select.{name}: `{v}` does not occur in dataset {} (it has {})",
+                    p.dataset.id,
                     list.join(", ")
-                )));
+                )))
             }
         }
-        Ok(())
     }
-    let id = p.dataset.id;
-    let rows = &p.rows;
-    check(
-        "objects",
-        s.objects.as_ref(),
-        rows.iter().map(|t| t.object_id.clone()).collect(),
-        id,
-    )?;
-    check(
-        "envs",
-        s.envs.as_ref(),
-        rows.iter().map(|t| t.env_id).collect(),
-        id,
-    )?;
-    check(
-        "poses",
-        s.poses.as_ref(),
-        rows.iter().map(|t| t.pose_id).collect(),
-        id,
-    )?;
-    check(
-        "iterations",
-        s.iterations.as_ref(),
-        rows.iter().map(|t| t.iteration).collect(),
-        id,
-    )?;
-    check(
-        "sources",
-        s.sources.as_ref(),
-        rows.iter().map(|t| t.source.clone()).collect(),
-        id,
-    )
+    check("objects", s.objects.as_ref(), p, |t| t.object_id.clone())?;
+    check("envs", s.envs.as_ref(), p, |t| t.env_id)?;
+    check("poses", s.poses.as_ref(), p, |t| t.pose_id)?;
+    check("iterations", s.iterations.as_ref(), p, |t| t.iteration)?;
+    check("sources", s.sources.as_ref(), p, |t| t.source.clone())
 }
 
 fn matches(s: &Selection, t: &TrajectoryRecord, categories: &HashMap<String, String>) -> bool {
@@ -972,7 +967,6 @@ mod tests {
     #[test]
     fn the_rank_is_pinned() {
         // A split or sample must come out the same on every build: the function is fixed.
-        assert_eq!(rank(0, ""), rank(0, ""));
         assert_ne!(rank(0, "cube/0/0"), rank(1, "cube/0/0"));
         assert_eq!(rank(0, "cube/0/0"), 0x7a59_17ba_4d8f_8b7e);
     }

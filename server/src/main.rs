@@ -258,28 +258,32 @@ async fn token(db: &str, cmd: TokenCmd) -> Result<()> {
     Ok(())
 }
 
-/// The document as served with these settings (on a throw-away in-memory database: the
-/// document does not depend on what is stored).
-async fn openapi(args: ServeArgs) -> Result<()> {
-    let store = open("sqlite::memory:").await?;
-    let (_shutdown, shutdown_rx) = watch::channel(false);
-    let state = app::AppState {
+/// The handlers' state from the command line's settings.
+fn app_state(store: Store, args: &ServeArgs, shutdown: watch::Receiver<bool>) -> app::AppState {
+    app::AppState {
         store,
         settings: Arc::new(app::Settings {
-            data_dir: args.data,
-            web_dir: args.web,
+            data_dir: args.data.clone(),
+            web_dir: args.web.clone(),
             max_upload_bytes: args.max_upload_bytes,
             auth_reads: args.auth_reads,
             sse_poll: Duration::from_millis(args.sse_poll_ms.max(10)),
             max_inflight_per_token: args.max_inflight_per_token.max(1),
             request_timeout: Duration::from_millis(args.request_timeout_ms.max(1)),
         }),
-        shutdown: shutdown_rx,
+        shutdown,
         inflight: Default::default(),
         frames: Default::default(),
         live: Default::default(),
-    };
-    let (_, doc) = app::api(&state);
+    }
+}
+
+/// The document as served with these settings (on a throw-away in-memory database: the
+/// document does not depend on what is stored).
+async fn openapi(args: ServeArgs) -> Result<()> {
+    let store = open("sqlite::memory:").await?;
+    let (_shutdown, shutdown_rx) = watch::channel(false);
+    let (_, doc) = app::api(&app_state(store, &args, shutdown_rx));
     let mut out = std::io::stdout().lock();
     serde_json::to_writer_pretty(&mut out, &doc)?;
     writeln!(out)?;
@@ -287,8 +291,14 @@ async fn openapi(args: ServeArgs) -> Result<()> {
 }
 
 async fn dataset(db: &str, cmd: DatasetCmd) -> Result<()> {
-    use dexfly_server::derive::{self, DeriveOp, DeriveRequest};
     let store = open(db).await?;
+    let done = dataset_cmd(&store, cmd).await;
+    store.close().await;
+    done
+}
+
+async fn dataset_cmd(store: &Store, cmd: DatasetCmd) -> Result<()> {
+    use dexfly_server::derive::{self, DeriveOp, DeriveRequest};
     let request = |op, parents| DeriveRequest {
         op,
         parents,
@@ -316,7 +326,7 @@ async fn dataset(db: &str, cmd: DatasetCmd) -> Result<()> {
             return Ok(());
         }
         DatasetCmd::Delete { id, data } => {
-            let d = derive::delete(&store, &data, id).await.map_err(refused)?;
+            let d = derive::delete(store, &data, id).await.map_err(refused)?;
             eprintln!(
                 "deleted dataset {id}: {} trajectories, {} files removed ({} bytes), {} kept for other datasets",
                 d.trajectories, d.files_removed, d.bytes_freed, d.files_kept
@@ -348,7 +358,7 @@ async fn dataset(db: &str, cmd: DatasetCmd) -> Result<()> {
             ..request(DeriveOp::Sample, vec![id])
         },
     };
-    for d in derive::derive(&store, &req).await.map_err(refused)? {
+    for d in derive::derive(store, &req).await.map_err(refused)? {
         eprintln!(
             "made dataset {}: {} trajectories, O/E/P {}/{}/{}, {} configurations",
             d.dataset.id,
@@ -360,7 +370,6 @@ async fn dataset(db: &str, cmd: DatasetCmd) -> Result<()> {
         );
         println!("{}", serde_json::to_string(&d)?);
     }
-    store.close().await;
     Ok(())
 }
 
@@ -377,22 +386,7 @@ async fn serve(db: &str, args: ServeArgs) -> Result<()> {
     }
     let store = open(db).await?;
     let (shutdown_tx, shutdown_rx) = watch::channel(false);
-    let state = app::AppState {
-        store: store.clone(),
-        settings: Arc::new(app::Settings {
-            data_dir: args.data.clone(),
-            web_dir: args.web.clone(),
-            max_upload_bytes: args.max_upload_bytes,
-            auth_reads: args.auth_reads,
-            sse_poll: Duration::from_millis(args.sse_poll_ms.max(10)),
-            max_inflight_per_token: args.max_inflight_per_token.max(1),
-            request_timeout: Duration::from_millis(args.request_timeout_ms.max(1)),
-        }),
-        shutdown: shutdown_rx.clone(),
-        inflight: Default::default(),
-        frames: Default::default(),
-        live: Default::default(),
-    };
+    let state = app_state(store.clone(), &args, shutdown_rx.clone());
     let reaper = tokio::spawn(reap_loop(
         store.clone(),
         Duration::from_millis(args.reap_ms.max(100)),

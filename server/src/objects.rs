@@ -430,30 +430,32 @@ async fn upload_object(
 #[utoipa::path(get, path = "/objects", tag = "objects",
     responses((status = 200, body = Vec<CatalogObject>)))]
 async fn list_objects(State(st): State<AppState>) -> ApiResult<Json<Vec<CatalogObject>>> {
+    Ok(Json(all(&st.store).await?))
+}
+
+/// The built-in catalog, then the uploads (oldest first).
+async fn all(store: &dexfly_store::Store) -> ApiResult<Vec<CatalogObject>> {
     let mut all = BUILTIN.clone();
     all.extend(
-        st.store
+        store
             .objects()
             .list(i64::MAX, 0)
             .await?
             .into_iter()
             .map(uploaded_entry),
     );
-    Ok(Json(all))
+    Ok(all)
 }
 
 /// Every object's category by key: the built-in catalog and the uploads.
 pub(crate) async fn categories(
     store: &dexfly_store::Store,
 ) -> ApiResult<std::collections::HashMap<String, String>> {
-    let mut map: std::collections::HashMap<String, String> = BUILTIN
-        .iter()
-        .map(|o| (o.key.clone(), o.category.clone()))
-        .collect();
-    for o in store.objects().list(i64::MAX, 0).await? {
-        map.insert(o.object_key.clone(), o.category.clone());
-    }
-    Ok(map)
+    Ok(all(store)
+        .await?
+        .into_iter()
+        .map(|o| (o.key, o.category))
+        .collect())
 }
 
 pub(crate) async fn find(st: &AppState, key: &str) -> ApiResult<CatalogObject> {

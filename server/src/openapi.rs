@@ -549,7 +549,7 @@ mod tests {
         assert_eq!(derive["properties"]["seed"]["minimum"], i64::MIN);
         let select = &s["Selection"];
         assert_eq!(select["additionalProperties"], false);
-        assert_eq!(select["properties"]["envs"]["items"]["format"], "int64");
+        assert_eq!(select["properties"]["envs"]["items"]["maximum"], i64::MAX);
         assert_eq!(select["properties"]["max_length"]["maximum"], i64::MAX);
         let export = &s["ExportOverrides"];
         assert_eq!(export["additionalProperties"], false);

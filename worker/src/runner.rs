@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use dexfly_store::{
-    Claimed, ExportOverrides, Finish, Heartbeat, Job, JobKind, JobPayload, Store, TrajectoryFilter,
-    now_ms, spec::PrepareObjectOverrides,
+    Claimed, ExportOverrides, Finish, Heartbeat, Job, JobKind, JobPayload, Store, now_ms,
+    spec::PrepareObjectOverrides,
 };
 use tokio::sync::watch;
 
@@ -148,14 +148,10 @@ impl Worker {
         let mut dataset_files = Vec::new();
         if job.kind == JobKind::Export {
             let o = ExportOverrides::parse(&payload.overrides).map_err(anyhow::Error::msg)?;
-            let all = TrajectoryFilter {
-                limit: i64::MAX,
-                ..Default::default()
-            };
             dataset_files = self
                 .store
                 .datasets()
-                .trajectories(o.dataset_id, &all)
+                .all_trajectories(o.dataset_id)
                 .await?
                 .into_iter()
                 .map(|t| t.meta.path)

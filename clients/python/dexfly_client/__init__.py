@@ -143,6 +143,11 @@ class Dexfly:
         if the stream drops) until the job ends; returns the job. With `check`, a job that did
         not succeed raises `JobFailed`."""
         deadline = None if timeout is None else time.monotonic() + timeout
+
+        def check_deadline():
+            if deadline and time.monotonic() > deadline:
+                raise TimeoutError(f"job {job_id} still running after {timeout} s")
+
         bar = _Bar(f"job {job_id}", self.progress)
         last_id = None
         try:
@@ -161,8 +166,7 @@ class Dexfly:
                             raise _error(r)
                         event, data = None, []
                         for line in r.iter_lines():
-                            if deadline and time.monotonic() > deadline:
-                                raise TimeoutError(f"job {job_id} still running after {timeout} s")
+                            check_deadline()
                             if line.startswith("id:"):
                                 last_id = line[3:].strip()
                             elif line.startswith("event:"):
@@ -178,10 +182,9 @@ class Dexfly:
                                 if event == "progress":
                                     note = f"{d.get('stage', '')} {d.get('done', '')}/{d.get('total', '')}"
                                     bar.show(d.get("done") or 0, d.get("total"), note)
-                except (httpx.TransportError, httpx.RemoteProtocolError):
+                except httpx.TransportError:  # includes a stream cut mid-way (RemoteProtocolError)
                     time.sleep(0.2)  # the stream dropped: read the job again, then reconnect
-                if deadline and time.monotonic() > deadline:
-                    raise TimeoutError(f"job {job_id} still running after {timeout} s")
+                check_deadline()
         finally:
             bar.done()
         if check and job["status"] != "succeeded":
@@ -229,7 +232,7 @@ class Dexfly:
                     if total is None or have == total:
                         break
                     raise httpx.RemoteProtocolError(f"ended at {have} of {total} bytes")
-                except (httpx.TransportError, httpx.RemoteProtocolError) as e:
+                except httpx.TransportError as e:  # a cut stream is a RemoteProtocolError
                     tries += 1
                     if tries > retries or not etag:
                         raise

@@ -141,8 +141,6 @@ pub struct TaskState {
 /// The best an episode came to on each condition of its task's success test.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Progress {
-    /// Control steps evaluated.
-    pub steps: u32,
     /// Highest lift (m above the start) while the success test's holding condition held
     /// (grasp: two hand links in contact; lift: both palms; handover: the receiving hand), and
     /// at all.
@@ -159,7 +157,8 @@ pub struct Progress {
     pub best_release_m: f32,
     /// Handover: the longest run of steps the handover condition held.
     pub best_streak: u32,
-    /// The first step the success test passed (an episode may lose it again).
+    /// The first step (0-based, as in the trajectory) the success test passed (an episode may
+    /// lose it again).
     pub first_success_step: Option<u32>,
 }
 
@@ -298,9 +297,9 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
     let pr = &mut w.state.progress;
     pr.best_lift_m = pr.best_lift_m.max(dz);
     if success_now && pr.first_success_step.is_none() {
-        pr.first_success_step = Some(pr.steps);
+        // `evaluate` runs after the world counted this step.
+        pr.first_success_step = Some(w.steps.saturating_sub(1));
     }
-    pr.steps += 1;
     (reward, success_now)
 }
 
@@ -317,7 +316,7 @@ pub fn failure_reason(w: &SimWorld) -> Option<String> {
         return Some(format!(
             "passed at step {k} but not at the end (step {}): the object ended {dz:.2} m above \
              its start",
-            pr.steps
+            w.steps
         ));
     }
     let reason = match w.task {
