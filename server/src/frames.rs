@@ -52,6 +52,7 @@ const CACHE_CONTROL: &str = "private, max-age=3600";
 pub fn router() -> OpenApiRouter<AppState> {
     OpenApiRouter::new()
         .routes(routes!(trajectory_frame))
+        .routes(routes!(failure_frame))
         .routes(routes!(seed_frame))
         .routes(routes!(dataset_contact_sheet))
 }
@@ -454,6 +455,25 @@ async fn seed_frame(
     frame(&st, file, q, &headers).await
 }
 
+/// One camera image of a failed attempt's step (as `/trajectories/{id}/frame`; 404 until
+/// `POST /failures/{id}/replay` has made its trajectory).
+#[utoipa::path(get, path = "/failures/{id}/frame", tag = "jobs",
+    params(("id" = i64, Path), FrameQuery),
+    responses((status = 200, content_type = "image/png", body = Vec<u8>),
+              (status = 304, description = "`If-None-Match` names the image's ETag"),
+              (status = 404, body = ErrorBody),
+              (status = 422, description = "`unknown_camera`, `step_out_of_range`, \
+                                            `not_renderable` (no frame poses recorded)", body = ErrorBody)))]
+async fn failure_frame(
+    State(st): State<AppState>,
+    ApiPath(id): ApiPath<i64>,
+    ApiQuery(q): ApiQuery<FrameQuery>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let file = crate::failures::stored_failure(&st, id).await?;
+    frame(&st, file, q, &headers).await
+}
+
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
 pub struct SheetQuery {
@@ -690,6 +710,8 @@ mod tests {
             seed_replay: None,
             object_prepared: None,
             seed_made: None,
+            failures: Vec::new(),
+            failure_file: None,
         };
         let done = q.finish(id, "w", 3, fin).await.unwrap().unwrap();
         done.result.unwrap()["dataset_id"].as_i64().unwrap()

@@ -172,14 +172,19 @@ async fn queue(
     let with = |delivery: Callback, secret: String| NewCallback { delivery, secret };
     if matches!(
         req.kind,
-        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed | JobKind::Teleop
+        JobKind::ReplaySeed
+            | JobKind::PrepareObject
+            | JobKind::RetargetSeed
+            | JobKind::Teleop
+            | JobKind::ReplayFailure
+            | JobKind::Import
     ) {
         return Err(ApiError::new(
             Code::UnsupportedKind,
             format!(
                 "{} jobs are queued by uploads (POST /seeds, POST /objects, POST \
-                 /seeds/hand-tracking) and live sessions (POST /teleop/sessions), not by \
-                 POST /jobs",
+                 /seeds/hand-tracking, POST /imports), live sessions (POST /teleop/sessions) \
+                 and replays (POST /failures/{{id}}/replay), not by POST /jobs",
                 req.kind
             ),
         ));
@@ -304,7 +309,12 @@ async fn queue(
             };
             return Ok((job, cb));
         }
-        JobKind::ReplaySeed | JobKind::PrepareObject | JobKind::RetargetSeed | JobKind::Teleop => {}
+        JobKind::ReplaySeed
+        | JobKind::PrepareObject
+        | JobKind::RetargetSeed
+        | JobKind::Teleop
+        | JobKind::ReplayFailure
+        | JobKind::Import => {}
     }
     let payload = JobPayload {
         task,

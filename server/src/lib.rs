@@ -13,6 +13,7 @@ mod environments;
 pub mod error;
 mod exports;
 mod extract;
+mod failures;
 mod files;
 mod frames;
 #[cfg(test)]

@@ -212,7 +212,7 @@ pub async fn stored_seed(st: &AppState, id: i64) -> ApiResult<StoredFile> {
 
 /// Reads a stored file off the async runtime. The file was validated when it was stored, so a
 /// failure here is the server's problem (500), not the client's.
-async fn load(st: &AppState, rel: &str) -> ApiResult<Json<Replay>> {
+pub(crate) async fn load(st: &AppState, rel: &str) -> ApiResult<Json<Replay>> {
     let path = st.data_path(rel)?;
     let replay = tokio::task::spawn_blocking(move || {
         dexfly_dataset::read_trajectory(&path).map(|t| Replay::from_trajectory(&t))

@@ -59,7 +59,9 @@ def strip(value, out_dir):
 
 
 def trajectory_hashes(out_dir):
-    files = sorted(p for p in out_dir.rglob("*.mcap") if p.is_file())
+    # Hidden folders hold copies of the inputs (A_EP's `.sources/`) and kept failures, not results.
+    files = sorted(p for p in out_dir.rglob("*.mcap") if p.is_file()
+                   and not any(part.startswith(".") for part in p.relative_to(out_dir).parts))
     return {str(p.relative_to(out_dir)): hashlib.sha256(p.read_bytes()).hexdigest() for p in files}
 
 

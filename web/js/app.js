@@ -20,6 +20,7 @@ const ROUTES = [
   [/^\/datasets$/, (m) => datasets.renderList(m), "datasets"],
   [/^\/datasets\/(\d+)$/, (m, [id]) => datasets.renderOne(m, { id: Number(id) }), "datasets"],
   [/^\/trajectories\/(\d+)$/, (m, [id]) => viewer.render(m, { kind: "trajectory", id: Number(id) }), "datasets"],
+  [/^\/failures\/(\d+)$/, (m, [id]) => viewer.render(m, { kind: "failure", id: Number(id) }), "jobs"],
   [/^\/seeds$/, (m) => seeds.render(m), "seeds"],
   [/^\/seeds\/(\d+)\/view$/, (m, [id]) => viewer.render(m, { kind: "seed", id: Number(id) }), "seeds"],
   [/^\/environments$/, (m) => environments.render(m), "environments"],

@@ -45,3 +45,21 @@ export function barChart(el, { labels, series, height = 240 }) {
     }))],
   }, [xs, ...series.map((s) => s.values)], el));
 }
+
+/** Grouped bars of counts: labels on x, one series per group ({label, values: [count]}). */
+export function countChart(el, { labels, series, height = 240 }) {
+  const xs = labels.map((_, i) => i);
+  const bars = uPlot.paths.bars({ size: [0.8 / Math.max(1, series.length), 60] });
+  const most = Math.max(1, ...series.flatMap((s) => s.values));
+  return sized(el, (width) => new uPlot({
+    width, height,
+    scales: { x: { time: false, range: [-0.5, labels.length - 0.5] }, y: { range: [0, most * 1.1] } },
+    axes: [{ values: (u, t) => t.map((v) => labels[v] ?? ""), splits: () => xs, gap: 4 },
+      { values: (u, t) => t.map((v) => (Number.isInteger(v) ? v : "")), size: 44 }],
+    series: [{ label: "", value: (u, v) => labels[v] ?? "" }, ...series.map((s, i) => ({
+      label: s.label, fill: COLORS[i % COLORS.length] + "cc", stroke: COLORS[i % COLORS.length],
+      paths: bars, points: { show: false },
+      value: (u, v) => (v == null ? "—" : String(v)),
+    }))],
+  }, [xs, ...series.map((s) => s.values)], el));
+}

@@ -6,9 +6,12 @@ import { h, clear, badge, progressBar, fmtTime, fmtDuration, fmtInt, fmtPct, fmt
 import { cancelJob, stageText } from "./jobs.js";
 import { archiveButtons } from "./exports.js";
 import { lineChart, barChart } from "./charts.js";
+import { failuresSection } from "./failures.js";
 
 const EVENT_KINDS = ["queued", "started", "progress", "cancel_requested", "lease_expired", "succeeded", "failed", "canceled"];
 const TERMINAL = new Set(["succeeded", "failed", "canceled"]);
+/** Job kinds that record failed attempts (the failure browser). */
+const FAILURE_KINDS = new Set(["augment", "flywheel", "baseline"]);
 
 /** Collapses the event log into timeline entries: runs of progress events become one stage. */
 export function timeline(events) {
@@ -298,7 +301,8 @@ export async function render(main, { id }) {
   const status = h("section.panel#job-status");
   const tl = h("ol.timeline#job-timeline");
   const report = h("section.panel#job-report", h("p.muted", "The report appears here when the job has finished."));
-  clear(main, head, h("div.grid.two", h("div.grid", status, report), h("section.panel", h("h2", "Stage timeline"), tl)));
+  const failures = FAILURE_KINDS.has(job.kind) ? h("section.panel#job-failures", h("h2", "Failures"), h("p.muted", "Failed attempts appear here when the job has finished.")) : null;
+  clear(main, head, h("div.grid.two", h("div.grid", status, report), h("section.panel", h("h2", "Stage timeline"), tl)), failures);
 
   const draw = () => {
     const live = !TERMINAL.has(job.status);
@@ -338,6 +342,7 @@ export async function render(main, { id }) {
       } catch (e) {
         clear(report, h("div.msg.error", `Could not load the report: ${e.message}`));
       }
+      if (failures) await failuresSection(failures, job, charts);
     } else {
       clear(report, h("p.muted", `This job ${job.status === "canceled" ? "was canceled" : "failed"}: it wrote no report.`));
     }

@@ -221,7 +221,7 @@ export function setPoses(groups, poses) {
 }
 
 export async function render(main, { kind, id }) {
-  const path = kind === "seed" ? `/seeds/${id}` : `/trajectories/${id}`;
+  const path = kind === "seed" ? `/seeds/${id}` : kind === "failure" ? `/failures/${id}` : `/trajectories/${id}`;
   const [replay, record] = await Promise.all([get(`${path}/replay`), get(path)]);
   const n = replay.t.length;
   const duration = n ? replay.t[n - 1] : 0;
@@ -235,11 +235,17 @@ export async function render(main, { kind, id }) {
   const clock = h("span.time#viewer-time");
   const speed = h("select#viewer-speed", SPEEDS.map((s) => h("option", { value: s, selected: s === 1 }, `${s}×`)));
   const loop = h("input", { type: "checkbox", checked: true });
-  const title = kind === "seed" ? `Seed #${id}` : `Trajectory #${id}`;
+  const title = kind === "seed" ? `Seed #${id}` : kind === "failure" ? `Failed attempt #${id}` : `Trajectory #${id}`;
   const cam = cameraPanel(path, replay);
   const back = kind === "seed" ? h("a.btn.ghost", { href: "#/seeds" }, "← Seeds")
-    : h("a.btn.ghost", { href: `#/datasets/${record.dataset_id}` }, `← Dataset #${record.dataset_id}`);
-  const file = h("a.btn.ghost#viewer-download", { href: url(`${path}/file`), download: `${record.name || "seed-" + id}.mcap` }, "⤓ .mcap");
+    : kind === "failure" ? h("a.btn.ghost", { href: `#/jobs/${record.job_id}` }, `← Job #${record.job_id}`)
+      : h("a.btn.ghost", { href: `#/datasets/${record.dataset_id}` }, `← Dataset #${record.dataset_id}`);
+  const file = kind === "failure" ? null
+    : h("a.btn.ghost#viewer-download", { href: url(`${path}/file`), download: `${record.name || "seed-" + id}.mcap` }, "⤓ .mcap");
+  const why = kind === "failure"
+    ? h("div.msg.error#viewer-failure", { style: { marginTop: "12px" } }, h("strong", "Why it failed: "), record.reason,
+      h("div.muted", `${record.stage === "augment" ? "A_EP attempt" : "rollout"} · scenario ${record.scenario_index}, try ${record.try_index} · sim seed ${record.sim_seed} · source ${record.source}`))
+    : null;
   clear(main,
     h("div.page-head",
       h("div", h("h1", `${title} · ${replay.task}`, " ", replay.success ? badge("success", "ok") : badge("failed", "bad")),
@@ -262,6 +268,7 @@ export async function render(main, { kind, id }) {
           h("dt", "frames"), h("dd", `${replay.frames.length} moving, ${replay.shapes.length} shapes`),
           h("dt", "success"), h("dd", replay.success_sample != null ? `from t = ${replay.t[replay.success_sample].toFixed(2)} s` : "never"),
           record.sha256 ? [h("dt", "sha256"), h("dd.mono", record.sha256.slice(0, 16) + "…")] : null),
+        why,
         replay.poses.length === 0 ? h("div.msg.error", { style: { marginTop: "12px" } }, "This file recorded no frame poses: the scene is static.") : null))));
 
   if (replay.success_sample != null && n > 1) {

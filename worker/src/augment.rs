@@ -150,6 +150,8 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         seed_replay: None,
         object_prepared: None,
         seed_made: None,
+        failures: crate::failures::of_augment(&ctx.data_dir, &out_rel)?,
+        failure_file: None,
     })
 }
 

@@ -71,6 +71,9 @@ pub fn run_flywheel(ctx: &JobCtx) -> Result<JobOutput> {
         cfg.aep_objects = a;
     }
     cfg.introduce = introduced(ctx, ov.objects.as_deref())?;
+    if let Some(k) = ov.keep_failed {
+        cfg.augment.keep_failed = k;
+    }
     run_pipeline(ctx, &cfg)
 }
 
@@ -144,6 +147,8 @@ fn run_pipeline(ctx: &JobCtx, cfg: &FlywheelConfig) -> Result<JobOutput> {
         seed_replay: None,
         object_prepared: None,
         seed_made: None,
+        failures: crate::failures::of_run(&ctx.data_dir, &rel)?,
+        failure_file: None,
     })
 }
 
@@ -229,5 +234,7 @@ pub fn run_evaluate(ctx: &JobCtx) -> Result<JobOutput> {
         seed_replay: None,
         object_prepared: None,
         seed_made: None,
+        failures: Vec::new(),
+        failure_file: None,
     })
 }

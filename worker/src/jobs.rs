@@ -56,6 +56,10 @@ pub struct JobOutput {
     pub object_prepared: Option<ObjectPrepared>,
     /// The seed a `retarget_seed` job made.
     pub seed_made: Option<SeedMade>,
+    /// The job's failed attempts and rollouts (`crate::failures`).
+    pub failures: Vec<dexfly_store::NewFailure>,
+    /// A `replay_failure` job's trajectory: (failure id, file relative to the data dir).
+    pub failure_file: Option<(i64, String)>,
 }
 
 /// Runs a claimed job to the end (blocking: call from a blocking thread).
@@ -71,5 +75,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         JobKind::RetargetSeed => crate::teleop::run(ctx),
         // Claimed only by the live lane (`crate::live`), which runs it in real time.
         JobKind::Teleop => anyhow::bail!("teleop jobs run in a worker's live lane"),
+        JobKind::ReplayFailure => crate::failures::run(ctx),
+        JobKind::Import => anyhow::bail!("import jobs are not built yet"),
     }
 }

@@ -4,6 +4,7 @@
 
 mod augment;
 mod export;
+mod failures;
 mod fault;
 mod flywheel;
 pub mod jobs;

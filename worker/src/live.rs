@@ -407,6 +407,8 @@ impl LiveLane {
                         seed,
                         replay: MadeReplay::Queue,
                     })),
+                    failures: Vec::new(),
+                    failure_file: None,
                 };
                 return Ok((finish, EndReason::Saved, message));
             }

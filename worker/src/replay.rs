@@ -46,5 +46,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         }),
         object_prepared: None,
         seed_made: None,
+        failures: Vec::new(),
+        failure_file: None,
     })
 }

@@ -100,6 +100,8 @@ impl Worker {
                         seed_replay: out.seed_replay,
                         object_prepared: out.object_prepared,
                         seed_made: out.seed_made.map(Box::new),
+                        failures: out.failures,
+                        failure_file: out.failure_file,
                     };
                     self.finish(id, finish).await?;
                 }
@@ -165,6 +167,7 @@ impl Worker {
                 | JobKind::Baseline
                 | JobKind::RetargetSeed
                 | JobKind::Teleop
+                | JobKind::ReplayFailure
         ) {
             self.store.objects().list(i64::MAX, 0).await?
         } else {

@@ -10,7 +10,10 @@ use std::time::Instant;
 
 use dexfly_core::{EnvId, ObjectId, Pose, PoseId, Scenario, Source, Task};
 use dexfly_sim::catalog::Catalog;
-use dexfly_sim::episode::{ActionReplay, EpisodeLimits, Provenance, run_episode, to_trajectory};
+use dexfly_sim::episode::{
+    ActionReplay, Episode, EpisodeLimits, Provenance, run_episode, to_trajectory,
+};
+use dexfly_sim::tasks::FailureKind;
 use dexfly_sim::world::{SimConfig, SimWorld, from_rpose};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -37,6 +40,10 @@ pub struct AttemptRecord {
     pub pose_id: PoseId,
     /// The object's initial pose actually used (after any jitter).
     pub object_pose: Pose,
+    /// The second object's initial pose where the task has one (pour: the bowl); with the
+    /// fields above, the attempt's whole scenario (what [`replay_attempt`] simulates again).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_pose: Option<Pose>,
     pub sim_seed: u64,
     /// Id of the source demo the attempt edited.
     pub source: String,
@@ -45,6 +52,13 @@ pub struct AttemptRecord {
     /// 0.20 m while held"); absent for successes (and in records written before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+    /// The condition of the success test a failed attempt missed (`lift_short`, …).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure_kind: Option<FailureKind>,
+    /// With `keep_failed`: the failed attempt's trajectory, relative to the output directory
+    /// (`.failed/<scenario>-<try>.mcap`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed_file: Option<String>,
     /// Control steps simulated.
     pub steps: u32,
     /// Id the trajectory has (successes only).
@@ -281,6 +295,14 @@ impl<'a> Augmentor<'a> {
     ) -> Result<AugmentOutcome> {
         let t0 = Instant::now();
         output::prepare(out)?;
+        // The sources beside the output, so a failed attempt can be simulated again from its
+        // record alone (`replay_attempt`).
+        for src in &self.sources {
+            let path = out.join(output::source_rel_path(&src.id));
+            if !path.exists() {
+                dexfly_dataset::write_trajectory(&path, &src.trajectory)?;
+            }
+        }
         let mode = FiniteMode {
             max_tries: self.config.max_tries,
             successes_per_scenario: self.config.successes_per_scenario,
@@ -456,9 +478,9 @@ impl<'a> Augmentor<'a> {
     ) -> Result<AttemptOut> {
         let t0 = Instant::now();
         let cfg = &self.config;
-        let seed_for = |stream| derive(cfg.seed, stream, s as u64, u64::from(try_index));
-        let rng = |stream| ChaCha8Rng::seed_from_u64(seed_for(stream));
-        let sim_seed = seed_for(Stream::Sim);
+        let rng = |stream| {
+            ChaCha8Rng::seed_from_u64(derive(cfg.seed, stream, s as u64, u64::from(try_index)))
+        };
         let mut scenario = placed.clone();
         jitter(&mut scenario, cfg.jitter, &mut rng(Stream::Jitter));
         let src = &self.sources[source::select(
@@ -467,19 +489,9 @@ impl<'a> Augmentor<'a> {
             cfg.source_selection,
             &mut rng(Stream::Source),
         )];
-
-        let mut world = SimWorld::new(self.catalog, &scenario, sim_seed, SimConfig::default())?;
-        let start: Vec<Pose> = (0..world.rigs.len())
-            .map(|a| from_rpose(&world.palm_pose(a)))
-            .collect();
-        let mut actions = edit_actions(src, &scenario, &start, cfg.blend_steps)?;
-        hold_last(&mut actions, cfg.hold_steps, self.task.max_steps() as usize);
-        add_noise(&mut actions, cfg.noise, &mut rng(Stream::Noise));
-        let planned = actions.len() as u32;
-        let mut ctl = ActionReplay { actions };
-        let ep = run_episode(&mut world, &mut ctl, EpisodeLimits::for_task(self.task))?;
-        let (success, steps) = (ep.success, ep.steps.len() as u32);
-        let failure = ep.failure.clone();
+        let sim = simulate(self.catalog, cfg, src, &scenario, s, try_index)?;
+        let (success, steps) = (sim.episode.success, sim.episode.steps.len() as u32);
+        let failure = sim.episode.failure.clone();
 
         let mut record = AttemptRecord {
             scenario_index: s,
@@ -488,30 +500,31 @@ impl<'a> Augmentor<'a> {
             env_id: scenario.env_id,
             pose_id: scenario.pose_id,
             object_pose: scenario.object_pose,
-            sim_seed,
+            target_pose: scenario.target_pose,
+            sim_seed: sim.sim_seed,
             source: src.id.clone(),
             success,
-            failure,
+            failure_kind: failure.as_ref().map(|f| f.kind),
+            failure: failure.map(|f| f.reason),
+            failed_file: None,
             steps,
             trajectory_id: None,
             kept: false,
             wall_s: 0.0,
         };
         let written = if success {
-            let id = trajectory_id(&src.id, &scenario, sim_seed, try_index);
-            let prov = Provenance {
-                source: Source::Augmented,
-                iteration: cfg.iteration,
-                config_hash: self.config_hash.clone(),
-                sim_seed,
-                subtasks: reindexed_subtasks(&src.segments, planned),
-                parent: Some(src.id.clone()),
-            };
-            let traj = to_trajectory(&world, ep, prov);
+            let id = trajectory_id(&src.id, &scenario, sim.sim_seed, try_index);
+            let traj = sim.trajectory(&self.config_hash);
             let w = dexfly_dataset::write_trajectory(output::staging_path(out, &id), &traj)?;
             record.trajectory_id = Some(id);
             Some(w)
         } else {
+            if cfg.keep_failed {
+                let rel = output::failed_rel_path(s, try_index);
+                let traj = sim.trajectory(&self.config_hash);
+                dexfly_dataset::write_trajectory(out.join(&rel), &traj)?;
+                record.failed_file = Some(rel);
+            }
             None
         };
         record.wall_s = t0.elapsed().as_secs_f64();
@@ -610,6 +623,123 @@ impl<'a> Augmentor<'a> {
             fill: None,
         }
     }
+}
+
+/// One simulated attempt: its world at the end, the episode and what its trajectory needs.
+struct Simulated<'s> {
+    world: SimWorld,
+    episode: Episode,
+    src: &'s SourceDemo,
+    iteration: u32,
+    sim_seed: u64,
+    /// Actions planned (the edited demo plus the hold), for the subtask boundaries.
+    planned: u32,
+}
+
+impl Simulated<'_> {
+    /// The attempt as an `augmented` trajectory (its success as simulated).
+    fn trajectory(self, config_hash: &str) -> dexfly_core::Trajectory {
+        let prov = Provenance {
+            source: Source::Augmented,
+            iteration: self.iteration,
+            config_hash: config_hash.to_string(),
+            sim_seed: self.sim_seed,
+            subtasks: reindexed_subtasks(&self.src.segments, self.planned),
+            parent: Some(self.src.id.clone()),
+        };
+        to_trajectory(&self.world, self.episode, prov)
+    }
+}
+
+/// Attempt `try_index` of scenario `s` with `scenario` already jittered and `src` chosen:
+/// edit, hold, noise, simulate. Everything random derives from (run seed, s, try), so the same
+/// arguments simulate the same episode on any machine and thread count.
+fn simulate<'s>(
+    catalog: &Catalog,
+    cfg: &AugmentConfig,
+    src: &'s SourceDemo,
+    scenario: &Scenario,
+    s: usize,
+    try_index: u32,
+) -> Result<Simulated<'s>> {
+    let seed_for = |stream| derive(cfg.seed, stream, s as u64, u64::from(try_index));
+    let sim_seed = seed_for(Stream::Sim);
+    let mut world = SimWorld::new(catalog, scenario, sim_seed, SimConfig::default())?;
+    let start: Vec<Pose> = (0..world.rigs.len())
+        .map(|a| from_rpose(&world.palm_pose(a)))
+        .collect();
+    let mut actions = edit_actions(src, scenario, &start, cfg.blend_steps)?;
+    hold_last(
+        &mut actions,
+        cfg.hold_steps,
+        scenario.task.max_steps() as usize,
+    );
+    add_noise(
+        &mut actions,
+        cfg.noise,
+        &mut ChaCha8Rng::seed_from_u64(seed_for(Stream::Noise)),
+    );
+    let planned = actions.len() as u32;
+    let mut ctl = ActionReplay { actions };
+    let episode = run_episode(&mut world, &mut ctl, EpisodeLimits::for_task(scenario.task))?;
+    Ok(Simulated {
+        world,
+        episode,
+        src,
+        iteration: cfg.iteration,
+        sim_seed,
+        planned,
+    })
+}
+
+/// A failed (or any) attempt simulated again from its record.
+#[derive(Debug, Clone)]
+pub struct ReplayedAttempt {
+    /// The attempt as an `augmented` trajectory (success as simulated).
+    pub trajectory: dexfly_core::Trajectory,
+    pub success: bool,
+    pub failure: Option<dexfly_sim::tasks::Failure>,
+    pub steps: u32,
+}
+
+/// Simulates `record`'s attempt again from what the run directory `dir` holds: the
+/// configuration in its `manifest.json`, the source demos in `.sources/` and the scenario and
+/// seed indices in the record. `catalog` must be the one the run used (uploaded objects
+/// included). Deterministic: the episode equals the one the run simulated (the tests check the
+/// reason and step count against the record).
+pub fn replay_attempt(
+    catalog: &Catalog,
+    dir: &Path,
+    record: &AttemptRecord,
+) -> Result<ReplayedAttempt> {
+    let manifest: Manifest = output::read_json(&dir.join(output::MANIFEST_FILE))?;
+    let src_path = dir.join(output::source_rel_path(&record.source));
+    let bytes = std::fs::read(&src_path).map_err(|e| Error::io("read", &src_path, e))?;
+    let src = SourceDemo::with_id(record.source.clone(), dexfly_dataset::read_bytes(&bytes)?)?;
+    let scenario = Scenario {
+        task: src.task(),
+        object_id: record.object_id.clone(),
+        env_id: record.env_id,
+        pose_id: record.pose_id,
+        object_pose: record.object_pose,
+        target_pose: record.target_pose,
+    };
+    let sim = simulate(
+        catalog,
+        &manifest.config,
+        &src,
+        &scenario,
+        record.scenario_index,
+        record.try_index,
+    )?;
+    let (success, steps) = (sim.episode.success, sim.episode.steps.len() as u32);
+    let failure = sim.episode.failure.clone();
+    Ok(ReplayedAttempt {
+        trajectory: sim.trajectory(&manifest.config_hash),
+        success,
+        failure,
+        steps,
+    })
 }
 
 /// Uniform xy and yaw jitter of the object's initial pose (yaw about world z through it).

@@ -103,6 +103,11 @@ pub struct AugmentConfig {
     /// Worker threads; 0 = `available_parallelism`. Results do not depend on it, so it is left
     /// out of [`AugmentConfig::hash`].
     pub threads: usize,
+    /// Write each failed attempt's trajectory to `failed/` (for the failure browser's replay;
+    /// without it a failed attempt is re-simulated from its record, [`crate::replay_attempt`]).
+    /// Changes no result, so it is left out of the hash (and of the JSON while false).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub keep_failed: bool,
 }
 
 impl Default for AugmentConfig {
@@ -141,6 +146,7 @@ impl AugmentConfig {
             source_selection: SourceSelection::NearestPose,
             iteration: 1,
             threads: 0,
+            keep_failed: false,
         }
     }
 
@@ -168,6 +174,7 @@ impl AugmentConfig {
     pub fn hash(&self) -> String {
         let canonical = AugmentConfig {
             threads: 0,
+            keep_failed: false,
             ..self.clone()
         };
         // Serialising plain data (no maps with non-string keys) cannot fail.
@@ -296,6 +303,9 @@ impl AugmentConfig {
         }
         if let Some(i) = ov.iteration {
             self.iteration = i;
+        }
+        if let Some(k) = ov.keep_failed {
+            self.keep_failed = k;
         }
         Ok(self)
     }

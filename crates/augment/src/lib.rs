@@ -27,11 +27,14 @@ pub mod transform;
 
 pub use augmentor::{
     AttemptRecord, AugmentOutcome, AugmentReport, Augmentor, CategoryTally, ObjectTally, Progress,
+    ReplayedAttempt, replay_attempt,
 };
 pub use config::{ActionNoise, AugmentConfig, Factors, PoseJitter, SourceSelection};
 pub use dexfly_spec::AugmentOverrides;
 pub use finite::{Fill, FiniteMode, Stopped};
-pub use output::{ATTEMPTS_FILE, MANIFEST_FILE, Manifest, ManifestFile, TRAJECTORIES_DIR};
+pub use output::{
+    ATTEMPTS_FILE, FAILED_DIR, MANIFEST_FILE, Manifest, ManifestFile, SOURCES_DIR, TRAJECTORIES_DIR,
+};
 pub use sampler::{Sampling, ScenarioSampler, ScenarioSpec};
 pub use source::SourceDemo;
 

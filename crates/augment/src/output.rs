@@ -16,6 +16,10 @@ pub const TRAJECTORIES_DIR: &str = "trajectories";
 pub const ATTEMPTS_FILE: &str = "attempts.jsonl";
 pub const MANIFEST_FILE: &str = "manifest.json";
 pub(crate) const STAGING_DIR: &str = ".staging";
+/// The run's source demos (hidden, like `FAILED_DIR`: no reader of `trajectories` takes them).
+pub const SOURCES_DIR: &str = ".sources";
+/// With `keep_failed`: the failed attempts' trajectories.
+pub const FAILED_DIR: &str = ".failed";
 
 /// One written trajectory.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -59,6 +63,10 @@ pub(crate) fn prepare(out: &Path) -> Result<()> {
         return Err(Error::OutputExists(out.to_owned()));
     }
     let staging = out.join(STAGING_DIR);
+    for dir in [SOURCES_DIR, FAILED_DIR] {
+        let dir = out.join(dir);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io("create", &dir, e))?;
+    }
     // Left over from an interrupted run: nothing in it was ever published.
     if staging.exists() {
         std::fs::remove_dir_all(&staging).map_err(|e| Error::io("remove", &staging, e))?;
@@ -71,6 +79,20 @@ pub(crate) fn prepare(out: &Path) -> Result<()> {
 
 pub(crate) fn staging_path(out: &Path, id: &str) -> PathBuf {
     out.join(STAGING_DIR).join(format!("{id}.mcap"))
+}
+
+pub(crate) fn source_rel_path(id: &str) -> String {
+    format!("{SOURCES_DIR}/{id}.mcap")
+}
+
+pub(crate) fn failed_rel_path(scenario: usize, try_index: u32) -> String {
+    format!("{FAILED_DIR}/{scenario}-{try_index}.mcap")
+}
+
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io("read", path, e))?;
+    serde_json::from_slice(&bytes)
+        .map_err(|e| Error::io("parse", path, std::io::Error::other(e.to_string())))
 }
 
 pub(crate) fn final_rel_path(id: &str) -> String {

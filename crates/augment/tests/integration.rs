@@ -303,8 +303,72 @@ fn failed_attempts_record_the_success_tests_reason() {
                     || f.starts_with("passed at step "),
                 "{f}"
             );
+            assert!(a.failure_kind.is_some(), "{line}");
         }
     }
+}
+
+/// A failed attempt simulated again from its record alone (the run's manifest and `.sources/`)
+/// is the same episode: reason, kind and steps equal the record's, and the trajectory equals the
+/// one `keep_failed` wrote during the run. The kept file does not change the config hash or the
+/// successes' files.
+#[test]
+fn a_failed_attempt_replays_from_its_record_as_the_run_simulated_it() {
+    let cat = catalog();
+    let cfg = AugmentConfig {
+        noise: ActionNoise {
+            pos_sigma_m: 0.10,
+            rot_sigma_rad: 0.5,
+        },
+        max_tries: 2,
+        successes_per_scenario: 1,
+        ..tiny_config(1)
+    };
+    let run = |keep_failed| {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = AugmentConfig {
+            keep_failed,
+            ..cfg.clone()
+        };
+        let aug = Augmentor::new(cat, Task::Grasp, vec![source(Task::Grasp).clone()], cfg).unwrap();
+        let out = aug.run_detailed(dir.path(), &|_| {}).unwrap();
+        (dir, out)
+    };
+    let (plain_dir, plain) = run(false);
+    let (kept_dir, kept) = run(true);
+    assert_eq!(plain.report.config_hash, kept.report.config_hash);
+    assert_eq!(plain.files, kept.files, "keep_failed changed the successes");
+    let failed: Vec<&AttemptRecord> = plain.attempts.iter().filter(|a| !a.success).collect();
+    assert!(!failed.is_empty(), "{:?}", plain.attempts);
+    for (a, k) in plain.attempts.iter().zip(&kept.attempts) {
+        assert_eq!(a.failure, k.failure);
+        assert!(a.failed_file.is_none());
+        assert_eq!(k.failed_file.is_some(), !k.success, "{k:?}");
+    }
+    for a in failed {
+        let again = dexfly_augment::replay_attempt(cat, plain_dir.path(), a).unwrap();
+        assert!(!again.success);
+        let f = again.failure.expect("a reason");
+        assert_eq!(Some(&f.reason), a.failure.as_ref());
+        assert_eq!(Some(f.kind), a.failure_kind);
+        assert_eq!(again.steps, a.steps);
+        assert_eq!(again.trajectory.steps.len() as u32, a.steps);
+        let k = kept
+            .attempts
+            .iter()
+            .find(|k| (k.scenario_index, k.try_index) == (a.scenario_index, a.try_index))
+            .unwrap();
+        let file = kept_dir.path().join(k.failed_file.as_ref().unwrap());
+        let written = dexfly_dataset::read_trajectory(&file).unwrap();
+        assert_eq!(
+            written, again.trajectory,
+            "the re-simulation differs from the kept file"
+        );
+    }
+    // A record of a source the run never had is an error, not a panic.
+    let mut bad = plain.attempts[0].clone();
+    bad.source = "0000000000000000".into();
+    assert!(dexfly_augment::replay_attempt(cat, plain_dir.path(), &bad).is_err());
 }
 
 /// A target of 3 from one scenario of one success: the fixed budget (cap = 1 × 2 tries) stops

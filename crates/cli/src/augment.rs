@@ -84,6 +84,10 @@ pub struct Args {
     /// Flywheel iteration stamped on the trajectories.
     #[arg(long, default_value_t = 1)]
     iteration: u32,
+    /// Write each failed attempt's trajectory to `.failed/` in the output (for replaying
+    /// failures; without it `attempts.jsonl` still records each failure's reason).
+    #[arg(long)]
+    keep_failed: bool,
     #[arg(long)]
     json: bool,
 }
@@ -124,6 +128,7 @@ pub fn run(args: Args) -> Result<()> {
         jitter_yaw_rad: args.jitter_yaw_rad,
         select: Some(args.select),
         iteration: Some(args.iteration),
+        keep_failed: Some(args.keep_failed),
     };
     let cfg = preset.with_overrides(&ov, &cat, args.task, &seed_object)?;
 

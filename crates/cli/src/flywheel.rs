@@ -50,6 +50,10 @@ pub struct FlywheelArgs {
     /// other objects' demos onto it).
     #[arg(long)]
     aep_objects: Option<AepObjects>,
+    /// Keep the trajectories of failed A_EP attempts and rollouts (`.failed/` in their
+    /// folders) for replaying failures; the reasons are recorded either way.
+    #[arg(long)]
+    keep_failed: bool,
     /// Seed of the final T_OEP, the headline test set (default: the preset's per task; it must
     /// differ from the development set's). Both sets are held out of every training stage.
     #[arg(long)]
@@ -271,6 +275,7 @@ pub fn flywheel(a: FlywheelArgs) -> Result<()> {
     if let Some(s) = a.oep_seed {
         cfg.oep_seed = s;
     }
+    cfg.augment.keep_failed = a.keep_failed;
     cfg.seed = a.run_seed;
     cfg.introduce = crate::object::entries(&a.object_files)?;
     run_kind(cfg, &a.seed, &a.out, a.json)

@@ -12,6 +12,7 @@ use dexfly_policy::{
 use dexfly_sim::catalog::Catalog;
 use dexfly_sim::episode::{Episode, Provenance, to_trajectory};
 use dexfly_sim::perturb::Perturbation;
+use dexfly_sim::tasks::Failure;
 use dexfly_sim::world::{SimConfig, SimWorld};
 
 use crate::env::clamp_hands;
@@ -51,6 +52,8 @@ pub struct Played {
     pub rnr: Option<f64>,
     /// Why the simulator ended the episode early, if it did (counted as a failure).
     pub error: Option<String>,
+    /// A failure's reason from the success test (`dexfly_sim::tasks::failure` at its end).
+    pub failure: Option<Failure>,
     /// With `record`: the episode as a trajectory (source `rollout`; the caller stamps the rest).
     pub trajectory: Option<Trajectory>,
 }
@@ -91,6 +94,7 @@ pub fn play(
             steps: Vec::new(),
             physics_steps: 0,
             recorded: Vec::new(),
+            failures: Vec::new(),
         })
         .collect();
     let specs: Vec<EpisodeSpec> = jobs
@@ -125,16 +129,21 @@ pub fn play(
         Err(e) => return Err(e.into()),
     };
     let mut trajectories: Vec<Option<Trajectory>> = vec![None; jobs.len()];
+    let mut failures: Vec<Option<Failure>> = vec![None; jobs.len()];
     for env in &mut envs {
         env.finish();
         for (k, t) in env.recorded.drain(..) {
             trajectories[k] = Some(t);
         }
+        for (k, f) in env.failures.drain(..) {
+            failures[k] = f;
+        }
     }
     Ok(played
         .into_iter()
         .zip(trajectories)
-        .map(|(e, trajectory)| {
+        .zip(failures)
+        .map(|((e, trajectory), failure)| {
             // `Played::steps` counts the steps the world completed; a step that failed did not.
             let failed_step = matches!(&e.error, Some(err) if !matches!(err, EnvError::Reset(_)));
             let steps = (e.steps - usize::from(failed_step)) as u32;
@@ -143,6 +152,7 @@ pub fn play(
                 steps,
                 rnr: residual.map(|_| e.rnr_sum / f64::from(steps.max(1))),
                 error: e.error.map(|err| err.to_string()),
+                failure: if e.success { None } else { failure },
                 trajectory: trajectory.map(|mut t| {
                     t.meta.success = e.success;
                     t
@@ -199,6 +209,8 @@ struct JobEnv<'a> {
     /// With `record`: the jobs this world has finished, as trajectories (success stamped by the
     /// caller from the runner's result).
     recorded: Vec<(usize, Trajectory)>,
+    /// The jobs this world has finished, with the success test's reason where it failed.
+    failures: Vec<(usize, Option<Failure>)>,
 }
 
 impl JobEnv<'_> {
@@ -207,14 +219,15 @@ impl JobEnv<'_> {
         let Some(k) = self.current.take() else {
             return;
         };
+        let failure = self.world.as_ref().and_then(dexfly_sim::tasks::failure);
+        self.failures.push((k, failure.clone()));
         if self.record
             && let Some(w) = &self.world
         {
             let ep = Episode {
                 steps: std::mem::take(&mut self.steps),
                 success: false,
-                // The trajectory file does not carry it; rollout records do not yet either.
-                failure: None,
+                failure,
                 physics_steps: self.physics_steps,
             };
             let prov = Provenance {

@@ -86,7 +86,10 @@ pub struct Manifest {
 
 /// The SHA-256 of a config's JSON: a resumed run must have the same.
 pub fn config_hash(cfg: &FlywheelConfig) -> String {
-    let json = serde_json::to_vec(cfg).unwrap_or_default();
+    // Keeping failed attempts' files changes no result (as for A_EP's own hash).
+    let mut canonical = cfg.clone();
+    canonical.augment.keep_failed = false;
+    let json = serde_json::to_vec(&canonical).unwrap_or_default();
     hex::encode(Sha256::digest(&json))
 }
 

@@ -53,8 +53,9 @@ impl EpisodeLimits {
 pub struct Episode {
     pub steps: Vec<Step>,
     pub success: bool,
-    /// Why it is not a success, in words (`tasks::failure_reason` at its end).
-    pub failure: Option<String>,
+    /// Why it is not a success: the condition missed and the reason in words (`tasks::failure`
+    /// at its end).
+    pub failure: Option<crate::tasks::Failure>,
     /// Physics steps simulated (for speed figures).
     pub physics_steps: u64,
 }
@@ -98,7 +99,7 @@ pub fn run_episode(
     let failure = if success {
         None
     } else {
-        crate::tasks::failure_reason(world)
+        crate::tasks::failure(world)
     };
     Ok(Episode {
         steps,

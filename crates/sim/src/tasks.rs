@@ -303,44 +303,135 @@ pub fn evaluate(w: &mut SimWorld) -> (f32, bool) {
     (reward, success_now)
 }
 
+/// Which condition of the success test a failed episode missed: a short name to count failures
+/// by (the failure browser's table and chart), beside the reason in words.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// The test passed at some step and not at the end.
+    LostAfterSuccess,
+    /// Grasp, handover: too few hand links touched the object (handover: the receiving hand).
+    NeverHeld,
+    /// Grasp, lift: held, but not lifted far enough.
+    LiftShort,
+    /// Pour: no ball came close enough to the bowl's centre.
+    BallMissed,
+    /// Lift: the two palms were never on the box together.
+    PalmsApart,
+    /// Handover: the object was not lifted to where a handover starts.
+    NotLifted,
+    /// Handover: the giving hand never let go.
+    NotReleased,
+    /// Handover: the receiving hand's hold did not last the steps needed.
+    HoldShort,
+}
+
+impl FailureKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [FailureKind; 8] = [
+        FailureKind::LostAfterSuccess,
+        FailureKind::NeverHeld,
+        FailureKind::LiftShort,
+        FailureKind::BallMissed,
+        FailureKind::PalmsApart,
+        FailureKind::NotLifted,
+        FailureKind::NotReleased,
+        FailureKind::HoldShort,
+    ];
+
+    /// The serde name (`lift_short`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FailureKind::LostAfterSuccess => "lost_after_success",
+            FailureKind::NeverHeld => "never_held",
+            FailureKind::LiftShort => "lift_short",
+            FailureKind::BallMissed => "ball_missed",
+            FailureKind::PalmsApart => "palms_apart",
+            FailureKind::NotLifted => "not_lifted",
+            FailureKind::NotReleased => "not_released",
+            FailureKind::HoldShort => "hold_short",
+        }
+    }
+}
+
+impl std::fmt::Display for FailureKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Why an episode is not a success: the condition it missed and the reason in words.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Failure {
+    pub kind: FailureKind,
+    pub reason: String,
+}
+
 /// Why an episode that ends now is not a success, in the success test's own terms and numbers
 /// ("object lifted 0.12 m of 0.20 m while held"); `None` when the test passes now.
 pub fn failure_reason(w: &SimWorld) -> Option<String> {
+    failure(w).map(|f| f.reason)
+}
+
+/// [`failure_reason`] with the condition's [`FailureKind`].
+pub fn failure(w: &SimWorld) -> Option<Failure> {
     if w.state.success {
         return None;
     }
     let pr = &w.state.progress;
     let cm = |m: f32| 100.0 * m;
+    let fail = |kind, reason| Some(Failure { kind, reason });
     if let Some(k) = pr.first_success_step {
         let dz = w.object_pose(0).translation.z - w.state.z_start;
-        return Some(format!(
-            "passed at step {k} but not at the end (step {}): the object ended {dz:.2} m above \
-             its start",
-            w.steps
-        ));
+        return fail(
+            FailureKind::LostAfterSuccess,
+            format!(
+                "passed at step {k} but not at the end (step {}): the object ended {dz:.2} m \
+                 above its start",
+                w.steps
+            ),
+        );
     }
-    let reason = match w.task {
-        Task::Grasp if pr.max_contacts < 2 => format!(
-            "the hand never held the object (at most {} hand link(s) touched it, 2 needed; \
+    use FailureKind as K;
+    let (kind, reason) = match w.task {
+        Task::Grasp if pr.max_contacts < 2 => (
+            K::NeverHeld,
+            format!(
+                "the hand never held the object (at most {} hand link(s) touched it, 2 needed; \
              it rose {:.1} cm)",
-            pr.max_contacts,
-            cm(pr.best_lift_m)
+                pr.max_contacts,
+                cm(pr.best_lift_m)
+            ),
         ),
-        Task::Grasp => format!(
-            "object lifted {:.2} m of {GRASP_LIFT_M:.2} m while held",
-            pr.best_lift_held_m
+        Task::Grasp => (
+            K::LiftShort,
+            format!(
+                "object lifted {:.2} m of {GRASP_LIFT_M:.2} m while held",
+                pr.best_lift_held_m
+            ),
         ),
-        Task::Pour if pr.best_ball_m.is_finite() => format!(
-            "no ball in the bowl: the nearest came {:.1} cm from its centre ({:.0} cm needed; \
+        Task::Pour if pr.best_ball_m.is_finite() => (
+            K::BallMissed,
+            format!(
+                "no ball in the bowl: the nearest came {:.1} cm from its centre ({:.0} cm needed; \
              the cup rose {:.1} cm)",
-            cm(pr.best_ball_m),
-            cm(POUR_BALL_RADIUS_M),
-            cm(pr.best_lift_m)
+                cm(pr.best_ball_m),
+                cm(POUR_BALL_RADIUS_M),
+                cm(pr.best_lift_m)
+            ),
         ),
-        Task::Pour => "no ball in the bowl (no balls simulated)".to_string(),
-        Task::Lift if !pr.both_palms => format!(
-            "the two palms never touched the box together (it rose {:.1} cm)",
-            cm(pr.best_lift_m)
+        Task::Pour => (
+            K::BallMissed,
+            "no ball in the bowl (no balls simulated)".to_string(),
+        ),
+        Task::Lift if !pr.both_palms => (
+            K::PalmsApart,
+            format!(
+                "the two palms never touched the box together (it rose {:.1} cm)",
+                cm(pr.best_lift_m)
+            ),
         ),
         Task::Lift => {
             let tilt = if w.state.max_tilt_deg > 30.0 {
@@ -348,32 +439,47 @@ pub fn failure_reason(w: &SimWorld) -> Option<String> {
             } else {
                 String::new()
             };
-            format!(
-                "box lifted {:.2} m of {DUAL_LIFT_M:.2} m with both palms on it{tilt}",
-                pr.best_lift_held_m
+            (
+                K::LiftShort,
+                format!(
+                    "box lifted {:.2} m of {DUAL_LIFT_M:.2} m with both palms on it{tilt}",
+                    pr.best_lift_held_m
+                ),
             )
         }
-        Task::Handover if pr.best_lift_m <= DUAL_LIFT_M => format!(
-            "the object rose {:.2} m of the {DUAL_LIFT_M:.2} m a handover starts from",
-            pr.best_lift_m
+        Task::Handover if pr.best_lift_m <= DUAL_LIFT_M => (
+            K::NotLifted,
+            format!(
+                "the object rose {:.2} m of the {DUAL_LIFT_M:.2} m a handover starts from",
+                pr.best_lift_m
+            ),
         ),
-        Task::Handover if pr.max_contacts < 2 => format!(
-            "the receiving hand never held the object (at most {} of its links touched it, \
+        Task::Handover if pr.max_contacts < 2 => (
+            K::NeverHeld,
+            format!(
+                "the receiving hand never held the object (at most {} of its links touched it, \
              2 needed)",
-            pr.max_contacts
+                pr.max_contacts
+            ),
         ),
-        Task::Handover if pr.best_release_m <= HANDOVER_RELEASE_M => format!(
-            "the giving hand never let go: its palm stayed within {:.1} cm of the object \
+        Task::Handover if pr.best_release_m <= HANDOVER_RELEASE_M => (
+            K::NotReleased,
+            format!(
+                "the giving hand never let go: its palm stayed within {:.1} cm of the object \
              ({:.0} cm needed)",
-            cm(pr.best_release_m),
-            cm(HANDOVER_RELEASE_M)
+                cm(pr.best_release_m),
+                cm(HANDOVER_RELEASE_M)
+            ),
         ),
-        Task::Handover => format!(
-            "the handover held for {} of {HANDOVER_CONSECUTIVE} consecutive steps",
-            pr.best_streak
+        Task::Handover => (
+            K::HoldShort,
+            format!(
+                "the handover held for {} of {HANDOVER_CONSECUTIVE} consecutive steps",
+                pr.best_streak
+            ),
         ),
     };
-    Some(reason)
+    fail(kind, reason)
 }
 
 /// (height, outer radius) of a container, used for the "inside the bowl" test.

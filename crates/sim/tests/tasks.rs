@@ -6,6 +6,7 @@ use dexfly_core::{Action, EnvId, PoseId, Task};
 use dexfly_sim::catalog::Catalog;
 use dexfly_sim::episode::{ActionReplay, EpisodeLimits, replay, run_episode};
 use dexfly_sim::seed::record_seed;
+use dexfly_sim::tasks::FailureKind;
 use dexfly_sim::world::{SimConfig, SimWorld};
 use rapier3d::math::Vector;
 
@@ -96,10 +97,13 @@ fn a_failed_episode_says_why_in_the_success_tests_terms() {
             ep.failure
         );
     }
-    let reason = |task, actions| {
+    // The reason in words, after checking the condition missed is `kind`.
+    let reason = |task, kind: FailureKind, actions| {
         let ep = episode_of(&cat, task, actions);
         assert!(!ep.success, "{task} succeeded");
-        ep.failure.expect("a failure has a reason")
+        let f = ep.failure.expect("a failure has a reason");
+        assert_eq!(f.kind, kind, "{task}: {}", f.reason);
+        f.reason
     };
     let lifted = |r: &str| -> f32 {
         assert!(r.ends_with("of 0.20 m while held"), "{r}");
@@ -110,7 +114,7 @@ fn a_failed_episode_says_why_in_the_success_tests_terms() {
     };
     // Grasp with the arm kept at home: never touched.
     let w = seed_world(&cat, Task::Grasp);
-    let r = reason(Task::Grasp, vec![hold_open(&w); 30]);
+    let r = reason(Task::Grasp, FailureKind::NeverHeld, vec![hold_open(&w); 30]);
     assert!(
         r.starts_with("the hand never held the object (at most 0 hand link(s)"),
         "{r}"
@@ -122,23 +126,35 @@ fn a_failed_episode_says_why_in_the_success_tests_terms() {
     for a in &mut open {
         a.arms[0].hand = [0.0; 6];
     }
-    let r = reason(Task::Grasp, open);
+    let r = reason(Task::Grasp, FailureKind::LiftShort, open);
     assert!(lifted(&r) < 0.05, "{r}");
     // Grasp stopped before its lift: held, short of the height.
-    let r = reason(Task::Grasp, cut_before(&cat, Task::Grasp, "lift"));
+    let r = reason(
+        Task::Grasp,
+        FailureKind::LiftShort,
+        cut_before(&cat, Task::Grasp, "lift"),
+    );
     assert!(lifted(&r) < 0.20, "{r}");
     // Pour without the tilt: the nearest ball, in cm from the bowl's centre.
-    let r = reason(Task::Pour, cut_before(&cat, Task::Pour, "pour"));
+    let r = reason(
+        Task::Pour,
+        FailureKind::BallMissed,
+        cut_before(&cat, Task::Pour, "pour"),
+    );
     assert!(
         r.starts_with("no ball in the bowl: the nearest came "),
         "{r}"
     );
     // Handover without the release: the giving hand kept hold.
-    let r = reason(Task::Handover, cut_before(&cat, Task::Handover, "release"));
+    let r = reason(
+        Task::Handover,
+        FailureKind::NotReleased,
+        cut_before(&cat, Task::Handover, "release"),
+    );
     assert!(r.starts_with("the giving hand never let go"), "{r}");
     // Lift with nothing done: the palms never met the box.
     let w = seed_world(&cat, Task::Lift);
-    let r = reason(Task::Lift, vec![hold_open(&w); 30]);
+    let r = reason(Task::Lift, FailureKind::PalmsApart, vec![hold_open(&w); 30]);
     assert!(
         r.starts_with("the two palms never touched the box together"),
         "{r}"

@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 use crate::Preset;
 
 vocabulary! {
-    /// Job kinds. `replay_seed`, `prepare_object` and `retarget_seed` are internal: the server
-    /// queues one for every uploaded seed, object and hand-tracking recording.
+    /// Job kinds. `replay_seed`, `prepare_object`, `retarget_seed`, `replay_failure` and
+    /// `import` are internal: the server queues one for every uploaded seed, object,
+    /// hand-tracking recording, replayed failure and import.
     pub enum JobKind as "job kind" {
         Flywheel,
         Augment,
@@ -24,6 +25,63 @@ vocabulary! {
         /// A live teleoperation session (`POST /teleop/sessions`, [`TeleopOverrides`]): a
         /// worker's live lane runs it in real time beside its batch job.
         Teleop,
+        /// A failed attempt simulated again for the failure browser's replay
+        /// (`POST /failures/{id}/replay`, [`ReplayFailureOverrides`]).
+        ReplayFailure,
+        /// A LeRobot v3.0 dataset or robomimic HDF5 file imported as a dataset or a seed
+        /// (`POST /imports`, [`ImportOverrides`]).
+        Import,
+    }
+}
+
+/// What a `replay_failure` job simulates (queued by `POST /failures/{id}/replay`, never by
+/// `POST /jobs`): the failure's stored record and the run directory it came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReplayFailureOverrides {
+    pub failure_id: i64,
+    /// `augment` (an A_EP attempt) or `rollout`.
+    pub stage: String,
+    /// The A_EP output (or rollout) directory of the attempt, relative to the data directory.
+    pub dir: String,
+    /// The attempt's record as the run wrote it (`attempts.jsonl`).
+    #[schema(value_type = Object)]
+    pub record: serde_json::Value,
+    /// Uploaded objects of the job that made the attempt (its catalog).
+    #[serde(default)]
+    pub objects: Vec<String>,
+}
+
+impl ReplayFailureOverrides {
+    pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
+        serde_json::from_value(v.clone())
+            .map_err(|e| format!("a replay_failure job's overrides do not parse: {e}"))
+    }
+}
+
+/// What an `import` job reads (queued by `POST /imports`, never by `POST /jobs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ImportOverrides {
+    /// The uploaded LeRobot dataset folder or HDF5 file, relative to the data directory.
+    pub input: String,
+    /// `dataset` (every episode) or `seed` (episode `episode`).
+    pub target: String,
+    #[serde(default)]
+    pub episode: usize,
+    /// Fill-ins for files from other tools that lack this project's metadata.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object: Option<String>,
+    #[serde(default)]
+    pub env: u32,
+    #[serde(default)]
+    pub pose: u32,
+}
+
+impl ImportOverrides {
+    pub fn parse(v: &serde_json::Value) -> Result<Self, String> {
+        serde_json::from_value(v.clone())
+            .map_err(|e| format!("an import job's overrides do not parse: {e}"))
     }
 }
 

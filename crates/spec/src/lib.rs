@@ -122,8 +122,8 @@ mod stage;
 pub use eval::SetId;
 pub use export::{DEFAULT_IMAGE_SIZE, EXPORT_IMAGE_SIZES, ExportFormat, ExportOverrides};
 pub use job::{
-    JobKind, JobPayload, PrepareObjectOverrides, RecordingFormat, RetargetSeedOverrides,
-    TELEOP_IDLE_S, TeleopOverrides,
+    ImportOverrides, JobKind, JobPayload, PrepareObjectOverrides, RecordingFormat,
+    ReplayFailureOverrides, RetargetSeedOverrides, TELEOP_IDLE_S, TeleopOverrides,
 };
 pub use overrides::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, FlywheelOverrides, SourceSelect,

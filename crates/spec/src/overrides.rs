@@ -74,6 +74,10 @@ pub struct AugmentOverrides {
     pub select: Option<SourceSelect>,
     /// Flywheel iteration stamped on the trajectories (default 1).
     pub iteration: Option<u32>,
+    /// Keep every failed attempt's trajectory for the failure browser's replay (default: off;
+    /// a failed attempt is then simulated again from its seed and scenario when replayed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keep_failed: Option<bool>,
 }
 
 impl AugmentOverrides {
@@ -113,6 +117,11 @@ pub struct FlywheelOverrides {
     /// them, its rollouts collect them (with `aep_objects: introduced`, `D_2`'s A_EP also edits
     /// onto them) and `T_OEP` draws from them. Each must be ready and made for the job's task.
     pub objects: Option<Vec<String>>,
+    /// Keep the trajectories of failed A_EP attempts and rollouts for the failure browser's
+    /// replay (`dexfly flywheel --keep-failed`; default: off, a failed A_EP attempt is then
+    /// simulated again from its seed and scenario when replayed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub keep_failed: Option<bool>,
 }
 
 impl FlywheelOverrides {

@@ -246,6 +246,10 @@ pub enum Finish {
         object_prepared: Option<crate::objects::ObjectPrepared>,
         /// A `retarget_seed` job's seed; its id is added to `result` as `seed_id`.
         seed_made: Option<Box<SeedMade>>,
+        /// The failed attempts and rollouts of the job, for the failure browser.
+        failures: Vec<crate::NewFailure>,
+        /// A `replay_failure` job's trajectory: (failure id, file relative to the data dir).
+        failure_file: Option<(i64, String)>,
     },
     Failed {
         error: String,
@@ -344,6 +348,19 @@ impl Jobs<'_> {
     /// The newest queued or running `export` job building the export `ov` (dataset, format,
     /// cameras and image size), if any: the archive route joins it instead of queuing a second
     /// build of the same folder.
+    /// The queued or running `replay_failure` job of failure `failure_id`, if any.
+    pub async fn active_replay(&self, failure_id: i64) -> Result<Option<Job>> {
+        let row = sqlx::query_as::<_, JobRow>(
+            "SELECT * FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running') \
+             AND json_extract(payload, '$.overrides.failure_id') = ?2 ORDER BY id DESC LIMIT 1",
+        )
+        .bind(JobKind::ReplayFailure.as_str())
+        .bind(failure_id)
+        .fetch_optional(self.pool)
+        .await?;
+        row.map(Job::try_from).transpose()
+    }
+
     pub async fn active_export(&self, ov: &dexfly_spec::ExportOverrides) -> Result<Option<Job>> {
         let rows = sqlx::query_as::<_, JobRow>(
             "SELECT * FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running') \
@@ -539,9 +556,15 @@ impl Jobs<'_> {
             seed_replay,
             object_prepared,
             seed_made,
+            failures,
+            failure_file,
             ..
         } = finish
         {
+            crate::failures::insert_all(&mut tx, id, &failures, now).await?;
+            if let Some((failure, file)) = &failure_file {
+                crate::Failures::set_file(&mut tx, *failure, file).await?;
+            }
             if let Some(m) = &seed_made {
                 let (seed_id, replay_job) = match m.replay {
                     MadeReplay::Ran { success, steps } => {

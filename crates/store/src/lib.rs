@@ -6,6 +6,7 @@
 pub mod callbacks;
 pub mod datasets;
 pub mod events;
+pub mod failures;
 pub mod jobs;
 pub mod objects;
 pub mod seeds;
@@ -24,6 +25,7 @@ pub use datasets::{
     TrajectoryRecord,
 };
 pub use events::{JobEvent, JobEvents};
+pub use failures::{Failure, FailureCount, FailureFilter, Failures, NewFailure};
 pub use jobs::{
     CancelOutcome, Claimed, DatasetArtifacts, Finish, Heartbeat, Job, JobStatus, Jobs, Lane,
     MadeReplay, NewJob, Progress, SeedMade, SeedReplay,
@@ -137,6 +139,10 @@ impl Store {
 
     pub fn callbacks(&self) -> Callbacks<'_> {
         Callbacks { pool: &self.pool }
+    }
+
+    pub fn failures(&self) -> Failures<'_> {
+        Failures { pool: &self.pool }
     }
 
     pub fn teleop(&self) -> Teleop<'_> {

@@ -32,6 +32,8 @@ fn succeeded() -> Finish {
         seed_replay: None,
         object_prepared: None,
         seed_made: None,
+        failures: Vec::new(),
+        failure_file: None,
     }
 }
 
@@ -341,6 +343,8 @@ async fn artifacts_register_with_the_finish_and_only_then() {
         }),
         object_prepared: None,
         seed_made: None,
+        failures: Vec::new(),
+        failure_file: None,
     };
     q.finish(j.id, "w", 2, fin).await.unwrap().unwrap();
     let s = store.seeds().get(s.id).await.unwrap().unwrap();
@@ -384,6 +388,8 @@ async fn artifacts_register_with_the_finish_and_only_then() {
         seed_replay: None,
         object_prepared: None,
         seed_made: None,
+        failures: Vec::new(),
+        failure_file: None,
     };
     assert!(
         q.finish(aug, "intruder", 4, fin(false))
@@ -532,6 +538,8 @@ async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane() {
                     seed,
                     replay: MadeReplay::Queue,
                 })),
+                failures: Vec::new(),
+                failure_file: None,
             },
         )
         .await

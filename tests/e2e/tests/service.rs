@@ -1868,3 +1868,158 @@ async fn a_job_end_is_posted_signed_to_its_callback_with_retries() {
     let (head, _) = got.recv().await.unwrap();
     assert_eq!(head[0], "POST /tls HTTP/1.1");
 }
+
+/// The failure browser end to end: a smoke pour flywheel's failed A_EP attempt is listed with
+/// the success test's reason, scenario and seed and counted per object and scenario; its replay
+/// is a `replay_failure` job that simulates the attempt again (the same steps and reason as the
+/// run recorded), after which the viewer's replay and camera image are served; a rollout the
+/// run did not keep is a 409. An augment job with `keep_failed` has its failures replayable at
+/// once.
+#[tokio::test]
+async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
+    let app = spawn_app().await;
+    let pour = std::fs::read(repo_root().join("assets/seeds/pour.mcap")).unwrap();
+    let seed = app.upload_seed("pour", &pour).await.json();
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "flywheel", "task": "pour", "seed_ids": [seed["id"]],
+                    "preset": "smoke"}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let fly = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{fly}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+
+    let page = app.get(&format!("/api/v1/jobs/{fly}/failures")).await;
+    assert_eq!(page.status, 200);
+    let page = page.json();
+    let items = page["items"].as_array().unwrap();
+    assert_eq!(page["total"].as_i64().unwrap() as usize, items.len());
+    let aep: Vec<&serde_json::Value> = items.iter().filter(|f| f["stage"] == "augment").collect();
+    assert!(
+        !aep.is_empty(),
+        "a smoke pour flywheel has a failed A_EP attempt: {page}"
+    );
+    for f in items {
+        assert!(!f["reason"].as_str().unwrap().is_empty(), "{f}");
+        assert_ne!(f["kind"], "unknown", "{f}");
+        assert!(
+            f["sim_seed"].as_str().unwrap().parse::<u64>().is_ok(),
+            "{f}"
+        );
+    }
+    let f = aep[0];
+    assert!(
+        f["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("no ball in the bowl"),
+        "{f}"
+    );
+    assert_eq!(f["replayable"], false);
+    // Counts of every failure, per object and per scenario.
+    let by_object: i64 = page["by_object"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["count"].as_i64().unwrap())
+        .sum();
+    assert_eq!(by_object, page["total"].as_i64().unwrap());
+    assert!(page["by_scenario"][0]["env_id"].is_i64(), "{page}");
+    // Filters narrow the list; a job that does not exist is a 404.
+    let only = app
+        .get(&format!("/api/v1/jobs/{fly}/failures?stage=augment"))
+        .await
+        .json();
+    assert_eq!(only["total"].as_i64().unwrap() as usize, aep.len());
+    assert_eq!(app.get("/api/v1/jobs/999999/failures").await.status, 404);
+
+    // Not replayable yet: the viewer's replay is a 404 naming how to make it.
+    let id = f["id"].as_i64().unwrap();
+    let r = app.get(&format!("/api/v1/failures/{id}/replay")).await;
+    assert_eq!(r.status, 404);
+    assert!(r.json()["message"].as_str().unwrap().contains("POST"));
+    let r = app
+        .post_json(&format!("/api/v1/failures/{id}/replay"), &json!({}))
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let job = r.json()["job"]["id"].as_i64().unwrap();
+    // Asked again while it is queued: the same job.
+    let again = app
+        .post_json(&format!("/api/v1/failures/{id}/replay"), &json!({}))
+        .await;
+    assert_eq!(again.status, 202);
+    assert_eq!(again.json()["job"]["id"].as_i64().unwrap(), job);
+    app.drain_queue(DEADLINE).await.unwrap();
+    let j = app.get(&format!("/api/v1/jobs/{job}")).await.json();
+    assert_eq!(j["status"], "succeeded", "{j}");
+    assert_eq!(j["result"]["matches_record"], true, "{j}");
+    assert_eq!(j["result"]["success"], false, "{j}");
+    assert_eq!(j["result"]["steps"], f["steps"], "{j}");
+    assert_eq!(j["result"]["reason"], f["reason"], "{j}");
+    let r = app
+        .post_json(&format!("/api/v1/failures/{id}/replay"), &json!({}))
+        .await;
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let replay = app.get(&format!("/api/v1/failures/{id}/replay")).await;
+    assert_eq!(replay.status, 200);
+    let replay = replay.json();
+    assert_eq!(replay["success"], false);
+    assert_eq!(replay["steps"], f["steps"]);
+    assert!(!replay["poses"].as_array().unwrap().is_empty());
+    let png = app
+        .get(&format!("/api/v1/failures/{id}/frame?step=10&size=64"))
+        .await;
+    assert_eq!(png.status, 200);
+    assert_eq!(png.header("content-type"), Some("image/png"));
+
+    // A rollout without its file cannot be simulated again here.
+    let rollout = items
+        .iter()
+        .find(|f| f["stage"] == "rollout")
+        .expect("the smoke policy's rollout fails");
+    let r = app
+        .post_json(
+            &format!("/api/v1/failures/{}/replay", rollout["id"]),
+            &json!({}),
+        )
+        .await;
+    assert_eq!(r.status, 409);
+    assert_eq!(r.json()["code"], "not_replayable");
+    assert_eq!(app.get("/api/v1/failures/999999").await.status, 404);
+
+    // keep_failed: an augment job wrecked by noise has every failure replayable at once.
+    let grasp = app.upload_seed("grasp", &grasp_seed()).await.json();
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "augment", "task": "grasp", "seed_ids": [grasp["id"]],
+                    "preset": "smoke", "overrides": {"keep_failed": true, "noise_pos_m": 0.1,
+                    "noise_rot_rad": 0.5}}),
+        )
+        .await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let aug = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let page = app
+        .get(&format!("/api/v1/jobs/{aug}/failures"))
+        .await
+        .json();
+    let items = page["items"].as_array().unwrap();
+    assert!(!items.is_empty(), "{page}");
+    for f in items {
+        assert_eq!(f["replayable"], true, "{f}");
+        let r = app
+            .post_json(&format!("/api/v1/failures/{}/replay", f["id"]), &json!({}))
+            .await;
+        assert_eq!(r.status, 200);
+        let rp = app
+            .get(&format!("/api/v1/failures/{}/replay", f["id"]))
+            .await
+            .json();
+        assert_eq!(rp["steps"], f["steps"]);
+    }
+}

@@ -22,6 +22,11 @@ from .error_body import ErrorBody
 from .evaluate_overrides import EvaluateOverrides
 from .export_format import ExportFormat
 from .export_overrides import ExportOverrides
+from .failure import Failure
+from .failure_count import FailureCount
+from .failure_frame_camera import FailureFrameCamera
+from .failure_page import FailurePage
+from .failure_replay import FailureReplay
 from .flywheel_overrides import FlywheelOverrides
 from .job import Job
 from .job_event import JobEvent
@@ -94,6 +99,11 @@ __all__ = (
     "EvaluateOverrides",
     "ExportFormat",
     "ExportOverrides",
+    "Failure",
+    "FailureCount",
+    "FailureFrameCamera",
+    "FailurePage",
+    "FailureReplay",
     "FlywheelOverrides",
     "Job",
     "JobEvent",

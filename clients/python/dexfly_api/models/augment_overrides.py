@@ -25,6 +25,9 @@ class AugmentOverrides:
             iteration (int | None | Unset): Flywheel iteration stamped on the trajectories (default 1).
             jitter_xy_m (float | None | Unset):
             jitter_yaw_rad (float | None | Unset):
+            keep_failed (bool | None | Unset): Keep every failed attempt's trajectory for the failure browser's replay
+                (default: off;
+                a failed attempt is then simulated again from its seed and scenario when replayed).
             max_tries (int | None | Unset):
             new_objects (int | None | Unset): The K objects most similar to the first seed's object, excluding it.
             noise_pos_m (float | None | Unset): Action noise σ and object-pose jitter (default: the preset's, as for `dexfly
@@ -46,6 +49,7 @@ class AugmentOverrides:
     iteration: int | None | Unset = UNSET
     jitter_xy_m: float | None | Unset = UNSET
     jitter_yaw_rad: float | None | Unset = UNSET
+    keep_failed: bool | None | Unset = UNSET
     max_tries: int | None | Unset = UNSET
     new_objects: int | None | Unset = UNSET
     noise_pos_m: float | None | Unset = UNSET
@@ -95,6 +99,12 @@ class AugmentOverrides:
             jitter_yaw_rad = UNSET
         else:
             jitter_yaw_rad = self.jitter_yaw_rad
+
+        keep_failed: bool | None | Unset
+        if isinstance(self.keep_failed, Unset):
+            keep_failed = UNSET
+        else:
+            keep_failed = self.keep_failed
 
         max_tries: int | None | Unset
         if isinstance(self.max_tries, Unset):
@@ -188,6 +198,8 @@ class AugmentOverrides:
             field_dict["jitter_xy_m"] = jitter_xy_m
         if jitter_yaw_rad is not UNSET:
             field_dict["jitter_yaw_rad"] = jitter_yaw_rad
+        if keep_failed is not UNSET:
+            field_dict["keep_failed"] = keep_failed
         if max_tries is not UNSET:
             field_dict["max_tries"] = max_tries
         if new_objects is not UNSET:
@@ -272,6 +284,15 @@ class AugmentOverrides:
             return cast(float | None | Unset, data)
 
         jitter_yaw_rad = _parse_jitter_yaw_rad(d.pop("jitter_yaw_rad", UNSET))
+
+        def _parse_keep_failed(data: object) -> bool | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(bool | None | Unset, data)
+
+        keep_failed = _parse_keep_failed(d.pop("keep_failed", UNSET))
 
         def _parse_max_tries(data: object) -> int | None | Unset:
             if data is None:
@@ -406,6 +427,7 @@ class AugmentOverrides:
             iteration=iteration,
             jitter_xy_m=jitter_xy_m,
             jitter_yaw_rad=jitter_yaw_rad,
+            keep_failed=keep_failed,
             max_tries=max_tries,
             new_objects=new_objects,
             noise_pos_m=noise_pos_m,

@@ -20,6 +20,10 @@ class FlywheelOverrides:
         ablation (Ablation | None | Unset):
         aep_objects (AepObjects | None | Unset):
         iterations (int | None | Unset): Iterations (default: the preset's; at most 10).
+        keep_failed (bool | None | Unset): Keep the trajectories of failed A_EP attempts and rollouts for the failure
+            browser's
+            replay (`dexfly flywheel --keep-failed`; default: off, a failed A_EP attempt is then
+            simulated again from its seed and scenario when replayed).
         objects (list[str] | None | Unset): Uploaded objects to introduce (their keys, e.g. `u3_mug`; offline, `dexfly
             flywheel
             --object-file FILE`): `T_O(1)` begins with them, so iteration 1's policy is tested on
@@ -34,6 +38,7 @@ class FlywheelOverrides:
     ablation: Ablation | None | Unset = UNSET
     aep_objects: AepObjects | None | Unset = UNSET
     iterations: int | None | Unset = UNSET
+    keep_failed: bool | None | Unset = UNSET
     objects: list[str] | None | Unset = UNSET
     oep_seed: int | None | Unset = UNSET
     seed: int | None | Unset = UNSET
@@ -60,6 +65,12 @@ class FlywheelOverrides:
             iterations = UNSET
         else:
             iterations = self.iterations
+
+        keep_failed: bool | None | Unset
+        if isinstance(self.keep_failed, Unset):
+            keep_failed = UNSET
+        else:
+            keep_failed = self.keep_failed
 
         objects: list[str] | None | Unset
         if isinstance(self.objects, Unset):
@@ -91,6 +102,8 @@ class FlywheelOverrides:
             field_dict["aep_objects"] = aep_objects
         if iterations is not UNSET:
             field_dict["iterations"] = iterations
+        if keep_failed is not UNSET:
+            field_dict["keep_failed"] = keep_failed
         if objects is not UNSET:
             field_dict["objects"] = objects
         if oep_seed is not UNSET:
@@ -147,6 +160,15 @@ class FlywheelOverrides:
 
         iterations = _parse_iterations(d.pop("iterations", UNSET))
 
+        def _parse_keep_failed(data: object) -> bool | None | Unset:
+            if data is None:
+                return data
+            if isinstance(data, Unset):
+                return data
+            return cast(bool | None | Unset, data)
+
+        keep_failed = _parse_keep_failed(d.pop("keep_failed", UNSET))
+
         def _parse_objects(data: object) -> list[str] | None | Unset:
             if data is None:
                 return data
@@ -186,6 +208,7 @@ class FlywheelOverrides:
             ablation=ablation,
             aep_objects=aep_objects,
             iterations=iterations,
+            keep_failed=keep_failed,
             objects=objects,
             oep_seed=oep_seed,
             seed=seed,

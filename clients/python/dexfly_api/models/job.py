@@ -28,8 +28,9 @@ class Job:
         cancel_requested (bool):
         created_at (int):
         id (int):
-        kind (JobKind): Job kinds. `replay_seed`, `prepare_object` and `retarget_seed` are internal: the server
-            queues one for every uploaded seed, object and hand-tracking recording.
+        kind (JobKind): Job kinds. `replay_seed`, `prepare_object`, `retarget_seed`, `replay_failure` and
+            `import` are internal: the server queues one for every uploaded seed, object,
+            hand-tracking recording, replayed failure and import.
         max_attempts (int):
         payload (JobPayload):
         progress_done (int):

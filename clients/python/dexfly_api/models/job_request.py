@@ -28,8 +28,9 @@ class JobRequest:
     """A job request.
 
     Attributes:
-        kind (JobKind): Job kinds. `replay_seed`, `prepare_object` and `retarget_seed` are internal: the server
-            queues one for every uploaded seed, object and hand-tracking recording.
+        kind (JobKind): Job kinds. `replay_seed`, `prepare_object`, `retarget_seed`, `replay_failure` and
+            `import` are internal: the server queues one for every uploaded seed, object,
+            hand-tracking recording, replayed failure and import.
         task (JobRequestTask):
         callback_secret (None | str | Unset): The HMAC-SHA256 key of the callback's `X-Dexfly-Signature` (16–256
             printable ASCII

@@ -22,6 +22,7 @@ pub(crate) mod train;
 
 pub use dataset::{DatasetOut, ScenarioTally, dataset_scenarios};
 pub use eval::{EvalObjectsOut, EvalOepOut, reevaluate};
+pub use rollout::ROLLOUTS_FILE;
 pub use train::{BaseOut, ResidualOut};
 
 use std::collections::BTreeMap;

@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use dexfly_augment::AttemptRecord;
 use dexfly_core::{ObjectId, Trajectory};
 use dexfly_policy::{BasePolicy, ResidualPolicy};
 use dexfly_sim::perturb::Perturbation;
@@ -18,6 +19,10 @@ use crate::player::{Job, PlayOptions, play};
 use crate::rundir::{self, write_json};
 use crate::seeds::{Stream, derive};
 use crate::{Error, Result, Stage};
+
+/// Every rollout episode of the stage as an [`AttemptRecord`] (scenario index = the object's,
+/// try = the wave, source = the policy, `kept` = success), failures with their reason.
+pub const ROLLOUTS_FILE: &str = "rollouts.jsonl";
 
 /// Waves of one try per unfinished object until each has `successes_per_scenario` successes or
 /// `max_tries` tries.
@@ -58,6 +63,8 @@ pub(crate) fn rollout(
             record: true,
         };
         let cfg_hash = ctx.config_hash().to_string();
+        let keep_failed = ctx.cfg().augment.keep_failed;
+        let mut records: Vec<AttemptRecord> = Vec::new();
         for t in 0..mode.max_tries {
             let open: Vec<usize> = (0..scenarios.len())
                 .filter(|&k| successes[k] < mode.successes_per_scenario)
@@ -94,7 +101,34 @@ pub(crate) fn rollout(
                     .entry(scenarios[*k].object_id.to_string())
                     .or_default();
                 e.0 += 1;
+                let sc = &job.scenario;
+                let mut record = AttemptRecord {
+                    scenario_index: *k,
+                    try_index: t,
+                    object_id: sc.object_id.clone(),
+                    env_id: sc.env_id,
+                    pose_id: sc.pose_id,
+                    object_pose: sc.object_pose,
+                    target_pose: sc.target_pose,
+                    sim_seed: job.sim_seed,
+                    source: format!("iter-{i}/base"),
+                    success: p.success,
+                    failure: p.failure.as_ref().map(|f| f.reason.clone()),
+                    failure_kind: p.failure.as_ref().map(|f| f.kind),
+                    failed_file: None,
+                    steps: p.steps,
+                    trajectory_id: None,
+                    kept: p.success,
+                    wall_s: 0.0,
+                };
                 if !p.success {
+                    if let (true, Some(mut traj)) = (keep_failed, p.trajectory) {
+                        stamp(&mut traj, i, &cfg_hash, job.sim_seed, &record.source);
+                        let rel = format!("{}/{k}-{t}.mcap", dexfly_augment::FAILED_DIR);
+                        write_traj(&dir.join(&rel), &traj)?;
+                        record.failed_file = Some(rel);
+                    }
+                    records.push(record);
                     continue;
                 }
                 e.1 += 1;
@@ -112,15 +146,15 @@ pub(crate) fn rollout(
                 );
                 let id = trajectory_id(&traj, *k, t);
                 let path = traj_dir.join(format!("{id}.mcap"));
-                dexfly_dataset::write_trajectory(&path, &traj).map_err(|source| {
-                    Error::Dataset {
-                        path: path.display().to_string(),
-                        source,
-                    }
-                })?;
+                write_traj(&path, &traj)?;
                 files.push(file_entry(&ctx.dir().root, &path)?);
+                record.trajectory_id = Some(id);
+                records.push(record);
             }
         }
+        // Every episode played, with a failure's reason: the failure browser's rollouts.
+        dexfly_infra::fs::write_jsonl(&dir.join(ROLLOUTS_FILE), &records)
+            .map_err(rundir::io_err(&dir.join(ROLLOUTS_FILE)))?;
         let ok = successes
             .iter()
             .filter(|&&s| s >= mode.successes_per_scenario)
@@ -142,6 +176,14 @@ pub(crate) fn rollout(
     })?;
     ctx.artifact(format!("iter-{i}:rollout"), &rel)?;
     Ok(out)
+}
+
+fn write_traj(path: &std::path::Path, traj: &Trajectory) -> Result<()> {
+    dexfly_dataset::write_trajectory(path, traj).map_err(|source| Error::Dataset {
+        path: path.display().to_string(),
+        source,
+    })?;
+    Ok(())
 }
 
 fn stamp(traj: &mut Trajectory, i: usize, cfg_hash: &str, sim_seed: u64, parent: &str) {
