@@ -19,8 +19,8 @@ use utoipa_swagger_ui::SwaggerUi;
 
 use crate::error::ApiError;
 use crate::{
-    auth, datasets, environments, failures, frames, jobs, live, objects, openapi, replay, seeds,
-    teleop,
+    auth, datasets, environments, failures, frames, imports, jobs, live, objects, openapi, replay,
+    seeds, teleop,
 };
 
 /// Settings the handlers need.
@@ -73,6 +73,7 @@ pub fn api(state: &AppState) -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .merge(jobs::router())
         .merge(datasets::router())
         .merge(failures::router())
+        .merge(imports::router())
         .merge(replay::router())
         .merge(frames::router())
         .merge(environments::router())

@@ -91,6 +91,12 @@ pub enum Code {
     /// 422: a derivation that would make an empty dataset (nothing matches the selection; a
     /// split of fewer than two scenarios).
     EmptySelection,
+    /// 422: an import whose features do not fit this project's layout: the message names the
+    /// first mismatching feature (`observation.state: 57 dimensions, …`).
+    ImportMismatch,
+    /// 422: an import upload that is neither an HDF5 file nor a tar of a LeRobot dataset, a
+    /// damaged tar, a task the layouts cannot tell apart, or an episode out of range.
+    InvalidImport,
     /// 429: the token already has its maximum of requests in flight.
     TooManyRequests,
     /// 500: anything else; the details are in the server log only.
@@ -103,7 +109,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 39] = [
+    pub const ALL: [Code; 41] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -139,6 +145,8 @@ impl Code {
         Code::InvalidCallback,
         Code::InvalidDerivation,
         Code::EmptySelection,
+        Code::ImportMismatch,
+        Code::InvalidImport,
         Code::TooManyRequests,
         Code::Internal,
         Code::NoLiveWorker,
@@ -163,7 +171,7 @@ impl Code {
             | InvalidOverrides | UnsupportedFormat | EmptyDataset | UnknownCamera
             | StepOutOfRange | NotRenderable | InvalidMesh | ObjectOutOfScale | ZeroVolume
             | InvalidObject | InvalidRecording | InvalidCallback | InvalidDerivation
-            | EmptySelection => StatusCode::UNPROCESSABLE_ENTITY,
+            | EmptySelection | ImportMismatch | InvalidImport => StatusCode::UNPROCESSABLE_ENTITY,
             TooManyRequests => StatusCode::TOO_MANY_REQUESTS,
             Internal => StatusCode::INTERNAL_SERVER_ERROR,
             NoLiveWorker => StatusCode::SERVICE_UNAVAILABLE,

@@ -18,6 +18,7 @@ mod files;
 mod frames;
 #[cfg(test)]
 mod hostile_tests;
+mod imports;
 mod jobs;
 pub mod live;
 mod objects;
@@ -28,3 +29,4 @@ mod teleop;
 #[cfg(any(test, feature = "test-support"))]
 pub mod test_support;
 pub mod tls;
+mod untar;

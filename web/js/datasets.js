@@ -44,8 +44,22 @@ export async function renderList(main) {
     toast(`merged into dataset #${made[0].id}`);
     location.hash = `#/datasets/${made[0].id}`;
   }));
+  // Import: a robomimic HDF5 file or a tar of a LeRobot v3.0 folder, checked by the server at once.
+  const importFile = h("input#import-file", { type: "file", accept: ".hdf5,.h5,.tar", "aria-label": "dataset file" });
+  const importAs = h("select#import-as", h("option", { value: "dataset" }, "as a dataset"), h("option", { value: "seed" }, "episode as a seed"));
+  const importEpisode = h("input#import-episode", { type: "number", min: 0, value: 0, style: { width: "5em" }, title: "episode (as a seed)" });
+  const importBtn = h("button.btn#import-submit", { type: "button" }, "Import");
+  importBtn.addEventListener("click", () => busy(importBtn, msg, "Checking…", async () => {
+    const file = importFile.files[0];
+    if (!file) throw new Error("Choose an .hdf5 file or a .tar of a LeRobot dataset folder first.");
+    const q = importAs.value === "seed" ? `?as=seed&episode=${Number(importEpisode.value) || 0}` : "";
+    const r = await post(`/imports${q}`, file, { headers: { "Content-Type": "application/octet-stream" } });
+    toast(`${r.format} · ${r.task} · ${r.episodes} episodes checked; import job #${r.job.id} queued`);
+    location.hash = `#/jobs/${r.job.id}`;
+  }));
   clear(main,
-    h("div.page-head", h("div", h("h1", "Datasets"), h("span.sub", `${ds.length} datasets`)), mergeBtn),
+    h("div.page-head", h("div", h("h1", "Datasets"), h("span.sub", `${ds.length} datasets`)),
+      h("div.btns", h("span.hint", "Import LeRobot v3.0 (.tar) or robomimic (.hdf5):"), importFile, importAs, importEpisode, importBtn, mergeBtn)),
     msg,
     h("section.panel.flush", table(
       ["", "Dataset", "Task", "Source", "Job", { label: "O", class: "num" }, { label: "E", class: "num" }, { label: "P", class: "num" },
@@ -59,7 +73,7 @@ export async function renderList(main) {
         h("td.num", fmtInt(d.objects)), h("td.num", fmtInt(d.envs)), h("td.num", fmtInt(d.poses)), h("td.num", fmtInt(d.configs)),
         h("td.num", d.attempts ? fmtPct(d.successes / d.attempts, 1) : "—"),
         h("td.muted", fmtAgo(d.created_at)), h("td", archiveButtons(d.id)))),
-      { empty: "No datasets yet: an augment or flywheel job makes one." })));
+      { empty: "No datasets yet: an augment or flywheel job makes one, or import one above." })));
 }
 
 /** Rows of the server's contact sheet (`SHEET_ROWS` in server/src/frames.rs), each 112 px and 2 apart. */

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
-use dexfly_export::{ExportOptions, export_files};
+use dexfly_export::{ExportOptions, export_named};
 use dexfly_store::spec::Stage;
 use dexfly_store::{ExportOverrides, JobPayload, Progress};
 use serde_json::json;
@@ -30,10 +30,16 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             bail!("dataset {} has no trajectories to export", ov.dataset_id);
         }
         remove_stale_staging(&ctx.data_dir.join("exports"), &ov.dir_name())?;
+        // Recorded as `trajectories/<name>.mcap`: an export names no storage folder.
         let files = ctx
             .dataset_files
             .iter()
-            .map(|rel| confined(&ctx.data_dir, rel))
+            .map(|(rel, name)| {
+                Ok((
+                    confined(&ctx.data_dir, rel)?,
+                    format!("trajectories/{name}.mcap"),
+                ))
+            })
             .collect::<Result<Vec<_>>>()?;
         let report = |done: usize| {
             ctx.report(Progress {
@@ -54,15 +60,8 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             image_size: ov.image_size(),
             ..Default::default()
         };
-        let r = export_files(
-            &ctx.data_dir,
-            files,
-            ov.format,
-            &out,
-            &options,
-            &|done, _| report(done),
-        )
-        .with_context(|| format!("exporting dataset {} as {}", ov.dataset_id, ov.format))?;
+        let r = export_named(files, ov.format, &out, &options, &|done, _| report(done))
+            .with_context(|| format!("exporting dataset {} as {}", ov.dataset_id, ov.format))?;
         tracing::info!(
             job = ctx.job.id,
             dataset = ov.dataset_id,

@@ -21,9 +21,9 @@ pub struct JobCtx {
     /// Every uploaded object, whatever its status (augment jobs; empty for the other kinds).
     pub uploads: Vec<UserObject>,
     pub data_dir: PathBuf,
-    /// The stored dataset's trajectory files, relative to `data_dir` (export jobs; empty for
-    /// the other kinds).
-    pub dataset_files: Vec<String>,
+    /// The stored dataset's trajectory files, relative to `data_dir`, with their rows' names
+    /// (export jobs; empty for the other kinds).
+    pub dataset_files: Vec<(String, String)>,
     /// Simulation threads (0 = every core).
     pub threads: usize,
     pub progress: watch::Sender<Option<Progress>>,
@@ -76,6 +76,6 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
         // Claimed only by the live lane (`crate::live`), which runs it in real time.
         JobKind::Teleop => anyhow::bail!("teleop jobs run in a worker's live lane"),
         JobKind::ReplayFailure => crate::failures::run(ctx),
-        JobKind::Import => anyhow::bail!("import jobs are not built yet"),
+        JobKind::Import => crate::import::run(ctx),
     }
 }

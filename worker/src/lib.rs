@@ -7,6 +7,7 @@ mod export;
 mod failures;
 mod fault;
 mod flywheel;
+mod import;
 pub mod jobs;
 pub mod live;
 mod objects;

@@ -156,7 +156,7 @@ impl Worker {
                 .all_trajectories(o.dataset_id)
                 .await?
                 .into_iter()
-                .map(|t| t.meta.path)
+                .map(|t| (t.meta.path.clone(), t.name.clone()))
                 .collect();
         }
         // Every uploaded object, for jobs that name one (`crate::objects::uploaded`).
@@ -168,6 +168,7 @@ impl Worker {
                 | JobKind::RetargetSeed
                 | JobKind::Teleop
                 | JobKind::ReplayFailure
+                | JobKind::Import
         ) {
             self.store.objects().list(i64::MAX, 0).await?
         } else {

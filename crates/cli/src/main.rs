@@ -6,6 +6,7 @@ mod augment;
 mod bench;
 mod export;
 mod flywheel;
+mod import;
 mod object;
 mod render;
 mod tables;
@@ -85,6 +86,12 @@ enum Cmd {
     Export {
         #[command(flatten)]
         args: export::Args,
+    },
+    /// Import a LeRobot v3.0 dataset or a robomimic HDF5 file as a dataset directory of
+    /// trajectories (or one episode as a seed), checked against the task's layout first.
+    Import {
+        #[command(flatten)]
+        args: import::Args,
     },
     /// The flywheel: warm-up, iterations (base, residual, rollouts, A_EP), evaluation, report.
     Flywheel {
@@ -226,6 +233,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Eval { args } => flywheel::eval(args),
         Cmd::Baseline { args } => flywheel::baseline(args),
         Cmd::Export { args } => export::run(args),
+        Cmd::Import { args } => import::run(args),
         Cmd::Tables { args } => tables::run(args),
         Cmd::Render { args } => render::run(args),
         Cmd::Object { cmd } => object::run(cmd),

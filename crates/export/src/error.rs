@@ -55,6 +55,25 @@ pub enum ExportError {
     Json(serde_json::Error),
     #[error("a trajectory reader thread panicked")]
     ReaderPanicked,
+    /// The dataset to import is not one, or does not fit the task's layout.
+    #[error("{0}")]
+    Format(dexfly_formats::FormatError),
+    /// The data of a dataset to import contradict its headers or themselves.
+    #[error("importing {path}: {cause}")]
+    ImportData { path: PathBuf, cause: String },
+    #[error("episode {index} is not a valid trajectory: {cause}")]
+    ImportEpisode {
+        index: usize,
+        cause: dexfly_dataset::DatasetError,
+    },
+    #[error("{path} has {episodes} episodes (0..{episodes}), there is no episode {index}")]
+    EpisodeOutOfRange {
+        path: PathBuf,
+        index: usize,
+        episodes: usize,
+    },
+    #[error("{0} has no dexfly metadata naming its object: give the object id (`--object`)")]
+    NoObjectId(PathBuf),
 }
 
 impl ExportError {
@@ -81,6 +100,7 @@ from_library_error!(
     Arrow(arrow_schema::ArrowError),
     Hdf5(hdf5::Error),
     Json(serde_json::Error),
+    Format(dexfly_formats::FormatError),
 );
 
 pub type Result<T, E = ExportError> = std::result::Result<T, E>;

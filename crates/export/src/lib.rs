@@ -9,6 +9,9 @@
 //! # API
 //! - [`export`]`(dataset, format, out, &options, progress) -> Result<`[`ExportReport`]`>`
 //! - [`find_trajectories`]`(dir)`: the files an export reads, in episode order.
+//! - [`import()`]`(input, out, &options, progress) -> Result<`[`ImportReport`]`>`: the reverse, a
+//!   LeRobot v3.0 or robomimic HDF5 dataset as a directory of MCAP trajectories (our own exports
+//!   come back as they were); [`import_episode`] for one episode as a seed.
 //!
 //! Output is built in a hidden staging folder next to `out` and renamed into place at the end,
 //! so a failed or interrupted export never leaves a half-written dataset at `out`.
@@ -16,6 +19,7 @@
 mod direct_chunk;
 mod error;
 mod frames;
+pub mod import;
 pub mod lerobot;
 pub mod robomimic;
 mod source;
@@ -28,6 +32,7 @@ use dexfly_core::Task;
 
 pub use error::{ExportError, Result};
 pub use frames::{CameraFrames, DEFLATE_LEVEL, DeflatedFrame, FrameSpec};
+pub use import::{ImportOptions, ImportReport, ImportedFile, import, import_episode};
 pub use source::{Episode, find_trajectories};
 
 /// File name of the HDF5 export inside an output directory.
@@ -100,8 +105,7 @@ pub fn export(
 }
 
 /// [`export`] of a given list of trajectory files (exported in this order); `root` is the
-/// directory their recorded relative paths start from. The service exports a stored dataset's
-/// own files this way, whatever else lies in its directory.
+/// directory their recorded relative paths start from.
 pub fn export_files(
     root: &Path,
     files: Vec<PathBuf>,
@@ -110,9 +114,34 @@ pub fn export_files(
     options: &ExportOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<ExportReport> {
-    let t0 = Instant::now();
     if files.is_empty() {
         return Err(ExportError::NoTrajectories(root.to_owned()));
+    }
+    let named = files
+        .into_iter()
+        .map(|f| {
+            let rel = source::recorded(root, &f);
+            (f, rel)
+        })
+        .collect();
+    export_named(named, format, out, options, progress)
+}
+
+/// [`export`] of given trajectory files, each with the path the export records for it (its
+/// `file` in `meta/dexfly_episodes.jsonl` and the HDF5 attrs; its stem is the episode's id). The
+/// service exports a stored dataset this way: its rows' files, recorded as
+/// `trajectories/<name>.mcap` whatever the folders they are stored in, so an export names no
+/// storage path and imports back into the same names.
+pub fn export_named(
+    files: Vec<(PathBuf, String)>,
+    format: Format,
+    out: &Path,
+    options: &ExportOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ExportReport> {
+    let t0 = Instant::now();
+    if files.is_empty() {
+        return Err(ExportError::NoTrajectories(out.to_owned()));
     }
     let single_file = format == Format::Hdf5
         && out
@@ -156,21 +185,21 @@ pub fn export_files(
     source::read_in_order(
         files.len(),
         options.threads,
-        |i| source::read_episode(root, &files[i], &spec),
+        |i| source::read_episode(&files[i].0, &files[i].1, &spec),
         |i, ep| {
             let ep = ep?;
             let (expected_task, expected_hz) =
                 *task.get_or_insert((ep.meta.task, ep.meta.control_hz));
             if ep.meta.task != expected_task {
                 return Err(ExportError::MixedTasks {
-                    path: files[i].clone(),
+                    path: files[i].0.clone(),
                     expected: expected_task,
                     found: ep.meta.task,
                 });
             }
             if ep.meta.control_hz != expected_hz {
                 return Err(ExportError::MixedRates {
-                    path: files[i].clone(),
+                    path: files[i].0.clone(),
                     expected: expected_hz,
                     found: ep.meta.control_hz,
                 });

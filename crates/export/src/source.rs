@@ -118,27 +118,32 @@ impl Episode {
     }
 }
 
-/// Reads and validates `files[i]` into an [`Episode`] (ids and paths relative to `root`).
-pub(crate) fn read_episode(root: &Path, file: &Path, frames: &FrameSpec) -> Result<Episode> {
-    let traj = dexfly_dataset::read_trajectory(file).map_err(|cause| ExportError::Read {
-        path: file.to_owned(),
-        cause,
-    })?;
-    let id = file
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+/// The path an export records for `file`: relative to `root` (its own name when it is `root`).
+pub(crate) fn recorded(root: &Path, file: &Path) -> String {
     let rel = file.strip_prefix(root).unwrap_or(file);
     let rel = if rel.as_os_str().is_empty() {
         file.file_name().map(Path::new).unwrap_or(file)
     } else {
         rel
     };
+    rel.to_string_lossy().into_owned()
+}
+
+/// Reads and validates `file` into an [`Episode`] recorded as `rel` (its id: `rel`'s stem).
+pub(crate) fn read_episode(file: &Path, rel: &str, frames: &FrameSpec) -> Result<Episode> {
+    let traj = dexfly_dataset::read_trajectory(file).map_err(|cause| ExportError::Read {
+        path: file.to_owned(),
+        cause,
+    })?;
+    let id = Path::new(rel)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let cameras = frames::render_episode(&traj, frames).map_err(|cause| ExportError::Render {
         path: file.to_owned(),
         cause,
     })?;
-    let mut ep = Episode::from_trajectory(traj, id, rel.to_string_lossy().into_owned());
+    let mut ep = Episode::from_trajectory(traj, id, rel.to_string());
     ep.cameras = cameras;
     Ok(ep)
 }

@@ -25,5 +25,9 @@ vocabulary! {
         Retarget,
         /// A live teleoperation session (`teleop`): control steps recorded of the horizon.
         Teleop,
+        /// A failed attempt simulated again (`replay_failure`).
+        ReplayFailure,
+        /// An `import` job: episodes read of the dataset.
+        Import,
     }
 }

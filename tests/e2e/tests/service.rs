@@ -2023,3 +2023,215 @@ async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
         assert_eq!(rp["steps"], f["steps"]);
     }
 }
+
+/// A dataset's export as the archive the server streams (queued, drained, then fetched).
+async fn archive(app: &TestApp, ds: i64, format: &str) -> Vec<u8> {
+    let url = format!("/api/v1/datasets/{ds}/archive?format={format}");
+    let first = app.get(&url).await;
+    if first.status == 202 {
+        app.drain_queue(DEADLINE).await.unwrap();
+    }
+    let tar = app.get(&url).await;
+    assert_eq!(tar.status, 200, "{}", String::from_utf8_lossy(&tar.body));
+    tar.body
+}
+
+/// The files of a tar unpacked with the system's `tar`, keyed by their path below the archive's
+/// top folder (whose name holds the dataset id).
+fn untarred(bytes: &[u8]) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a.tar");
+    std::fs::write(&file, bytes).unwrap();
+    let ok = std::process::Command::new("tar")
+        .arg("xf")
+        .arg(&file)
+        .arg("-C")
+        .arg(dir.path())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    std::fs::remove_file(&file).unwrap();
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.path().to_owned()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p
+                    .strip_prefix(dir.path())
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned();
+                let below = rel
+                    .split_once('/')
+                    .map_or(rel.clone(), |(_, r)| r.to_string());
+                out.insert(below, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// POSTs an import and returns the reply.
+async fn post_import(app: &TestApp, query: &str, body: &[u8]) -> dexfly_e2e::Reply {
+    app.request(
+        "POST",
+        &format!("/api/v1/imports{query}"),
+        Some(("application/octet-stream", body)),
+        true,
+    )
+    .await
+    .unwrap()
+}
+
+/// Issue 24's imports: a dataset's LeRobot and HDF5 exports import back as datasets (checked at
+/// the edge, read by an `import` job) whose exports are byte-identical to the first ones; one
+/// episode imports as a seed that replays; a feature that does not fit the layout is a 422
+/// naming it, and a file of neither format a 422, both storing nothing.
+#[tokio::test]
+async fn exports_import_back_identically_and_mismatches_are_refused() {
+    let app = spawn_app().await;
+    let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
+    let r = app
+        .post_json(
+            "/api/v1/jobs",
+            &json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
+                    "preset": "smoke", "overrides": {"scenarios": 2, "threads": 1}}),
+        )
+        .await;
+    assert_eq!(r.status, 202);
+    let aug = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let ds = app.get(&format!("/api/v1/jobs/{aug}")).await.json()["result"]["dataset_id"]
+        .as_i64()
+        .unwrap();
+    let n = app.get(&format!("/api/v1/datasets/{ds}")).await.json()["trajectories"].clone();
+
+    for format in ["lerobot", "hdf5"] {
+        let first = archive(&app, ds, format).await;
+        let r = post_import(&app, "", &first).await;
+        assert_eq!(
+            r.status,
+            202,
+            "{format}: {}",
+            String::from_utf8_lossy(&r.body)
+        );
+        let accepted = r.json();
+        assert_eq!(accepted["format"], format);
+        assert_eq!(accepted["task"], "grasp");
+        assert_eq!(accepted["episodes"], n);
+        assert_eq!(accepted["dexfly_meta"], true);
+        let job = accepted["job"]["id"].as_i64().unwrap();
+        app.drain_queue(DEADLINE).await.unwrap();
+        let done = app.get(&format!("/api/v1/jobs/{job}")).await.json();
+        assert_eq!(done["status"], "succeeded", "{done}");
+        let imported = done["result"]["dataset_id"].as_i64().unwrap();
+        let d = app
+            .get(&format!("/api/v1/datasets/{imported}"))
+            .await
+            .json();
+        assert_eq!(d["source"], "imported");
+        assert_eq!(d["trajectories"], n);
+        assert_eq!(
+            scenarios_of(&app, imported).await,
+            scenarios_of(&app, ds).await
+        );
+        // Export → import → export: the same files, byte for byte.
+        let again = archive(&app, imported, format).await;
+        let (a, b) = (untarred(&first), untarred(&again));
+        assert_eq!(
+            a.keys().collect::<Vec<_>>(),
+            b.keys().collect::<Vec<_>>(),
+            "{format}"
+        );
+        for (k, v) in &a {
+            assert!(
+                b[k] == *v,
+                "{format}: {k} differs after export → import → export:\n{}\n{}",
+                String::from_utf8_lossy(&v[..v.len().min(1500)]),
+                String::from_utf8_lossy(&b[k][..b[k].len().min(1500)])
+            );
+        }
+    }
+
+    // One episode as a seed: stored with its replay queued, and the replay succeeds.
+    let lerobot = archive(&app, ds, "lerobot").await;
+    let last = n.as_i64().unwrap() - 1;
+    let r = post_import(&app, &format!("?as=seed&episode={last}"), &lerobot).await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let job = r.json()["job"]["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{job}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let seed_id = done["result"]["seed_id"].as_i64().unwrap();
+    let s = app.get(&format!("/api/v1/seeds/{seed_id}")).await.json();
+    assert_eq!(s["replay_status"], "succeeded", "{s}");
+    assert_eq!(s["replay_success"], true, "{s}");
+    let r = post_import(&app, "?as=seed&episode=99", &lerobot).await;
+    assert_eq!(r.status, 422);
+    assert_eq!(r.json()["code"], "invalid_import");
+
+    // A renamed feature: 422 naming it, nothing stored.
+    let stored = app.files_in("imports");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("a.tar"), &lerobot).unwrap();
+    assert!(
+        std::process::Command::new("tar")
+            .args(["xf", "a.tar"])
+            .current_dir(dir.path())
+            .status()
+            .unwrap()
+            .success()
+    );
+    let top = format!("dataset-{ds}-lerobot");
+    let info = dir.path().join(&top).join("meta/info.json");
+    let text = std::fs::read_to_string(&info).unwrap();
+    assert!(text.contains("\"observation.state\""));
+    std::fs::write(
+        &info,
+        text.replace("\"observation.state\"", "\"observation.joints\""),
+    )
+    .unwrap();
+    assert!(
+        std::process::Command::new("tar")
+            .args(["cf", "b.tar", &top])
+            .current_dir(dir.path())
+            .status()
+            .unwrap()
+            .success()
+    );
+    let bad = std::fs::read(dir.path().join("b.tar")).unwrap();
+    let r = post_import(&app, "", &bad).await;
+    assert_eq!(r.status, 422, "{}", String::from_utf8_lossy(&r.body));
+    let body = r.json();
+    assert_eq!(body["code"], "import_mismatch");
+    assert!(
+        body["message"]
+            .as_str()
+            .unwrap()
+            .starts_with("observation.state"),
+        "{body}"
+    );
+    assert!(
+        !body["message"].as_str().unwrap().contains("/tmp"),
+        "{body}"
+    );
+    // Neither format; an unknown task.
+    let r = post_import(&app, "", b"this is not a dataset").await;
+    assert_eq!(r.status, 422);
+    assert_eq!(r.json()["code"], "invalid_import");
+    let r = post_import(&app, "?task=juggle", &lerobot).await;
+    assert_eq!(r.status, 422);
+    assert_eq!(r.json()["code"], "unknown_task");
+    // Checked against another task's layout: the first feature that does not fit.
+    let r = post_import(&app, "?task=lift", &lerobot).await;
+    assert_eq!(r.status, 422);
+    assert_eq!(r.json()["code"], "import_mismatch");
+    assert_eq!(
+        app.files_in("imports"),
+        stored,
+        "a refused import stored something"
+    );
+}

@@ -8,6 +8,7 @@ from .baseline_overrides import BaselineOverrides
 from .callback import Callback
 from .catalog_object import CatalogObject
 from .code import Code
+from .create_import_task import CreateImportTask
 from .dataset import Dataset
 from .dataset_archive_format import DatasetArchiveFormat
 from .dataset_contact_sheet_camera import DatasetContactSheetCamera
@@ -28,6 +29,7 @@ from .failure_frame_camera import FailureFrameCamera
 from .failure_page import FailurePage
 from .failure_replay import FailureReplay
 from .flywheel_overrides import FlywheelOverrides
+from .import_accepted import ImportAccepted
 from .job import Job
 from .job_event import JobEvent
 from .job_event_data import JobEventData
@@ -85,6 +87,7 @@ __all__ = (
     "Callback",
     "CatalogObject",
     "Code",
+    "CreateImportTask",
     "Dataset",
     "DatasetArchiveFormat",
     "DatasetContactSheetCamera",
@@ -105,6 +108,7 @@ __all__ = (
     "FailurePage",
     "FailureReplay",
     "FlywheelOverrides",
+    "ImportAccepted",
     "Job",
     "JobEvent",
     "JobEventData",

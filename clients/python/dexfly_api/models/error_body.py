@@ -24,8 +24,8 @@ class ErrorBody:
             `invalid_overrides` 422, `unsupported_format` 422, `empty_dataset` 422, `unknown_camera` 422,
             `step_out_of_range` 422, `not_renderable` 422, `invalid_mesh` 422, `object_out_of_scale` 422, `zero_volume` 422,
             `invalid_object` 422, `invalid_recording` 422, `invalid_callback` 422, `invalid_derivation` 422,
-            `empty_selection` 422, `too_many_requests` 429, `internal` 500, `no_live_worker` 503, `insufficient_storage`
-            507.
+            `empty_selection` 422, `import_mismatch` 422, `invalid_import` 422, `too_many_requests` 429, `internal` 500,
+            `no_live_worker` 503, `insufficient_storage` 507.
         message (str):
     """
 
