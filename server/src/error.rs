@@ -30,9 +30,6 @@ pub enum Code {
     /// 409: a dataset that a queued or running job uses cannot be deleted (the message names
     /// the jobs).
     DatasetInUse,
-    /// 409: a failed rollout whose trajectory the run did not keep (replaying it needs the
-    /// policy; run the job with `keep_failed`).
-    NotReplayable,
     /// 413: the upload is larger than the server's cap.
     PayloadTooLarge,
     /// 415: a JSON body sent without `Content-Type: application/json`.
@@ -109,7 +106,7 @@ pub enum Code {
 
 impl Code {
     /// Every code, for the tests and the document's checks.
-    pub const ALL: [Code; 41] = [
+    pub const ALL: [Code; 40] = [
         Code::BadRequest,
         Code::Unauthorized,
         Code::NotFound,
@@ -118,7 +115,6 @@ impl Code {
         Code::RunNotFinished,
         Code::SessionEnded,
         Code::DatasetInUse,
-        Code::NotReplayable,
         Code::PayloadTooLarge,
         Code::UnsupportedMediaType,
         Code::TruncatedFile,
@@ -161,9 +157,7 @@ impl Code {
             Unauthorized => StatusCode::UNAUTHORIZED,
             NotFound => StatusCode::NOT_FOUND,
             RequestTimeout => StatusCode::REQUEST_TIMEOUT,
-            JobFinished | RunNotFinished | SessionEnded | DatasetInUse | NotReplayable => {
-                StatusCode::CONFLICT
-            }
+            JobFinished | RunNotFinished | SessionEnded | DatasetInUse => StatusCode::CONFLICT,
             PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             TruncatedFile | NotMcap | InvalidTrajectory | TaskMismatch | UnknownTask

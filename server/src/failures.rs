@@ -3,7 +3,7 @@
 //! one failure (`GET /failures/{id}`), and its replay in the 3D viewer: `POST
 //! /failures/{id}/replay` answers 200 when its trajectory is there (kept by the run, or
 //! simulated again before) and otherwise queues a `replay_failure` job (202), which simulates
-//! the attempt again from its record; `GET /failures/{id}/replay` and `/frame` then draw it.
+//! the attempt (or plays the rollout) again from its record; `GET /failures/{id}/replay` and `/frame` then draw it.
 
 use axum::Json;
 use axum::extract::State;
@@ -18,7 +18,7 @@ use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
 use crate::app::AppState;
-use crate::error::{ApiError, ApiResult, Code, ErrorBody};
+use crate::error::{ApiError, ApiResult, ErrorBody};
 use crate::extract::{ApiPath, ApiQuery};
 use crate::replay::{self, Replay, StoredFile};
 
@@ -129,13 +129,12 @@ async fn get_failure(
 
 /// Make a failure replayable: 200 when its trajectory is there (kept by the run with
 /// `keep_failed`, or simulated again before); otherwise 202 with the `replay_failure` job that
-/// simulates the A_EP attempt again from its seed and scenario (deterministic: the same episode
-/// the run simulated). A rollout that was not kept is a 409: replaying it needs the policy.
+/// simulates it again from its seed and scenario (an A_EP attempt from the run's source demo and
+/// configuration, a rollout with the iteration's policies): the same episode the run simulated.
 #[utoipa::path(post, path = "/failures/{id}/replay", tag = "jobs", params(("id" = i64, Path)),
     responses((status = 200, description = "the trajectory is there: `replay` names it", body = FailureReplay),
               (status = 202, description = "a `replay_failure` job simulates it again", body = FailureReplay),
-              (status = 404, body = ErrorBody),
-              (status = 409, description = "`not_replayable`: a rollout whose trajectory the run did not keep", body = ErrorBody)),
+              (status = 404, body = ErrorBody)),
     security(("bearer" = [])))]
 async fn replay_failure(
     State(st): State<AppState>,
@@ -150,16 +149,6 @@ async fn replay_failure(
                 failure,
                 job: None,
             }),
-        ));
-    }
-    if failure.stage != "augment" {
-        return Err(ApiError::new(
-            Code::NotReplayable,
-            format!(
-                "failure {id} is a {} episode whose trajectory the run did not keep: run the \
-                 job with keep_failed to replay rollouts (A_EP attempts are simulated again)",
-                failure.stage
-            ),
         ));
     }
     let _guard = QUEUE_LOCK.lock().await;

@@ -1,8 +1,9 @@
 //! The failure browser's side of the worker: a finished job's failed A_EP attempts and rollouts
 //! read from its run's `attempts.jsonl` / `rollouts.jsonl` (registered in the finishing
-//! transaction), and `replay_failure` jobs, which simulate a failed A_EP attempt again from its
-//! record (`dexfly_augment::replay_attempt`: the run's manifest and `.sources/`, the scenario
-//! and seed indices) and write its trajectory for the 3D viewer.
+//! transaction), and `replay_failure` jobs, which simulate a failure again from its record and
+//! write its trajectory for the 3D viewer: an A_EP attempt with `dexfly_augment::replay_attempt`
+//! (the run's manifest and `.sources/`, the scenario and seed indices), a rollout with
+//! `dexfly_flywheel::stages::replay_rollout` (the iteration's policies, the derived seeds).
 
 use std::path::Path;
 
@@ -107,27 +108,46 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     let payload: JobPayload =
         serde_json::from_value(ctx.job.payload.clone()).context("reading the job payload")?;
     let ov = ReplayFailureOverrides::parse(&payload.overrides).map_err(anyhow::Error::msg)?;
-    if ov.stage != "augment" {
-        bail!(
-            "a {} failure is replayed from its kept trajectory only (run the job with \
-             keep_failed); re-simulation covers A_EP attempts",
-            ov.stage
-        );
-    }
     let record: AttemptRecord =
         serde_json::from_value(ov.record.clone()).context("reading the failure's record")?;
-    let cat = crate::objects::catalog_with(ctx, &ov.objects)?;
-    let replayed = dexfly_augment::replay_attempt(&cat, &ctx.data_dir.join(&ov.dir), &record)
-        .context("simulating the attempt again")?;
+    let dir = ctx.data_dir.join(&ov.dir);
+    let (trajectory, failure) = match ov.stage.as_str() {
+        "augment" => {
+            let cat = crate::objects::catalog_with(ctx, &ov.objects)?;
+            let r = dexfly_augment::replay_attempt(&cat, &dir, &record)
+                .context("simulating the attempt again")?;
+            (r.trajectory, r.failure)
+        }
+        "rollout" => {
+            // `<run>/iter-<i>/rollout`: the run's policies play it again.
+            let (Some(run), Some(i)) = (
+                dir.parent().and_then(Path::parent),
+                ov.dir
+                    .split('/')
+                    .find_map(|c| c.strip_prefix("iter-")?.parse::<usize>().ok()),
+            ) else {
+                bail!("{} is not a rollout folder of a run", ov.dir);
+            };
+            dexfly_policy::set_torch_threads(1);
+            let cat = std::sync::Arc::new(
+                dexfly_sim::catalog::Catalog::bundled().context("loading the bundled catalogs")?,
+            );
+            dexfly_flywheel::stages::replay_rollout(cat, run, i, &record)
+                .context("playing the rollout again")?
+        }
+        other => bail!("a failure of stage {other:?} cannot be replayed"),
+    };
+    let steps = trajectory.steps.len() as u32;
+    let success = trajectory.meta.success;
     let out_rel = ctx.out_rel();
     let rel = format!("{out_rel}/failure-{}.mcap", ov.failure_id);
     let path = ctx.data_dir.join(&rel);
     std::fs::create_dir_all(ctx.data_dir.join(&out_rel))
         .with_context(|| format!("creating {out_rel}"))?;
-    dexfly_dataset::write_trajectory(&path, &replayed.trajectory)
+    dexfly_dataset::write_trajectory(&path, &trajectory)
         .with_context(|| format!("writing {rel}"))?;
-    let reason = replayed.failure.as_ref().map(|f| f.reason.clone());
-    let same = replayed.steps == record.steps && reason == record.failure;
+    let reason = failure.as_ref().map(|f| f.reason.clone());
+    let same = steps == record.steps && reason == record.failure;
     if !same {
         tracing::warn!(
             job = ctx.job.id,
@@ -140,8 +160,8 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             "kind": "replay_failure",
             "failure_id": ov.failure_id,
             "file": rel,
-            "success": replayed.success,
-            "steps": replayed.steps,
+            "success": success,
+            "steps": steps,
             "reason": reason,
             "matches_record": same,
             "wall_s": t0.elapsed().as_secs_f64(),

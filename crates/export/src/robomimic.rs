@@ -259,6 +259,14 @@ impl Sink for RobomimicWriter {
             "dexfly_scenario",
             &serde_json::to_string(&m.scenario)?,
         )?;
+        // The rest an import restores: the subtask boundaries (A_EP segments a seed by them) and
+        // the generator's config hash.
+        str_attr(
+            &demo,
+            "dexfly_subtasks",
+            &serde_json::to_string(&m.subtasks)?,
+        )?;
+        str_attr(&demo, "dexfly_config_hash", &m.config_hash)?;
 
         matrix(&demo, "actions", n, ep.action_dim, &ep.action)?;
         matrix(&demo, "states", n, ep.obs_dim, &ep.obs)?;

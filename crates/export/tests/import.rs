@@ -250,6 +250,8 @@ fn hdf5_export_import_export_keeps_every_dataset_and_attribute() {
             );
             assert_eq!((a.control_hz, a.physics_hz), (b.control_hz, b.physics_hz));
             assert_eq!(a.object_source, b.object_source);
+            assert!(!b.subtasks.is_empty());
+            assert_eq!((&a.subtasks, &a.config_hash), (&b.subtasks, &b.config_hash));
         }
         // Into a directory this time: it gets dataset.hdf5, and a directory imports too.
         let again = export_to(

@@ -1872,9 +1872,9 @@ async fn a_job_end_is_posted_signed_to_its_callback_with_retries() {
 /// The failure browser end to end: a smoke pour flywheel's failed A_EP attempt is listed with
 /// the success test's reason, scenario and seed and counted per object and scenario; its replay
 /// is a `replay_failure` job that simulates the attempt again (the same steps and reason as the
-/// run recorded), after which the viewer's replay and camera image are served; a rollout the
-/// run did not keep is a 409. An augment job with `keep_failed` has its failures replayable at
-/// once.
+/// run recorded), after which the viewer's replay and camera image are served; a failed rollout
+/// is played again with the iteration's policies, the same episode. An augment job with
+/// `keep_failed` has its failures replayable at once.
 #[tokio::test]
 async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
     let app = spawn_app().await;
@@ -1976,7 +1976,7 @@ async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
     assert_eq!(png.status, 200);
     assert_eq!(png.header("content-type"), Some("image/png"));
 
-    // A rollout without its file cannot be simulated again here.
+    // A rollout is played again with the iteration's policies: the same episode.
     let rollout = items
         .iter()
         .find(|f| f["stage"] == "rollout")
@@ -1987,8 +1987,19 @@ async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
             &json!({}),
         )
         .await;
-    assert_eq!(r.status, 409);
-    assert_eq!(r.json()["code"], "not_replayable");
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let job = r.json()["job"]["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let j = app.get(&format!("/api/v1/jobs/{job}")).await.json();
+    assert_eq!(j["status"], "succeeded", "{j}");
+    assert_eq!(j["result"]["matches_record"], true, "{j}");
+    assert_eq!(j["result"]["steps"], rollout["steps"], "{j}");
+    assert_eq!(j["result"]["reason"], rollout["reason"], "{j}");
+    let rp = app
+        .get(&format!("/api/v1/failures/{}/replay", rollout["id"]))
+        .await;
+    assert_eq!(rp.status, 200);
+    assert_eq!(rp.json()["source"], "rollout");
     assert_eq!(app.get("/api/v1/failures/999999").await.status, 404);
 
     // keep_failed: an augment job wrecked by noise has every failure replayable at once.

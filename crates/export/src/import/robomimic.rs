@@ -78,8 +78,8 @@ impl RobomimicReader {
         }
     }
 
-    /// The trajectory metadata our export wrote on `demo` (all but subtasks, config hash and
-    /// generator, which it does not write).
+    /// The trajectory metadata our export wrote on `demo` (all but the generator, which it does
+    /// not write; subtasks and config hash from exports that write them, empty before).
     fn recorded(&self, name: &str, demo: &Group, len: usize) -> Result<Recorded> {
         let text = |key: &str| -> Result<String> {
             str_attr(demo, key)?.ok_or_else(|| self.bad(name, format!("no {key} attribute")))
@@ -103,6 +103,12 @@ impl RobomimicReader {
             .ok_or_else(|| self.bad(name, "no dexfly_success attribute"))?;
         let iteration = u32::try_from(number("dexfly_iteration")?)
             .map_err(|e| self.bad(name, format!("dexfly_iteration: {e}")))?;
+        let subtasks = match str_attr(demo, "dexfly_subtasks")? {
+            Some(t) => serde_json::from_str(&t)
+                .map_err(|e| self.bad(name, format!("dexfly_subtasks: {e}")))?,
+            None => Vec::new(),
+        };
+        let config_hash = str_attr(demo, "dexfly_config_hash")?.unwrap_or_default();
         let meta = TrajectoryMeta {
             format_version: FORMAT_VERSION,
             task: self.task,
@@ -110,13 +116,13 @@ impl RobomimicReader {
             scenario,
             source,
             iteration,
-            config_hash: String::new(),
+            config_hash,
             sim_seed: number("dexfly_sim_seed")?,
             success,
             length: u32::try_from(len).map_err(|e| self.bad(name, e))?,
             control_hz: self.control_hz.unwrap_or(super::DEFAULT_CONTROL_HZ),
             physics_hz: self.physics_hz.unwrap_or(super::DEFAULT_PHYSICS_HZ),
-            subtasks: Vec::new(),
+            subtasks,
             parent: (!parent.is_empty()).then_some(parent),
             generator: concat!(
                 "dexfly-export ",

@@ -22,7 +22,7 @@ pub(crate) mod train;
 
 pub use dataset::{DatasetOut, ScenarioTally, dataset_scenarios};
 pub use eval::{EvalObjectsOut, EvalOepOut, reevaluate};
-pub use rollout::ROLLOUTS_FILE;
+pub use rollout::{ROLLOUTS_FILE, replay_rollout};
 pub use train::{BaseOut, ResidualOut};
 
 use std::collections::BTreeMap;

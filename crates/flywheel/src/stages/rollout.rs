@@ -5,10 +5,15 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use std::path::Path;
+use std::sync::Arc;
+
 use dexfly_augment::AttemptRecord;
-use dexfly_core::{ObjectId, Trajectory};
+use dexfly_core::{ObjectId, Scenario, Trajectory};
 use dexfly_policy::{BasePolicy, ResidualPolicy};
+use dexfly_sim::catalog::Catalog;
 use dexfly_sim::perturb::Perturbation;
+use dexfly_sim::tasks::Failure;
 use sha2::{Digest, Sha256};
 
 use super::DataOut;
@@ -16,7 +21,7 @@ use crate::context::Ctx;
 use crate::heldout::{ANCHOR_ENV, ANCHOR_POSE, anchor, key};
 use crate::metrics::file_entry;
 use crate::player::{Job, PlayOptions, play};
-use crate::rundir::{self, write_json};
+use crate::rundir::{self, RunDir, write_json};
 use crate::seeds::{Stream, derive};
 use crate::{Error, Result, Stage};
 
@@ -74,15 +79,7 @@ pub(crate) fn rollout(
             }
             let jobs: Vec<Job> = open
                 .iter()
-                .map(|&k| {
-                    let key = (i as u64) << 32 | k as u64;
-                    Job {
-                        scenario: scenarios[k].clone(),
-                        sim_seed: derive(run_seed, Stream::RolloutSim, key, u64::from(t)),
-                        policy_seed: derive(run_seed, Stream::RolloutPolicy, key, u64::from(t)),
-                        perturbation: Perturbation::NONE,
-                    }
-                })
+                .map(|&k| job(run_seed, i, k, t, scenarios[k].clone()))
                 .collect();
             let hooks = ctx.hooks();
             let done0 = attempts as u64;
@@ -176,6 +173,99 @@ pub(crate) fn rollout(
     })?;
     ctx.artifact(format!("iter-{i}:rollout"), &rel)?;
     Ok(out)
+}
+
+/// Episode `t` (the wave) of object `k` in iteration `i`'s rollout: its seeds derive from the
+/// run seed and these indices alone, so [`replay_rollout`] plays it again.
+fn job(run_seed: u64, i: usize, k: usize, t: u32, scenario: Scenario) -> Job {
+    let key = (i as u64) << 32 | k as u64;
+    Job {
+        scenario,
+        sim_seed: derive(run_seed, Stream::RolloutSim, key, u64::from(t)),
+        policy_seed: derive(run_seed, Stream::RolloutPolicy, key, u64::from(t)),
+        perturbation: Perturbation::NONE,
+    }
+}
+
+/// A rollout episode played again from its record (`rollouts.jsonl` in `iter-<i>/rollout`):
+/// iteration `i`'s base policy from the run directory, with its residual unless the residual
+/// gate dropped it for the rollout (the stage's warning says so), the record's scenario and the
+/// seeds the stage derived. The player's results depend neither on the batch nor on the
+/// threads, so it is the episode the stage played. `catalog` is the bundled one; the run's
+/// introduced objects are added from its `run.json`.
+pub fn replay_rollout(
+    catalog: Arc<Catalog>,
+    run_dir: &Path,
+    i: usize,
+    record: &AttemptRecord,
+) -> Result<(Trajectory, Option<Failure>)> {
+    let m = RunDir::new(run_dir).manifest()?;
+    let catalog = m.config.catalog(catalog)?;
+    let artifact = |name: &str| m.artifacts.get(&format!("iter-{i}:{name}"));
+    let base_rel = artifact("base").ok_or_else(|| {
+        Error::Invalid(format!(
+            "iteration {i} of {} has no base policy",
+            run_dir.display()
+        ))
+    })?;
+    let base = BasePolicy::load(&run_dir.join(base_rel))?;
+    let out: DataOut = rundir::read_json(&run_dir.join(format!("iter-{i}/rollout/manifest.json")))?;
+    let residual = match artifact("residual") {
+        Some(r) if out.warnings.is_empty() => Some(ResidualPolicy::load(&run_dir.join(r))?),
+        _ => None,
+    };
+    let scenario = Scenario {
+        task: m.config.task,
+        object_id: record.object_id.clone(),
+        env_id: record.env_id,
+        pose_id: record.pose_id,
+        object_pose: record.object_pose,
+        target_pose: record.target_pose,
+    };
+    let job = job(
+        m.config.seed,
+        i,
+        record.scenario_index,
+        record.try_index,
+        scenario,
+    );
+    if job.sim_seed != record.sim_seed {
+        return Err(Error::Invalid(format!(
+            "the record's sim seed {} is not the one iteration {i}'s rollout derives for object \
+             {} try {} ({}): another run's record?",
+            record.sim_seed, record.scenario_index, record.try_index, job.sim_seed
+        )));
+    }
+    let opts = PlayOptions {
+        max_steps: m.config.eval.max_steps,
+        n_action_steps: base.config().n_action_steps,
+        threads: 1,
+        batch: 1,
+        record: true,
+    };
+    let mut played = play(
+        &catalog,
+        &[job],
+        &base,
+        residual.as_ref(),
+        opts,
+        &|| false,
+        &mut |_| {},
+    )?;
+    let p = played
+        .pop()
+        .ok_or_else(|| Error::Invalid("nothing was played".into()))?;
+    let mut traj = p
+        .trajectory
+        .ok_or_else(|| Error::Invalid("the episode was not recorded".into()))?;
+    stamp(
+        &mut traj,
+        i,
+        &m.config_hash,
+        record.sim_seed,
+        &record.source,
+    );
+    Ok((traj, p.failure))
 }
 
 fn write_traj(path: &std::path::Path, traj: &Trajectory) -> Result<()> {
