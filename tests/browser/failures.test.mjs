@@ -3,8 +3,10 @@
 // page's Failures panel with the per-object chart, the per-scenario table and each failed attempt
 // with the success test's reason; Replay on the A_EP attempt simulates it again (a replay_failure
 // job the page follows) and opens it in the 3D viewer, which draws the scene and says why it
-// failed; the camera image of the failed step renders. No console errors. Waits poll with
-// deadlines; no sleeps as synchronisation.
+// failed; the camera image of the failed step renders. No console errors. Then imports: the run's
+// dataset exported to HDF5 (the archive the server serves) and uploaded from the Datasets page's
+// import, followed to its dataset of as many trajectories; a file of neither format shows the
+// server's reason. Waits poll with deadlines; no sleeps as synchronisation.
 //
 // Binaries come from DEXFLY_SERVER_BIN / DEXFLY_WORKER_BIN (scripts/test.sh sets them);
 // screenshots go to $DEXFLY_ARTIFACTS or tests/browser/artifacts.
@@ -22,6 +24,7 @@ const JOB_DEADLINE_MS = 240_000;
 const h = new Harness("dexfly-browser-failures-", "browser-failures-worker");
 let base, token, page;
 let passed = false;
+let flywheelDone = null;
 const until = (what, fn, deadlineMs) => h.until(what, fn, deadlineMs);
 
 async function api(method, p, body) {
@@ -100,5 +103,42 @@ test("dashboard: a smoke flywheel's failed A_EP attempt with its reason, replaye
   assert.equal(replayed.steps, aep.steps);
   await page.screenshot({ path: path.join(ARTIFACTS, "failures-viewer.png"), fullPage: true });
   assert.deepEqual(h.consoleErrors, []);
+  flywheelDone = { jobId };
+});
+
+test("dashboard: the flywheel's dataset exported to HDF5 imports back from the Datasets page", { skip, timeout: 300_000 }, async () => {
+  assert.ok(flywheelDone, "the flywheel test ran first");
+  const job = (await api("GET", `/jobs/${flywheelDone.jobId}`)).body;
+  const ds = job.result.dataset_id;
+  // The export: queued (202), run by the worker, then the tar.
+  const archive = `${base}/api/v1/datasets/${ds}/archive?format=hdf5`;
+  const tar = await until("the HDF5 export", async () => {
+    const r = await fetch(archive);
+    return r.status === 200 ? Buffer.from(await r.arrayBuffer()) : null;
+  }, JOB_DEADLINE_MS);
+  await page.goto(`${base}/#/datasets`);
+  await page.waitForSelector("#import-file");
+  await page.setInputFiles("#import-file", { name: `dataset-${ds}-hdf5.tar`, mimeType: "application/x-tar", buffer: tar });
+  await page.click("#import-submit");
+  await page.waitForURL(/#\/jobs\/\d+$/, { timeout: 30_000 });
+  const importJob = Number(page.url().split("/").pop());
+  const done = await until("the import job", async () => {
+    const j = (await api("GET", `/jobs/${importJob}`)).body;
+    return ["succeeded", "failed", "canceled"].includes(j.status) ? j : null;
+  }, JOB_DEADLINE_MS);
+  assert.equal(done.kind, "import");
+  assert.equal(done.status, "succeeded", JSON.stringify(done));
+  const imported = (await api("GET", `/datasets/${done.result.dataset_id}`)).body;
+  const original = (await api("GET", `/datasets/${ds}`)).body;
+  assert.equal(imported.source, "imported");
+  assert.equal(imported.trajectories, original.trajectories);
+  // A file of neither format: the page shows the server's reason, nothing is queued.
+  await page.goto(`${base}/#/datasets`);
+  await page.waitForSelector("#import-file");
+  await page.setInputFiles("#import-file", { name: "notes.tar", mimeType: "application/x-tar", buffer: Buffer.from("not a dataset") });
+  await page.click("#import-submit");
+  await page.waitForSelector("#merge-msg .msg.error", { timeout: 10_000 });
+  const msg = await page.textContent("#merge-msg");
+  assert.match(msg, /neither an HDF5 file nor a tar/);
   passed = true;
 });
