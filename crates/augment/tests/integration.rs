@@ -269,13 +269,9 @@ fn tiny_runs_are_identical_on_one_and_two_threads_and_write_a_valid_dataset() {
     ));
 }
 
-/// Attempts wrecked by 10 cm of action noise fail, each with the success test's reason in
-/// `attempts.jsonl` ("object lifted 0.03 m of 0.20 m while held", "the hand never held …").
-#[test]
-fn failed_attempts_record_the_success_tests_reason() {
-    let cat = catalog();
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = AugmentConfig {
+/// A tiny run whose attempts 10 cm of action noise wrecks.
+fn wrecked_config() -> AugmentConfig {
+    AugmentConfig {
         noise: ActionNoise {
             pos_sigma_m: 0.10,
             rot_sigma_rad: 0.5,
@@ -283,7 +279,16 @@ fn failed_attempts_record_the_success_tests_reason() {
         max_tries: 2,
         successes_per_scenario: 1,
         ..tiny_config(1)
-    };
+    }
+}
+
+/// Attempts wrecked by 10 cm of action noise fail, each with the success test's reason in
+/// `attempts.jsonl` ("object lifted 0.03 m of 0.20 m while held", "the hand never held …").
+#[test]
+fn failed_attempts_record_the_success_tests_reason() {
+    let cat = catalog();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = wrecked_config();
     let aug = Augmentor::new(cat, Task::Grasp, vec![source(Task::Grasp).clone()], cfg).unwrap();
     let out = aug.run_detailed(dir.path(), &|_| {}).unwrap();
     let failed: Vec<&AttemptRecord> = out.attempts.iter().filter(|a| !a.success).collect();
@@ -315,15 +320,7 @@ fn failed_attempts_record_the_success_tests_reason() {
 #[test]
 fn a_failed_attempt_replays_from_its_record_as_the_run_simulated_it() {
     let cat = catalog();
-    let cfg = AugmentConfig {
-        noise: ActionNoise {
-            pos_sigma_m: 0.10,
-            rot_sigma_rad: 0.5,
-        },
-        max_tries: 2,
-        successes_per_scenario: 1,
-        ..tiny_config(1)
-    };
+    let cfg = wrecked_config();
     let run = |keep_failed| {
         let dir = tempfile::tempdir().unwrap();
         let cfg = AugmentConfig {

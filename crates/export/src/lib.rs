@@ -148,19 +148,7 @@ pub fn export_named(
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("hdf5") || e.eq_ignore_ascii_case("h5"));
     check_output(out)?;
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|e| ExportError::io("create", &parent, e))?;
-    let staging = tempfile::Builder::new()
-        .prefix(&format!(
-            ".{}.",
-            out.file_name()
-                .map_or("export".into(), |n| n.to_string_lossy())
-        ))
-        .tempdir_in(&parent)
-        .map_err(|e| ExportError::io("create staging folder in", &parent, e))?;
+    let staging = staging_beside(out, "export")?;
 
     let cams = &options.cameras;
     if let Some((_, c)) = cams
@@ -268,4 +256,23 @@ fn check_output(out: &Path) -> Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
         Err(_) => Err(ExportError::OutputExists(out.to_owned())),
     }
+}
+
+/// A hidden staging folder (`.<name>.XXXX`) beside `out` (its folder created), where an export
+/// or import is built before one rename publishes it.
+pub(crate) fn staging_beside(out: &Path, default_name: &str) -> Result<tempfile::TempDir> {
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| ExportError::io("create", &parent, e))?;
+    let staging = tempfile::Builder::new()
+        .prefix(&format!(
+            ".{}.",
+            out.file_name()
+                .map_or(default_name.into(), |n| n.to_string_lossy())
+        ))
+        .tempdir_in(&parent)
+        .map_err(|e| ExportError::io("create staging folder in", &parent, e))?;
+    Ok(staging)
 }

@@ -16,12 +16,10 @@
 //! (every object's 13-float state), and per arm `robot{i}_joint_pos`, `robot{i}_joint_vel`,
 //! `robot{i}_gripper_qpos` / `_qvel` (the hand joints), `robot{i}_eef_pos`, `robot{i}_eef_quat`.
 
-use std::ops::Range;
 use std::path::Path;
 use std::str::FromStr;
 
 use dexfly_core::Layout;
-use dexfly_core::layout::{ARM_JOINTS, HAND_JOINTS, OBJECT_STATE};
 use hdf5::types::{VarLenAscii, VarLenUnicode};
 use hdf5::{File, Group, H5Type, Location};
 use ndarray::ArrayView2;
@@ -41,36 +39,8 @@ pub const VALID_FRACTION: f64 = 0.1;
 /// robomimic's `EnvType.GYM_TYPE`, which Isaac Lab Mimic also writes for non-robosuite envs.
 const ENV_TYPE_GYM: u32 = 2;
 
-/// One obs key: its name and where its columns sit in the flat observation vector.
-#[derive(Debug, Clone)]
-pub(crate) struct ObsKey {
-    pub name: String,
-    pub cols: Range<usize>,
-}
-
-pub(crate) fn obs_keys(layout: &Layout) -> Vec<ObsKey> {
-    let mut keys = vec![ObsKey {
-        name: "object".into(),
-        cols: 0..layout.num_objects * OBJECT_STATE,
-    }];
-    for (i, a) in layout.arms.iter().enumerate() {
-        let p = a.proprio_offset;
-        let n = ARM_JOINTS + HAND_JOINTS;
-        let mut key = |suffix: &str, start: usize, len: usize| {
-            keys.push(ObsKey {
-                name: format!("robot{i}_{suffix}"),
-                cols: p + start..p + start + len,
-            })
-        };
-        key("joint_pos", 0, ARM_JOINTS);
-        key("gripper_qpos", ARM_JOINTS, HAND_JOINTS);
-        key("joint_vel", n, ARM_JOINTS);
-        key("gripper_qvel", n + ARM_JOINTS, HAND_JOINTS);
-        key("eef_pos", 2 * n, 3);
-        key("eef_quat", 2 * n + 3, 4);
-    }
-    keys
-}
+// The obs keys are the import's too: one list, `dexfly_formats::robomimic::obs_keys`.
+pub(crate) use dexfly_formats::robomimic::{ObsKey, obs_keys};
 
 #[derive(Debug)]
 pub(crate) struct RobomimicWriter {

@@ -14,29 +14,19 @@ use dexfly_formats::FormatError;
 use hdf5::types::{TypeDescriptor, VarLenAscii, VarLenUnicode};
 use serde_json::{Value, json};
 
+mod common;
+
 /// A dataset directory laid out like `dexfly augment`'s output: synthetic trajectories (every
-/// dimension of the task's layout, subtasks, a parent) that differ in length, seed and pose.
+/// dimension of the task's layout, subtasks, a parent) that differ in length, seed, iteration,
+/// pose and (the second) source.
 fn dataset(dir: &Path, task: Task, lengths: &[u32]) -> Vec<Trajectory> {
-    let trajectories = dir.join("trajectories");
-    std::fs::create_dir_all(&trajectories).unwrap();
-    std::fs::write(dir.join("manifest.json"), "{}").unwrap();
-    lengths
-        .iter()
-        .enumerate()
-        .map(|(i, &n)| {
-            let mut t = dexfly_dataset::synthetic_trajectory(task, n);
-            t.meta.sim_seed = 100 + i as u64;
-            t.meta.iteration = i as u32;
-            t.meta.scenario.object_pose.pos[0] += 0.01 * i as f32;
-            if i == 1 {
-                t.meta.source = Source::Rollout;
-                t.meta.parent = None;
-            }
-            let path = trajectories.join(format!("traj-{i:04}.mcap"));
-            dexfly_dataset::write_trajectory(&path, &t).unwrap();
-            t
-        })
-        .collect()
+    common::dataset_with(dir, task, lengths, |i, t| {
+        t.meta.iteration = i as u32;
+        if i == 1 {
+            t.meta.source = Source::Rollout;
+            t.meta.parent = None;
+        }
+    })
 }
 
 fn no_progress(_: usize, _: usize) {}

@@ -11,24 +11,12 @@ use dexfly_core::{Layout, Task, Trajectory};
 use dexfly_export::{ExportError, ExportOptions, Format, export};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
-/// A dataset directory laid out like `dexfly augment`'s output, with `lengths.len()` grasp
+mod common;
+
+/// A dataset directory laid out like `dexfly augment`'s output, with `lengths.len()`
 /// trajectories that differ in length, seed and object pose.
 fn dataset(dir: &Path, task: Task, lengths: &[u32]) -> Vec<Trajectory> {
-    let trajectories = dir.join("trajectories");
-    std::fs::create_dir_all(&trajectories).unwrap();
-    std::fs::write(dir.join("manifest.json"), "{}").unwrap();
-    lengths
-        .iter()
-        .enumerate()
-        .map(|(i, &n)| {
-            let mut t = dexfly_dataset::synthetic_trajectory(task, n);
-            t.meta.sim_seed = 100 + i as u64;
-            t.meta.scenario.object_pose.pos[0] += 0.01 * i as f32;
-            let path = trajectories.join(format!("traj-{i:04}.mcap"));
-            dexfly_dataset::write_trajectory(&path, &t).unwrap();
-            t
-        })
-        .collect()
+    common::dataset_with(dir, task, lengths, |_, _| {})
 }
 
 fn read_parquet(path: &Path) -> Vec<RecordBatch> {

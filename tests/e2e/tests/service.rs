@@ -1869,6 +1869,17 @@ async fn a_job_end_is_posted_signed_to_its_callback_with_retries() {
     assert_eq!(head[0], "POST /tls HTTP/1.1");
 }
 
+/// Queues the job `request` describes, runs the queue and returns the job, which succeeded.
+async fn finished_job(app: &TestApp, request: serde_json::Value) -> serde_json::Value {
+    let r = app.post_json("/api/v1/jobs", &request).await;
+    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+    let id = r.json()["id"].as_i64().unwrap();
+    app.drain_queue(DEADLINE).await.unwrap();
+    let done = app.get(&format!("/api/v1/jobs/{id}")).await.json();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    done
+}
+
 /// The failure browser end to end: a smoke pour flywheel's failed A_EP attempt is listed with
 /// the success test's reason, scenario and seed and counted per object and scenario; its replay
 /// is a `replay_failure` job that simulates the attempt again (the same steps and reason as the
@@ -1880,18 +1891,12 @@ async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
     let app = spawn_app().await;
     let pour = std::fs::read(repo_root().join("assets/seeds/pour.mcap")).unwrap();
     let seed = app.upload_seed("pour", &pour).await.json();
-    let r = app
-        .post_json(
-            "/api/v1/jobs",
-            &json!({"kind": "flywheel", "task": "pour", "seed_ids": [seed["id"]],
-                    "preset": "smoke"}),
-        )
-        .await;
-    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
-    let fly = r.json()["id"].as_i64().unwrap();
-    app.drain_queue(DEADLINE).await.unwrap();
-    let done = app.get(&format!("/api/v1/jobs/{fly}")).await.json();
-    assert_eq!(done["status"], "succeeded", "{done}");
+    let done = finished_job(
+        &app,
+        json!({"kind": "flywheel", "task": "pour", "seed_ids": [seed["id"]], "preset": "smoke"}),
+    )
+    .await;
+    let fly = done["id"].as_i64().unwrap();
 
     let page = app.get(&format!("/api/v1/jobs/{fly}/failures")).await;
     assert_eq!(page.status, 200);
@@ -2004,17 +2009,14 @@ async fn failed_attempts_are_listed_with_reasons_and_replay_in_the_viewer() {
 
     // keep_failed: an augment job wrecked by noise has every failure replayable at once.
     let grasp = app.upload_seed("grasp", &grasp_seed()).await.json();
-    let r = app
-        .post_json(
-            "/api/v1/jobs",
-            &json!({"kind": "augment", "task": "grasp", "seed_ids": [grasp["id"]],
-                    "preset": "smoke", "overrides": {"keep_failed": true, "noise_pos_m": 0.1,
-                    "noise_rot_rad": 0.5}}),
-        )
-        .await;
-    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
-    let aug = r.json()["id"].as_i64().unwrap();
-    app.drain_queue(DEADLINE).await.unwrap();
+    let aug = finished_job(
+        &app,
+        json!({"kind": "augment", "task": "grasp", "seed_ids": [grasp["id"]], "preset": "smoke",
+               "overrides": {"keep_failed": true, "noise_pos_m": 0.1, "noise_rot_rad": 0.5}}),
+    )
+    .await["id"]
+        .as_i64()
+        .unwrap();
     let page = app
         .get(&format!("/api/v1/jobs/{aug}/failures"))
         .await
@@ -2105,17 +2107,12 @@ async fn post_import(app: &TestApp, query: &str, body: &[u8]) -> dexfly_e2e::Rep
 async fn exports_import_back_identically_and_mismatches_are_refused() {
     let app = spawn_app().await;
     let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
-    let r = app
-        .post_json(
-            "/api/v1/jobs",
-            &json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]],
-                    "preset": "smoke", "overrides": {"scenarios": 2, "threads": 1}}),
-        )
-        .await;
-    assert_eq!(r.status, 202);
-    let aug = r.json()["id"].as_i64().unwrap();
-    app.drain_queue(DEADLINE).await.unwrap();
-    let ds = app.get(&format!("/api/v1/jobs/{aug}")).await.json()["result"]["dataset_id"]
+    let ds = finished_job(
+        &app,
+        json!({"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]], "preset": "smoke",
+               "overrides": {"scenarios": 2, "threads": 1}}),
+    )
+    .await["result"]["dataset_id"]
         .as_i64()
         .unwrap();
     let n = app.get(&format!("/api/v1/datasets/{ds}")).await.json()["trajectories"].clone();

@@ -172,19 +172,7 @@ pub fn import(
     let t0 = Instant::now();
     let inspected = dexfly_formats::inspect(input, &options.inspect_options())?;
     crate::check_output(out)?;
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|e| ExportError::io("create", &parent, e))?;
-    let staging = tempfile::Builder::new()
-        .prefix(&format!(
-            ".{}.",
-            out.file_name()
-                .map_or("import".into(), |n| n.to_string_lossy())
-        ))
-        .tempdir_in(&parent)
-        .map_err(|e| ExportError::io("create staging folder in", &parent, e))?;
+    let staging = crate::staging_beside(out, "import")?;
 
     let mut reader = open(&inspected)?;
     let mut files = Vec::with_capacity(inspected.episodes);
@@ -445,23 +433,6 @@ mod tests {
             "",
         ] {
             assert_eq!(safe_relative(bad), None, "{bad}");
-        }
-    }
-
-    #[test]
-    fn obs_keys_are_the_exports_own() {
-        for task in Task::ALL {
-            let layout = Layout::of(task);
-            let ours: Vec<(String, std::ops::Range<usize>)> = crate::robomimic::obs_keys(&layout)
-                .into_iter()
-                .map(|k| (k.name, k.cols))
-                .collect();
-            let theirs: Vec<(String, std::ops::Range<usize>)> =
-                dexfly_formats::robomimic::obs_keys(&layout)
-                    .into_iter()
-                    .map(|k| (k.name, k.cols))
-                    .collect();
-            assert_eq!(ours, theirs, "{task}");
         }
     }
 
