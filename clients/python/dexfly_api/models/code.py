@@ -21,7 +21,6 @@ class Code(StrEnum):
     NOT_FOUND = "not_found"
     NOT_MCAP = "not_mcap"
     NOT_RENDERABLE = "not_renderable"
-    NOT_REPLAYABLE = "not_replayable"
     NO_LIVE_WORKER = "no_live_worker"
     OBJECT_OUT_OF_SCALE = "object_out_of_scale"
     PAYLOAD_TOO_LARGE = "payload_too_large"

@@ -18,14 +18,13 @@ class ErrorBody:
     Attributes:
         code (Code): The error codes, each with the HTTP status it comes with: `bad_request` 400, `unauthorized` 401,
             `not_found` 404, `request_timeout` 408, `job_finished` 409, `run_not_finished` 409, `session_ended` 409,
-            `dataset_in_use` 409, `not_replayable` 409, `payload_too_large` 413, `unsupported_media_type` 415,
-            `truncated_file` 422, `not_mcap` 422, `invalid_trajectory` 422, `task_mismatch` 422, `unknown_task` 422,
-            `unsupported_kind` 422, `unknown_preset` 422, `unknown_seed` 422, `unknown_job` 422, `unknown_dataset` 422,
-            `invalid_overrides` 422, `unsupported_format` 422, `empty_dataset` 422, `unknown_camera` 422,
-            `step_out_of_range` 422, `not_renderable` 422, `invalid_mesh` 422, `object_out_of_scale` 422, `zero_volume` 422,
-            `invalid_object` 422, `invalid_recording` 422, `invalid_callback` 422, `invalid_derivation` 422,
-            `empty_selection` 422, `import_mismatch` 422, `invalid_import` 422, `too_many_requests` 429, `internal` 500,
-            `no_live_worker` 503, `insufficient_storage` 507.
+            `dataset_in_use` 409, `payload_too_large` 413, `unsupported_media_type` 415, `truncated_file` 422, `not_mcap`
+            422, `invalid_trajectory` 422, `task_mismatch` 422, `unknown_task` 422, `unsupported_kind` 422, `unknown_preset`
+            422, `unknown_seed` 422, `unknown_job` 422, `unknown_dataset` 422, `invalid_overrides` 422, `unsupported_format`
+            422, `empty_dataset` 422, `unknown_camera` 422, `step_out_of_range` 422, `not_renderable` 422, `invalid_mesh`
+            422, `object_out_of_scale` 422, `zero_volume` 422, `invalid_object` 422, `invalid_recording` 422,
+            `invalid_callback` 422, `invalid_derivation` 422, `empty_selection` 422, `import_mismatch` 422, `invalid_import`
+            422, `too_many_requests` 429, `internal` 500, `no_live_worker` 503, `insufficient_storage` 507.
         message (str):
     """
 

@@ -15,8 +15,9 @@
 //! without timestamps steps are `1 / control_hz` apart.
 //!
 //! Not restored (neither export writes them): the 3D scene and frame names, each step's frame
-//! poses. An HDF5 export also lacks subtasks, config hash, generator and the per-step success
-//! flags (all but the last step read as not yet successful).
+//! poses. An HDF5 export also lacks the generator and the per-step success flags (all but the
+//! last step read as not yet successful); its subtasks and config hash come back from exports
+//! that write them (`dexfly_subtasks`, `dexfly_config_hash`).
 
 mod lerobot;
 mod robomimic;

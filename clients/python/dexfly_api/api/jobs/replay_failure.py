@@ -58,11 +58,6 @@ def _parse_response(
 
         return response_408
 
-    if response.status_code == 409:
-        response_409 = ErrorBody.from_dict(response.json())
-
-        return response_409
-
     if response.status_code == 429:
         response_429 = ErrorBody.from_dict(response.json())
 
@@ -97,8 +92,8 @@ def sync_detailed(
 ) -> Response[ErrorBody | FailureReplay]:
     """Make a failure replayable: 200 when its trajectory is there (kept by the run with
     `keep_failed`, or simulated again before); otherwise 202 with the `replay_failure` job that
-    simulates the A_EP attempt again from its seed and scenario (deterministic: the same episode
-    the run simulated). A rollout that was not kept is a 409: replaying it needs the policy.
+    simulates it again from its seed and scenario (an A_EP attempt from the run's source demo and
+    configuration, a rollout with the iteration's policies): the same episode the run simulated.
 
     Args:
         id (int):
@@ -129,8 +124,8 @@ def sync(
 ) -> ErrorBody | FailureReplay | None:
     """Make a failure replayable: 200 when its trajectory is there (kept by the run with
     `keep_failed`, or simulated again before); otherwise 202 with the `replay_failure` job that
-    simulates the A_EP attempt again from its seed and scenario (deterministic: the same episode
-    the run simulated). A rollout that was not kept is a 409: replaying it needs the policy.
+    simulates it again from its seed and scenario (an A_EP attempt from the run's source demo and
+    configuration, a rollout with the iteration's policies): the same episode the run simulated.
 
     Args:
         id (int):
@@ -156,8 +151,8 @@ async def asyncio_detailed(
 ) -> Response[ErrorBody | FailureReplay]:
     """Make a failure replayable: 200 when its trajectory is there (kept by the run with
     `keep_failed`, or simulated again before); otherwise 202 with the `replay_failure` job that
-    simulates the A_EP attempt again from its seed and scenario (deterministic: the same episode
-    the run simulated). A rollout that was not kept is a 409: replaying it needs the policy.
+    simulates it again from its seed and scenario (an A_EP attempt from the run's source demo and
+    configuration, a rollout with the iteration's policies): the same episode the run simulated.
 
     Args:
         id (int):
@@ -186,8 +181,8 @@ async def asyncio(
 ) -> ErrorBody | FailureReplay | None:
     """Make a failure replayable: 200 when its trajectory is there (kept by the run with
     `keep_failed`, or simulated again before); otherwise 202 with the `replay_failure` job that
-    simulates the A_EP attempt again from its seed and scenario (deterministic: the same episode
-    the run simulated). A rollout that was not kept is a 409: replaying it needs the policy.
+    simulates it again from its seed and scenario (an A_EP attempt from the run's source demo and
+    configuration, a rollout with the iteration's policies): the same episode the run simulated.
 
     Args:
         id (int):
