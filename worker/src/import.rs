@@ -59,7 +59,10 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
 
     if ov.target == "seed" {
-        let traj = dexfly_export::import_episode(&input, ov.episode, &opts)?;
+        let mut traj = dexfly_export::import_episode(&input, ov.episode, &opts)?;
+        // Its 3D view, as for a dataset's trajectories (below); without it the seed still works.
+        let view = dexfly_sim::episode::restore_frames(&cat, &mut traj, SimConfig::default())
+            .unwrap_or(false);
         let rel = format!("{out_rel}/seed.mcap");
         let written = dexfly_dataset::write_trajectory(ctx.data_dir.join(&rel), &traj)
             .context("writing the seed")?;
@@ -71,6 +74,7 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
                 "episode": ov.episode,
                 "steps": traj.steps.len(),
                 "object": traj.meta.scenario.object_id.as_str(),
+                "view_restored": view,
                 "wall_s": t0.elapsed().as_secs_f64(),
             }),
             seed_made: Some(SeedMade {
@@ -98,9 +102,20 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
     )?;
     let mut trajectories: Vec<NewTrajectory> = Vec::with_capacity(report.files.len());
     let mut scenarios: BTreeMap<(String, u32, u32), NewScenario> = BTreeMap::new();
-    for f in &report.files {
+    let mut restored = 0usize;
+    for (k, f) in report.files.iter().enumerate() {
         let rel = format!("{ds_rel}/{}", f.path.display());
         let path = ctx.data_dir.join(&rel);
+        // Neither format carries the 3D view: simulated again, when that reproduces the
+        // recorded states, the viewer and the cameras can draw the imported trajectory.
+        restored += usize::from(restore_view(&cat, &path)?);
+        ctx.report(Progress {
+            stage: Stage::Import,
+            iteration: None,
+            done: (k + 1) as i64,
+            total: report.files.len() as i64,
+            detail: json!({ "step": "restoring the 3D view" }),
+        });
         let bytes = std::fs::read(&path).with_context(|| format!("reading back {rel}"))?;
         let meta =
             dexfly_dataset::read_meta(&path).with_context(|| format!("reading back {rel}"))?;
@@ -157,10 +172,30 @@ pub fn run(ctx: &JobCtx) -> Result<JobOutput> {
             "frames": report.frames,
             "ignored": report.ignored,
             "dexfly_meta": report.dexfly_meta,
+            "views_restored": restored,
             "dir": ds_rel,
             "wall_s": t0.elapsed().as_secs_f64(),
         }),
         dataset: Some((dataset, scenarios.into_values().collect(), trajectories)),
         ..JobOutput::default()
     })
+}
+
+/// The file at `path` rewritten with its 3D view when simulating it again reproduces it
+/// (`dexfly_sim::episode::restore_frames`); a scenario the catalog cannot build leaves it as is.
+fn restore_view(cat: &dexfly_sim::catalog::Catalog, path: &std::path::Path) -> Result<bool> {
+    let mut traj = dexfly_dataset::read_trajectory(path)
+        .with_context(|| format!("reading back {}", path.display()))?;
+    match dexfly_sim::episode::restore_frames(cat, &mut traj, SimConfig::default()) {
+        Ok(true) => {
+            dexfly_dataset::write_trajectory(path, &traj)
+                .with_context(|| format!("rewriting {}", path.display()))?;
+            Ok(true)
+        }
+        Ok(false) => Ok(false),
+        Err(e) => {
+            tracing::info!(path = %path.display(), error = %e, "the 3D view was not restored");
+            Ok(false)
+        }
+    }
 }

@@ -179,6 +179,43 @@ pub fn replay(catalog: &Catalog, traj: &Trajectory, cfg: SimConfig) -> Result<Re
     replay_in(catalog, &traj.meta.scenario, traj.meta.sim_seed, traj, cfg)
 }
 
+/// Restores the 3D view of a trajectory whose file lacks it (one imported from LeRobot or
+/// robomimic, which carry no link frames): its actions simulated again in its scenario with its
+/// sim seed give the scene, the frame names and every step's frame poses. They are taken only
+/// when that simulation reproduces every recorded observation exactly (the same build and
+/// catalog made it); otherwise nothing changes. Returns whether it restored them.
+pub fn restore_frames(catalog: &Catalog, traj: &mut Trajectory, cfg: SimConfig) -> Result<bool> {
+    let n = traj.steps.len();
+    if n == 0 || !traj.meta.frame_names.is_empty() {
+        return Ok(false);
+    }
+    let mut world = SimWorld::new(catalog, &traj.meta.scenario, traj.meta.sim_seed, cfg)?;
+    let mut ctl = ActionReplay {
+        actions: traj.steps.iter().map(|s| s.action.clone()).collect(),
+    };
+    let limits = EpisodeLimits {
+        max_steps: n as u32,
+        stop_on_success: false,
+        record_frames: true,
+    };
+    let ep = run_episode(&mut world, &mut ctl, limits)?;
+    let same = ep.steps.len() == n
+        && ep
+            .steps
+            .iter()
+            .zip(&traj.steps)
+            .all(|(a, b)| a.obs.to_vec() == b.obs.to_vec());
+    if !same {
+        return Ok(false);
+    }
+    traj.meta.frame_names = world.frame_names();
+    traj.meta.scene = world.scene();
+    for (s, e) in traj.steps.iter_mut().zip(ep.steps) {
+        s.frames = e.frames;
+    }
+    Ok(true)
+}
+
 /// Re-simulate a trajectory's actions in another scenario (e.g. with the object swapped).
 pub fn replay_in(
     catalog: &Catalog,

@@ -4,7 +4,7 @@
 
 use dexfly_core::{Action, EnvId, PoseId, Task};
 use dexfly_sim::catalog::Catalog;
-use dexfly_sim::episode::{ActionReplay, EpisodeLimits, replay, run_episode};
+use dexfly_sim::episode::{ActionReplay, EpisodeLimits, replay, restore_frames, run_episode};
 use dexfly_sim::seed::record_seed;
 use dexfly_sim::tasks::FailureKind;
 use dexfly_sim::world::{SimConfig, SimWorld};
@@ -323,4 +323,34 @@ fn mjcf_of_each_task_has_the_worlds_joints_geoms_and_contact_pairs() {
         assert!(touch(robot, object) && !touch(robot, robot), "{task}");
         assert!(mjcf::drive(&mut w, &[0.0; 3]).is_err());
     }
+}
+
+/// A trajectory stripped of its 3D view (as an import from LeRobot or robomimic is) gets it back
+/// from simulating its actions again: the same frame names, scene and per-step poses. One whose
+/// recorded states the simulation does not reproduce is left as it is.
+#[test]
+fn a_stripped_trajectory_gets_its_frames_back_only_when_the_states_match() {
+    let cat = catalog();
+    let full = record_seed(&cat, Task::Pour, 0, SimConfig::default()).unwrap();
+    assert!(!full.meta.frame_names.is_empty());
+    let strip = |t: &dexfly_core::Trajectory| {
+        let mut t = t.clone();
+        t.meta.frame_names.clear();
+        t.meta.scene.clear();
+        for s in &mut t.steps {
+            s.frames.clear();
+        }
+        t
+    };
+    let mut t = strip(&full);
+    assert!(restore_frames(&cat, &mut t, SimConfig::default()).unwrap());
+    assert_eq!(t, full);
+    // Already has them: nothing to do.
+    assert!(!restore_frames(&cat, &mut t, SimConfig::default()).unwrap());
+    // Recorded states another simulation made: refused, unchanged.
+    let mut other = strip(&full);
+    other.steps[3].obs.arms[0].joint_pos[0] += 1e-3;
+    let before = other.clone();
+    assert!(!restore_frames(&cat, &mut other, SimConfig::default()).unwrap());
+    assert_eq!(other, before);
 }

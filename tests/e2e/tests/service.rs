@@ -2142,6 +2142,23 @@ async fn exports_import_back_identically_and_mismatches_are_refused() {
             .json();
         assert_eq!(d["source"], "imported");
         assert_eq!(d["trajectories"], n);
+        // The 3D view neither format carries, restored by simulating the actions again: the
+        // viewer's poses and a camera image.
+        assert_eq!(done["result"]["views_restored"], n, "{done}");
+        let rows = app
+            .get(&format!("/api/v1/datasets/{imported}/trajectories"))
+            .await
+            .json();
+        let t = rows[0]["id"].as_i64().unwrap();
+        let rp = app
+            .get(&format!("/api/v1/trajectories/{t}/replay"))
+            .await
+            .json();
+        assert!(!rp["poses"].as_array().unwrap().is_empty(), "{format}");
+        let png = app
+            .get(&format!("/api/v1/trajectories/{t}/frame?step=5&size=64"))
+            .await;
+        assert_eq!(png.status, 200, "{format}");
         assert_eq!(
             scenarios_of(&app, imported).await,
             scenarios_of(&app, ds).await
@@ -2177,6 +2194,7 @@ async fn exports_import_back_identically_and_mismatches_are_refused() {
     let s = app.get(&format!("/api/v1/seeds/{seed_id}")).await.json();
     assert_eq!(s["replay_status"], "succeeded", "{s}");
     assert_eq!(s["replay_success"], true, "{s}");
+    assert_eq!(done["result"]["view_restored"], true, "{done}");
     let r = post_import(&app, "?as=seed&episode=99", &lerobot).await;
     assert_eq!(r.status, 422);
     assert_eq!(r.json()["code"], "invalid_import");
