@@ -16,10 +16,13 @@ Everything else is the generated client: `Dexfly.api` is a `dexfly_api.Authentic
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import sys
+import tarfile
 import time
+import urllib.parse
 from pathlib import Path
 from typing import Any, Callable, Optional
 
@@ -134,6 +137,49 @@ class Dexfly:
         data = Path(path).read_bytes()
         return self.request("POST", f"/seeds?task={task}", content=data,
                             headers={"Content-Type": "application/octet-stream"})
+
+    def import_dataset(self, path: os.PathLike | str, *, as_seed: bool = False, episode: int = 0,
+                       task: Optional[str] = None, wait: bool = True, **fill) -> dict:
+        """Imports a robomimic `.hdf5`/`.h5` file or a LeRobot v3.0 dataset: a folder (sent as a
+        tar of it), or a `.tar` as the archive routes serve. The server checks the headers at
+        once (a mismatch raises `DexflyError` with code `import_mismatch`, naming the feature);
+        with `wait` this follows the import job and returns it (`result.dataset_id`, or
+        `result.seed_id` with `as_seed`), else the accepted answer. `fill`: `object`, `env`,
+        `pose` for files without this project's metadata."""
+        src = Path(path)
+        if src.is_dir():
+            buf = io.BytesIO()
+            with tarfile.open(fileobj=buf, mode="w") as t:
+                t.add(src, arcname=src.name)
+            data = buf.getvalue()
+        else:
+            data = src.read_bytes()
+        q = {"as": "seed" if as_seed else "dataset"}
+        if as_seed:
+            q["episode"] = str(episode)
+        if task:
+            q["task"] = task
+        q.update({k: str(v) for k, v in fill.items() if v is not None})
+        accepted = self.request("POST", "/imports?" + urllib.parse.urlencode(q), content=data,
+                                headers={"Content-Type": "application/octet-stream"})
+        if not wait:
+            return accepted
+        return self.wait_job(accepted["job"]["id"], check=True)
+
+    def failures(self, job_id: int, **filters) -> dict:
+        """A job's failed A_EP attempts and rollouts with their reasons (`items`, every page
+        followed) and the counts per object and per scenario. `filters`: `stage`, `object`,
+        `kind`, `env`, `pose`."""
+        q = {k: str(v) for k, v in filters.items() if v is not None}
+        items, page = [], None
+        while page is None or len(items) < page["total"]:
+            q.update(limit="1000", offset=str(len(items)))
+            page = self.request("GET", f"/jobs/{job_id}/failures?" + urllib.parse.urlencode(q))
+            if not page["items"]:
+                break
+            items.extend(page["items"])
+        page["items"] = items
+        return page
 
     # -- jobs -----------------------------------------------------------------------------------
 

@@ -188,6 +188,28 @@ def test_generated_client_and_resumed_downloads(service, tmp_path):
         assert f"dataset-{ds_id}-lerobot/meta/info.json" in t.getnames()
     assert sha256(export) == sha256(dx.download_archive(ds_id, tmp_path / "lerobot2.tar", format="lerobot"))
 
+    # The LeRobot export imported back, from its unpacked folder (the layer sends it as a tar):
+    # a dataset of as many trajectories; a folder whose info.json names another feature is
+    # refused naming it.
+    folder = tmp_path / "unpacked"
+    with tarfile.open(export) as t:
+        t.extractall(folder, filter="data")
+    root = folder / f"dataset-{ds_id}-lerobot"
+    imported = dx.import_dataset(root)
+    assert imported["status"] == "succeeded", imported
+    new = get_dataset.sync(id=imported["result"]["dataset_id"], client=dx.api)
+    assert new.trajectories == ds.trajectories and new.source == "imported"
+    info = root / "meta" / "info.json"
+    info.write_text(info.read_text().replace('"action"', '"actions"'))
+    with pytest.raises(DexflyError) as e:
+        dx.import_dataset(root)
+    assert e.value.status == 422 and e.value.code == "import_mismatch"
+    assert e.value.message.startswith("action"), e.value.message
+    # The job's failures (a smoke augment may have none): the counts cover the items.
+    f = dx.failures(job.id)
+    assert f["total"] == len(f["items"])
+    assert sum(c["count"] for c in f["by_object"]) == f["total"]
+
     # Errors keep the API's code.
     with pytest.raises(DexflyError) as e:
         dx.download_archive(424242, tmp_path / "nope.tar")
