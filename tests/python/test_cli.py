@@ -295,3 +295,30 @@ def test_object_add_refuses_with_a_reason_and_writes_nothing(tmp_path, size, arg
     assert proc.returncode != 0
     assert reason in proc.stderr, proc.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("fmt", ["lerobot", "hdf5"])
+def test_export_imports_back_and_a_seed_replays(tmp_path, fmt):
+    """`dexfly import`: a smoke augment's export read back into as many trajectories (the same
+    file names), one episode as a seed that `dexfly replay` succeeds with, and a renamed LeRobot
+    feature refused with its name and nothing written."""
+    aug = tmp_path / "aug"
+    dexfly("augment", "--task", "grasp", "--source", str(SEEDS / "grasp.mcap"), "--scenarios", "2",
+           "--preset", "smoke", "--threads", "1", "--out", str(aug))
+    names = sorted(p.name for p in (aug / "trajectories").glob("*.mcap"))
+    exported = tmp_path / f"export-{fmt}"
+    dexfly("export", "--dataset", str(aug), "--format", fmt, "--out", str(exported))
+    back = tmp_path / "back"
+    figures = last_json(dexfly("import", "--input", str(exported), "--out", str(back), "--json"))
+    assert figures["episodes"] == len(names), figures
+    assert sorted(p.name for p in (back / "trajectories").glob("*.mcap")) == names
+    seed = tmp_path / "seed.mcap"
+    dexfly("import", "--input", str(exported), "--episode", "0", "--seed-out", str(seed))
+    assert last_json(dexfly("replay", str(seed), "--json"))["success"] is True
+    if fmt == "lerobot":
+        info = exported / "meta" / "info.json"
+        info.write_text(info.read_text().replace('"observation.state"', '"observation.joints"'))
+        proc = dexfly("import", "--input", str(exported), "--out", str(tmp_path / "bad"), check=False)
+        assert proc.returncode != 0
+        assert "observation.state" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert not (tmp_path / "bad").exists()
