@@ -7,7 +7,7 @@
 
 use axum::Json;
 use axum::extract::State;
-use axum::http::{HeaderMap, StatusCode};
+use axum::http::StatusCode;
 use dexfly_store::spec::ReplayFailureOverrides;
 use dexfly_store::{
     Failure, FailureCount, FailureFilter, Job, JobKind, JobPayload, NewJob, now_ms,
@@ -253,7 +253,6 @@ pub async fn stored_failure(st: &AppState, id: i64) -> ApiResult<StoredFile> {
 async fn failure_replay(
     State(st): State<AppState>,
     ApiPath(id): ApiPath<i64>,
-    _headers: HeaderMap,
 ) -> ApiResult<Json<Replay>> {
     replay::load(&st, &stored_failure(&st, id).await?.path).await
 }

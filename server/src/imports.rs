@@ -80,7 +80,6 @@ fn format_error(e: FormatError, dir: &Path) -> ApiError {
         FormatError::Mismatch { .. } | FormatError::UnsupportedVersion { .. } => {
             ApiError::new(Code::ImportMismatch, msg)
         }
-        FormatError::Unreadable { .. } => invalid(msg),
         _ => invalid(msg),
     }
 }
@@ -199,56 +198,56 @@ fn unpack_and_inspect(
     task: Option<Task>,
 ) -> ApiResult<Inspected> {
     let opts = InspectOptions { task };
-    if !dir.exists() {
-        let mut head = [0u8; 512];
-        let n = {
-            use std::io::Read;
-            let mut f =
-                std::fs::File::open(tmp).map_err(|e| ApiError::io("reading an import", e))?;
-            let mut n = 0;
-            while n < head.len() {
-                let k = f
-                    .read(&mut head[n..])
-                    .map_err(|e| ApiError::io("reading an import", e))?;
-                if k == 0 {
-                    break;
-                }
-                n += k;
-            }
-            n
-        };
-        let parent = dir.parent().unwrap_or(dir);
-        std::fs::create_dir_all(parent).map_err(|e| ApiError::io("creating data/imports", e))?;
-        let staging = tempfile::Builder::new()
-            .prefix(".import-")
-            .tempdir_in(parent)
-            .map_err(|e| ApiError::io("creating an import folder", e))?;
-        if head[..n].starts_with(HDF5_MAGIC) {
-            std::fs::copy(tmp, staging.path().join(dexfly_formats::HDF5_FILE_NAME))
-                .map_err(|e| ApiError::io("storing an import", e))?;
-        } else if untar::is_tar(&head[..n]) {
-            untar::extract(tmp, staging.path(), cap).map_err(|e| match e {
-                UntarError::Refused(m) => invalid(m),
-                UntarError::Io(e) => ApiError::io("unpacking an import", e),
-            })?;
-        } else {
-            return Err(invalid(
-                "the upload is neither an HDF5 file nor a tar of a LeRobot dataset folder",
-            ));
-        }
-        let root = dataset_root(staging.path()).unwrap_or_else(|| staging.path().to_owned());
+    if dir.exists() {
+        let root = dataset_root(dir).unwrap_or_else(|| dir.to_owned());
+        return dexfly_formats::inspect(&root, &opts).map_err(|e| format_error(e, dir));
+    }
+    let mut head = Vec::with_capacity(512);
+    {
+        use std::io::Read;
+        let f = std::fs::File::open(tmp).map_err(|e| ApiError::io("reading an import", e))?;
+        f.take(512)
+            .read_to_end(&mut head)
+            .map_err(|e| ApiError::io("reading an import", e))?;
+    }
+    let parent = dir.parent().unwrap_or(dir);
+    std::fs::create_dir_all(parent).map_err(|e| ApiError::io("creating data/imports", e))?;
+    let staging = tempfile::Builder::new()
+        .prefix(".import-")
+        .tempdir_in(parent)
+        .map_err(|e| ApiError::io("creating an import folder", e))?;
+    if head.starts_with(HDF5_MAGIC) {
+        std::fs::copy(tmp, staging.path().join(dexfly_formats::HDF5_FILE_NAME))
+            .map_err(|e| ApiError::io("storing an import", e))?;
+    } else if untar::is_tar(&head) {
+        untar::extract(tmp, staging.path(), cap).map_err(|e| match e {
+            UntarError::Refused(m) => invalid(m),
+            UntarError::Io(e) => ApiError::io("unpacking an import", e),
+        })?;
+    } else {
+        return Err(invalid(
+            "the upload is neither an HDF5 file nor a tar of a LeRobot dataset folder",
+        ));
+    }
+    let root = dataset_root(staging.path()).unwrap_or_else(|| staging.path().to_owned());
+    let mut inspected =
         dexfly_formats::inspect(&root, &opts).map_err(|e| format_error(e, staging.path()))?;
-        let kept = staging.keep();
-        if let Err(e) = std::fs::rename(&kept, dir) {
-            let _ = std::fs::remove_dir_all(&kept);
-            // Another request stored the same upload meanwhile: use that one.
-            if !dir.exists() {
-                return Err(ApiError::io("storing an import", e));
-            }
+    let kept = staging.keep();
+    // The same place in the published folder (one request's, or another's that stored the same
+    // bytes meanwhile).
+    inspected.path = dir.join(
+        inspected
+            .path
+            .strip_prefix(&kept)
+            .map_err(|e| ApiError::internal("an import's path", e))?,
+    );
+    if let Err(e) = std::fs::rename(&kept, dir) {
+        let _ = std::fs::remove_dir_all(&kept);
+        if !dir.exists() {
+            return Err(ApiError::io("storing an import", e));
         }
     }
-    let root = dataset_root(dir).unwrap_or_else(|| dir.to_owned());
-    dexfly_formats::inspect(&root, &opts).map_err(|e| format_error(e, dir))
+    Ok(inspected)
 }
 
 /// What to inspect in an unpacked upload: the folder holding `meta/info.json` (LeRobot) or the
@@ -256,7 +255,7 @@ fn unpack_and_inspect(
 /// (a tar of the folder, as the server's archives are).
 fn dataset_root(dir: &Path) -> Option<PathBuf> {
     let here = |d: &Path| -> Option<PathBuf> {
-        if d.join("meta/info.json").is_file() {
+        if d.join(dexfly_formats::lerobot::INFO_FILE).is_file() {
             return Some(d.to_owned());
         }
         let h5: Vec<PathBuf> = std::fs::read_dir(d)

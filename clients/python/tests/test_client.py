@@ -205,9 +205,15 @@ def test_generated_client_and_resumed_downloads(service, tmp_path):
         dx.import_dataset(root)
     assert e.value.status == 422 and e.value.code == "import_mismatch"
     assert e.value.message.startswith("action"), e.value.message
-    # The job's failures (a smoke augment may have none): the counts cover the items.
-    f = dx.failures(job.id)
-    assert f["total"] == len(f["items"])
+    # The failures of an augment that 10 cm of action noise wrecks: each with its reason, and
+    # the counts cover them.
+    wrecked = create_job.sync(client=dx.api, body=JobRequest.from_dict(
+        {"kind": "augment", "task": "grasp", "seed_ids": [seed["id"]], "preset": "smoke",
+         "overrides": {"scenarios": 2, "threads": 1, "noise_pos_m": 0.1, "noise_rot_rad": 0.5}}))
+    dx.wait_job(wrecked.id, check=True, timeout=600)
+    f = dx.failures(wrecked.id, stage="augment")
+    assert f["total"] > 0 and f["total"] == len(f["items"]), f
+    assert all(x["reason"] and x["kind"] != "unknown" for x in f["items"]), f
     assert sum(c["count"] for c in f["by_object"]) == f["total"]
 
     # Errors keep the API's code.

@@ -35,7 +35,9 @@ use crate::source::Episode;
 use crate::stats::Stats;
 use crate::{ExportError, Result, Sink};
 
-pub const CODEBASE_VERSION: &str = "v3.0";
+// The names the import reads back, from one place (`dexfly_formats::lerobot`).
+pub use dexfly_formats::lerobot::CODEBASE_VERSION;
+use dexfly_formats::lerobot::{ACTION, DEXFLY_EPISODES_FILE, INFO_FILE, STATE};
 pub const CHUNKS_SIZE: usize = 1000;
 pub const DEFAULT_DATA_FILE_SIZE_MB: usize = 100;
 const VIDEO_FILES_SIZE_MB: usize = 200;
@@ -53,10 +55,8 @@ const SCALARS: [(&str, &str); 8] = [
     ("next.done", "bool"),
     ("next.success", "bool"),
 ];
-const STATE: &str = "observation.state";
 /// Camera `c` is the image feature `observation.images.c`.
 const IMAGES: &str = "observation.images.";
-const ACTION: &str = "action";
 
 /// The natural-language task of an episode (LeRobot's `task`, what language-conditioned
 /// policies read): one string per task and object.
@@ -514,7 +514,7 @@ impl LeRobotWriter {
                 "action_layout": "per arm: end-effector target pose (x y z qx qy qz qw), hand actuator targets 0 = open .. 1 = closed",
             },
         });
-        write_json(&self.root.join("meta/info.json"), &info)?;
+        write_json(&self.root.join(INFO_FILE), &info)?;
         let mut stats: serde_json::Map<String, Value> = feature_names()
             .iter()
             .zip(&self.totals)
@@ -530,7 +530,7 @@ impl LeRobotWriter {
     }
 
     fn write_dexfly_episodes(&self) -> Result<()> {
-        let path = self.root.join("meta/dexfly_episodes.jsonl");
+        let path = self.root.join(DEXFLY_EPISODES_FILE);
         let f = File::create(&path).map_err(|e| ExportError::io("create", &path, e))?;
         let mut w = BufWriter::new(f);
         for e in &self.episodes {

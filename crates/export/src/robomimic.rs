@@ -40,6 +40,7 @@ pub const VALID_FRACTION: f64 = 0.1;
 const ENV_TYPE_GYM: u32 = 2;
 
 // The obs keys are the import's too: one list, `dexfly_formats::robomimic::obs_keys`.
+use dexfly_formats::robomimic::{ACTIONS, DATA, ENV_NAME_PREFIX, OBS, REWARDS, TRAJECTORY_ID_ATTR};
 pub(crate) use dexfly_formats::robomimic::{ObsKey, obs_keys};
 
 #[derive(Debug)]
@@ -106,11 +107,11 @@ fn matrix(group: &Group, name: &str, rows: usize, cols: usize, values: &[f32]) -
 impl RobomimicWriter {
     pub fn new(path: &Path, first: &Episode) -> Result<Self> {
         let file = File::create(path)?;
-        let data = file.create_group("data")?;
+        let data = file.create_group(DATA)?;
         let layout = Layout::of(first.meta.task);
         let keys = obs_keys(&layout);
         let mut env_args = json!({
-            "env_name": format!("DexFlyWheel-{}", first.meta.task.as_str()),
+            "env_name": format!("{ENV_NAME_PREFIX}{}", first.meta.task.as_str()),
             "type": ENV_TYPE_GYM,
             "env_kwargs": {
                 "task": first.meta.task.as_str(),
@@ -206,7 +207,7 @@ impl Sink for RobomimicWriter {
         let n = ep.len;
         scalar_attr(&demo, "num_samples", n as i64)?;
         let m = &ep.meta;
-        str_attr(&demo, "dexfly_trajectory_id", &ep.id)?;
+        str_attr(&demo, TRAJECTORY_ID_ATTR, &ep.id)?;
         str_attr(&demo, "dexfly_file", &ep.file)?;
         str_attr(&demo, "dexfly_object_id", m.scenario.object_id.as_str())?;
         // An uploaded object: which preparation of which file (absent for built-in objects).
@@ -238,17 +239,17 @@ impl Sink for RobomimicWriter {
         )?;
         str_attr(&demo, "dexfly_config_hash", &m.config_hash)?;
 
-        matrix(&demo, "actions", n, ep.action_dim, &ep.action)?;
+        matrix(&demo, ACTIONS, n, ep.action_dim, &ep.action)?;
         matrix(&demo, "states", n, ep.obs_dim, &ep.obs)?;
         demo.new_dataset_builder()
             .with_data(ep.reward.as_slice())
-            .create("rewards")?;
+            .create(REWARDS)?;
         let dones: Vec<i64> = (0..n).map(|i| i64::from(i + 1 == n)).collect();
         demo.new_dataset_builder()
             .with_data(dones.as_slice())
             .create("dones")?;
 
-        let obs = demo.create_group("obs")?;
+        let obs = demo.create_group(OBS)?;
         let next_obs = demo.create_group("next_obs")?;
         for key in &self.keys {
             let d = key.cols.len();
