@@ -48,6 +48,18 @@ if ! dpkg -s libhdf5-dev >/dev/null 2>&1; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libhdf5-dev >/dev/null
 fi
 
+# The store suite and the service's end-to-end tests run on PostgreSQL too (issue 23): Debian's
+# PostgreSQL 15, in a throw-away cluster that scripts/pg.sh starts for the tests.
+if ! ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; then
+  log "installing postgresql-15 (the store and service tests on PostgreSQL)"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  # The package's own cluster is not needed: the tests make theirs.
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq postgresql-15 >/dev/null
+  $SUDO pg_dropcluster --stop 15 main >/dev/null 2>&1 || true
+fi
+
 # Dashboard browser tests: Debian's Chromium (playwright's own browser download cannot work
 # here) driven by playwright-core from npm, pinned by tests/browser/package-lock.json.
 if [ ! -x /usr/bin/chromium ]; then

@@ -2,6 +2,7 @@
 //! store and a data directory, manage tokens, or load-test a running server.
 
 mod bench;
+mod bench_claims;
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -19,7 +20,9 @@ use tokio::sync::watch;
 #[derive(Parser, Debug)]
 #[command(name = "dexfly-server", version)]
 struct Cli {
-    /// Database URL.
+    /// Database URL: `sqlite://PATH` (created if missing; the default) or
+    /// `postgres://USER[:PASSWORD]@HOST[:PORT]/DB` (an existing database; the migrations make
+    /// its tables).
     #[arg(
         long,
         global = true,
@@ -106,6 +109,9 @@ enum Cmd {
     Openapi,
     /// Load generator against a running server (figures for BENCHMARKS.md).
     Bench(bench::BenchArgs),
+    /// Queue throughput on `--db` (a scratch database: it claims every queued job): jobs
+    /// claimed and finished per second with 1, 4, 16 claimers (figures for BENCHMARKS.md).
+    BenchClaims(bench_claims::ClaimBenchArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -221,6 +227,7 @@ fn main() -> Result<()> {
             Some(Cmd::Dataset { cmd }) => dataset(&cli.db, cmd).await,
             Some(Cmd::Openapi) => openapi(cli.serve).await,
             Some(Cmd::Bench(args)) => bench::run(args).await,
+            Some(Cmd::BenchClaims(args)) => bench_claims::run(&cli.db, args).await,
         }
     })
 }
@@ -228,7 +235,7 @@ fn main() -> Result<()> {
 async fn open(db: &str) -> Result<Store> {
     Store::open(&StoreOptions::new(db))
         .await
-        .with_context(|| format!("opening the database {db}"))
+        .with_context(|| format!("opening the database {}", dexfly_store::redact_url(db)))
 }
 
 async fn token(db: &str, cmd: TokenCmd) -> Result<()> {

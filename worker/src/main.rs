@@ -16,7 +16,7 @@ use dexfly_worker::{LiveLane, Outcome, Worker};
 #[derive(Parser, Debug)]
 #[command(name = "dexfly-worker", version)]
 struct Cli {
-    /// Database URL (the server's).
+    /// Database URL (the server's): `sqlite://PATH` or `postgres://USER@HOST:PORT/DB`.
     #[arg(long, env = "DEXFLY_DB", default_value = "sqlite://dexfly.db")]
     db: String,
     /// Data directory (the server's).
@@ -74,7 +74,7 @@ fn main() -> Result<()> {
 async fn run(cli: Cli) -> Result<()> {
     let store = Store::open(&StoreOptions::new(&cli.db))
         .await
-        .with_context(|| format!("opening the database {}", cli.db))?;
+        .with_context(|| format!("opening the database {}", dexfly_store::redact_url(&cli.db)))?;
     let worker = Worker {
         store: store.clone(),
         id: cli.id.unwrap_or_else(default_id),

@@ -4,7 +4,6 @@
 //! same statement that checks it is due, so two servers on one database never both send it.
 
 use serde::Serialize;
-use sqlx::SqlitePool;
 
 use crate::Result;
 use crate::jobs::{Job, JobRow};
@@ -48,13 +47,13 @@ struct DueRow {
 /// Repository of `job_callbacks`.
 #[derive(Debug, Clone, Copy)]
 pub struct Callbacks<'a> {
-    pub(crate) pool: &'a SqlitePool,
+    pub(crate) db: crate::Db<'a>,
 }
 
 impl Callbacks<'_> {
     /// Registers a delivery for job `job_id` (due as soon as the job has ended).
     pub async fn add(&self, job_id: i64, url: &str, secret: &str, now: i64) -> Result<Callback> {
-        let mut conn = self.pool.acquire().await?;
+        let mut conn = self.db.pool.acquire().await?;
         insert(&mut conn, job_id, url, secret, now).await
     }
 
@@ -66,7 +65,7 @@ impl Callbacks<'_> {
         secret: &str,
         now: i64,
     ) -> Result<(Job, Callback)> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let job = crate::jobs::enqueue_in(&mut tx, new, now).await?;
         let cb = insert(&mut tx, job.id, url, secret, now).await?;
         tx.commit().await?;
@@ -77,10 +76,10 @@ impl Callbacks<'_> {
     pub async fn of_job(&self, job_id: i64) -> Result<Vec<Callback>> {
         Ok(sqlx::query_as::<_, Callback>(
             "SELECT id, job_id, url, state, attempts, next_at, last_status, last_error, \
-               delivered_at, created_at FROM job_callbacks WHERE job_id = ?1 ORDER BY id",
+               delivered_at, created_at FROM job_callbacks WHERE job_id = $1 ORDER BY id",
         )
         .bind(job_id)
-        .fetch_all(self.pool)
+        .fetch_all(self.db.pool)
         .await?)
     }
 
@@ -89,34 +88,34 @@ impl Callbacks<'_> {
     pub async fn due(&self, now: i64, lease_ms: i64, limit: i64) -> Result<Vec<DueCallback>> {
         let ids: Vec<i64> = sqlx::query_scalar(
             "SELECT c.id FROM job_callbacks c JOIN jobs j ON j.id = c.job_id \
-             WHERE c.state = 'pending' AND c.next_at <= ?1 \
+             WHERE c.state = 'pending' AND c.next_at <= $1 \
                AND j.status IN ('succeeded', 'failed', 'canceled') \
-             ORDER BY c.next_at, c.id LIMIT ?2",
+             ORDER BY c.next_at, c.id LIMIT $2",
         )
         .bind(now)
         .bind(limit)
-        .fetch_all(self.pool)
+        .fetch_all(self.db.pool)
         .await?;
         let mut out = Vec::with_capacity(ids.len());
         for id in ids {
             // Taken only if still due: another server may have taken it meanwhile.
             let Some(row) = sqlx::query_as::<_, DueRow>(
-                "UPDATE job_callbacks SET next_at = ?2 + ?3 \
-                 WHERE id = ?1 AND state = 'pending' AND next_at <= ?2 \
+                "UPDATE job_callbacks SET next_at = $2 + $3 \
+                 WHERE id = $1 AND state = 'pending' AND next_at <= $2 \
                  RETURNING id, job_id, url, state, attempts, next_at, last_status, last_error, \
                    delivered_at, created_at, secret",
             )
             .bind(id)
             .bind(now)
             .bind(lease_ms)
-            .fetch_optional(self.pool)
+            .fetch_optional(self.db.pool)
             .await?
             else {
                 continue;
             };
-            let job = sqlx::query_as::<_, JobRow>("SELECT * FROM jobs WHERE id = ?1")
+            let job = sqlx::query_as::<_, JobRow>("SELECT * FROM jobs WHERE id = $1")
                 .bind(row.callback.job_id)
-                .fetch_one(self.pool)
+                .fetch_one(self.db.pool)
                 .await?;
             out.push(DueCallback {
                 callback: row.callback,
@@ -131,12 +130,12 @@ impl Callbacks<'_> {
     pub async fn delivered(&self, id: i64, status: i64, now: i64) -> Result<()> {
         sqlx::query(
             "UPDATE job_callbacks SET state = 'delivered', attempts = attempts + 1, \
-               last_status = ?2, last_error = NULL, delivered_at = ?3 WHERE id = ?1",
+               last_status = $2, last_error = NULL, delivered_at = $3 WHERE id = $1",
         )
         .bind(id)
         .bind(status)
         .bind(now)
-        .execute(self.pool)
+        .execute(self.db.pool)
         .await?;
         Ok(())
     }
@@ -150,14 +149,14 @@ impl Callbacks<'_> {
         next_at: i64,
     ) -> Result<()> {
         sqlx::query(
-            "UPDATE job_callbacks SET attempts = attempts + 1, last_status = ?2, \
-               last_error = ?3, next_at = ?4 WHERE id = ?1",
+            "UPDATE job_callbacks SET attempts = attempts + 1, last_status = $2, \
+               last_error = $3, next_at = $4 WHERE id = $1",
         )
         .bind(id)
         .bind(status)
         .bind(error)
         .bind(next_at)
-        .execute(self.pool)
+        .execute(self.db.pool)
         .await?;
         Ok(())
     }
@@ -166,19 +165,19 @@ impl Callbacks<'_> {
     pub async fn give_up(&self, id: i64, status: Option<i64>, error: &str) -> Result<()> {
         sqlx::query(
             "UPDATE job_callbacks SET state = 'failed', attempts = attempts + 1, \
-               last_status = ?2, last_error = ?3 WHERE id = ?1",
+               last_status = $2, last_error = $3 WHERE id = $1",
         )
         .bind(id)
         .bind(status)
         .bind(error)
-        .execute(self.pool)
+        .execute(self.db.pool)
         .await?;
         Ok(())
     }
 }
 
 async fn insert(
-    conn: &mut sqlx::SqliteConnection,
+    conn: &mut sqlx::AnyConnection,
     job_id: i64,
     url: &str,
     secret: &str,
@@ -186,7 +185,7 @@ async fn insert(
 ) -> Result<Callback> {
     Ok(sqlx::query_as::<_, Callback>(
         "INSERT INTO job_callbacks (job_id, url, secret, next_at, created_at) \
-         VALUES (?1, ?2, ?3, ?4, ?4) \
+         VALUES ($1, $2, $3, $4, $4) \
          RETURNING id, job_id, url, state, attempts, next_at, last_status, last_error, \
            delivered_at, created_at",
     )

@@ -3,7 +3,7 @@
 //! by id, so a reconnecting client resumes with `Last-Event-ID`.
 
 use serde::Serialize;
-use sqlx::{SqliteExecutor, SqlitePool};
+use sqlx::any::AnyExecutor;
 
 use crate::{Result, StoreError};
 
@@ -45,7 +45,7 @@ impl TryFrom<EventRow> for JobEvent {
 /// Repository of `job_events`.
 #[derive(Debug, Clone, Copy)]
 pub struct JobEvents<'a> {
-    pub(crate) pool: &'a SqlitePool,
+    pub(crate) db: crate::Db<'a>,
 }
 
 impl JobEvents<'_> {
@@ -53,12 +53,12 @@ impl JobEvents<'_> {
     pub async fn after(&self, job_id: i64, after: i64, limit: i64) -> Result<Vec<JobEvent>> {
         sqlx::query_as::<_, EventRow>(
             "SELECT id, job_id, at, kind, data FROM job_events \
-             WHERE job_id = ?1 AND id > ?2 ORDER BY id LIMIT ?3",
+             WHERE job_id = $1 AND id > $2 ORDER BY id LIMIT $3",
         )
         .bind(job_id)
         .bind(after)
         .bind(limit)
-        .fetch_all(self.pool)
+        .fetch_all(self.db.pool)
         .await?
         .into_iter()
         .map(JobEvent::try_from)
@@ -67,13 +67,13 @@ impl JobEvents<'_> {
 }
 
 pub(crate) async fn insert<'c>(
-    ex: impl SqliteExecutor<'c>,
+    ex: impl AnyExecutor<'c>,
     job_id: i64,
     at: i64,
     kind: &str,
     data: &serde_json::Value,
 ) -> Result<()> {
-    sqlx::query("INSERT INTO job_events (job_id, at, kind, data) VALUES (?1, ?2, ?3, ?4)")
+    sqlx::query("INSERT INTO job_events (job_id, at, kind, data) VALUES ($1, $2, $3, $4)")
         .bind(job_id)
         .bind(at)
         .bind(kind)

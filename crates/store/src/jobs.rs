@@ -10,7 +10,6 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use sqlx::SqlitePool;
 
 use crate::datasets::{self, NewDataset, NewScenario, NewTrajectory};
 use crate::events;
@@ -116,6 +115,7 @@ pub(crate) struct JobRow {
     attempts: i64,
     max_attempts: i64,
     error: Option<String>,
+    #[sqlx(try_from = "crate::sql::Flag")]
     cancel_requested: bool,
     lease_owner: Option<String>,
     lease_expires_at: Option<i64>,
@@ -257,18 +257,32 @@ pub enum Finish {
     Canceled,
 }
 
-const CLAIM_BATCH: &str = "UPDATE jobs SET status = 'running', lease_owner = ?1, \
-       lease_expires_at = ?2, attempts = attempts + 1, started_at = COALESCE(started_at, ?3), \
-       updated_at = ?3 \
-     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND kind <> 'teleop' \
-                 ORDER BY id LIMIT 1) \
-       AND status = 'queued' RETURNING *";
-const CLAIM_LIVE: &str = "UPDATE jobs SET status = 'running', lease_owner = ?1, \
-       lease_expires_at = ?2, attempts = attempts + 1, started_at = COALESCE(started_at, ?3), \
-       updated_at = ?3 \
-     WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND kind = 'teleop' \
-                 ORDER BY id LIMIT 1) \
-       AND status = 'queued' RETURNING *";
+/// The claim statement over the queued jobs `$filter` selects. SQLite runs one writer at a
+/// time, so the statement's subquery reads under the write lock; PostgreSQL locks the row it
+/// picks and skips rows other claimers hold (`FOR UPDATE SKIP LOCKED`), so claimers never wait
+/// on each other and never take the same job.
+macro_rules! claim_sql {
+    ($filter:literal, $lock:literal) => {
+        concat!(
+            "UPDATE jobs SET status = 'running', lease_owner = $1, \
+               lease_expires_at = $2, attempts = attempts + 1, \
+               started_at = COALESCE(started_at, $3), updated_at = $3 \
+             WHERE id = (SELECT id FROM jobs WHERE status = 'queued' AND ",
+            $filter,
+            " ORDER BY id LIMIT 1",
+            $lock,
+            ") AND status = 'queued' RETURNING *"
+        )
+    };
+}
+const CLAIM_BATCH: [&str; 2] = [
+    claim_sql!("kind <> 'teleop'", ""),
+    claim_sql!("kind <> 'teleop'", " FOR UPDATE SKIP LOCKED"),
+];
+const CLAIM_LIVE: [&str; 2] = [
+    claim_sql!("kind = 'teleop'", ""),
+    claim_sql!("kind = 'teleop'", " FOR UPDATE SKIP LOCKED"),
+];
 
 /// Which jobs a claimer takes: a worker's batch loop everything but live sessions, its live
 /// lane only `teleop` jobs, so a person at a headset never waits behind a flywheel.
@@ -293,7 +307,7 @@ pub enum CancelOutcome {
 /// Repository of `jobs` and the queue operations.
 #[derive(Debug, Clone, Copy)]
 pub struct Jobs<'a> {
-    pub(crate) pool: &'a SqlitePool,
+    pub(crate) db: crate::Db<'a>,
 }
 
 pub(crate) fn status_event(job: &Job) -> serde_json::Value {
@@ -310,16 +324,16 @@ pub(crate) fn status_event(job: &Job) -> serde_json::Value {
 
 impl Jobs<'_> {
     pub async fn enqueue(&self, new: NewJob, now: i64) -> Result<Job> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let job = enqueue_in(&mut tx, new, now).await?;
         tx.commit().await?;
         Ok(job)
     }
 
     pub async fn get(&self, id: i64) -> Result<Option<Job>> {
-        sqlx::query_as::<_, JobRow>("SELECT * FROM jobs WHERE id = ?1")
+        sqlx::query_as::<_, JobRow>("SELECT * FROM jobs WHERE id = $1")
             .bind(id)
-            .fetch_optional(self.pool)
+            .fetch_optional(self.db.pool)
             .await?
             .map(Job::try_from)
             .transpose()
@@ -333,12 +347,12 @@ impl Jobs<'_> {
         offset: i64,
     ) -> Result<Vec<Job>> {
         sqlx::query_as::<_, JobRow>(
-            "SELECT * FROM jobs WHERE (?1 IS NULL OR status = ?1) ORDER BY id DESC LIMIT ?2 OFFSET ?3",
+            "SELECT * FROM jobs WHERE ($1 IS NULL OR status = $1) ORDER BY id DESC LIMIT $2 OFFSET $3",
         )
         .bind(status.map(JobStatus::as_str))
         .bind(limit)
         .bind(offset)
-        .fetch_all(self.pool)
+        .fetch_all(self.db.pool)
         .await?
         .into_iter()
         .map(Job::try_from)
@@ -350,27 +364,33 @@ impl Jobs<'_> {
     /// build of the same folder.
     /// The queued or running `replay_failure` job of failure `failure_id`, if any.
     pub async fn active_replay(&self, failure_id: i64) -> Result<Option<Job>> {
-        let row = sqlx::query_as::<_, JobRow>(
-            "SELECT * FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running') \
-             AND json_extract(payload, '$.overrides.failure_id') = ?2 ORDER BY id DESC LIMIT 1",
-        )
+        let row = sqlx::query_as::<_, JobRow>(self.db.backend.pick(
+            "SELECT * FROM jobs WHERE kind = $1 AND status IN ('queued', 'running') \
+             AND json_extract(payload, '$.overrides.failure_id') = $2 ORDER BY id DESC LIMIT 1",
+            "SELECT * FROM jobs WHERE kind = $1 AND status IN ('queued', 'running') \
+             AND (payload::jsonb #>> '{overrides,failure_id}') = CAST($2 AS TEXT) \
+             ORDER BY id DESC LIMIT 1",
+        ))
         .bind(JobKind::ReplayFailure.as_str())
         .bind(failure_id)
-        .fetch_optional(self.pool)
+        .fetch_optional(self.db.pool)
         .await?;
         row.map(Job::try_from).transpose()
     }
 
     pub async fn active_export(&self, ov: &dexfly_spec::ExportOverrides) -> Result<Option<Job>> {
-        let rows = sqlx::query_as::<_, JobRow>(
-            "SELECT * FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running') \
-             AND json_extract(payload, '$.overrides.dataset_id') = ?2 \
-             AND json_extract(payload, '$.overrides.format') = ?3 ORDER BY id DESC",
-        )
+        let rows = sqlx::query_as::<_, JobRow>(self.db.backend.pick(
+            "SELECT * FROM jobs WHERE kind = $1 AND status IN ('queued', 'running') \
+             AND json_extract(payload, '$.overrides.dataset_id') = $2 \
+             AND json_extract(payload, '$.overrides.format') = $3 ORDER BY id DESC",
+            "SELECT * FROM jobs WHERE kind = $1 AND status IN ('queued', 'running') \
+             AND (payload::jsonb #>> '{overrides,dataset_id}') = CAST($2 AS TEXT) \
+             AND (payload::jsonb #>> '{overrides,format}') = $3 ORDER BY id DESC",
+        ))
         .bind(JobKind::Export.as_str())
         .bind(ov.dataset_id)
         .bind(ov.format.as_str())
-        .fetch_all(self.pool)
+        .fetch_all(self.db.pool)
         .await?;
         // The same export: same cameras in the same order, same image size (compared parsed,
         // not as JSON text).
@@ -391,7 +411,7 @@ impl Jobs<'_> {
     /// Returns running jobs whose lease expired before `now` to the queue (or fails them when
     /// their attempts are used up; cancels them when cancel was asked). Returns the jobs changed.
     pub async fn reap_expired(&self, now: i64) -> Result<Vec<Job>> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let rows = sqlx::query_as::<_, JobRow>(
             "UPDATE jobs SET \
                status = CASE WHEN cancel_requested = 1 THEN 'canceled' \
@@ -400,9 +420,9 @@ impl Jobs<'_> {
                             THEN 'lease expired on attempt ' || attempts || ' of ' || max_attempts \
                             ELSE error END, \
                finished_at = CASE WHEN cancel_requested = 1 OR attempts >= max_attempts \
-                                  THEN ?1 ELSE NULL END, \
-               lease_owner = NULL, lease_expires_at = NULL, updated_at = ?1 \
-             WHERE status = 'running' AND lease_expires_at < ?1 \
+                                  THEN $1 ELSE NULL END, \
+               lease_owner = NULL, lease_expires_at = NULL, updated_at = $1 \
+             WHERE status = 'running' AND lease_expires_at < $1 \
              RETURNING *",
         )
         .bind(now)
@@ -436,13 +456,13 @@ impl Jobs<'_> {
         now: i64,
         lease_ms: i64,
     ) -> Result<Claimed> {
-        let mut tx = self.pool.begin().await?;
-        // One statement: the write lock is taken before the subquery reads, so two claimers
-        // can never pick the same row (on Postgres: add FOR UPDATE SKIP LOCKED to the subquery).
-        let sql = match lane {
+        let mut tx = self.db.pool.begin().await?;
+        // One statement: two claimers can never pick the same row (see `claim_sql`).
+        let [sqlite, postgres] = match lane {
             Lane::Batch => CLAIM_BATCH,
             Lane::Live => CLAIM_LIVE,
         };
+        let sql = self.db.backend.pick(sqlite, postgres);
         let row = sqlx::query_as::<_, JobRow>(sql)
             .bind(owner)
             .bind(now + lease_ms)
@@ -468,31 +488,31 @@ impl Jobs<'_> {
         now: i64,
         lease_ms: i64,
     ) -> Result<Heartbeat> {
-        let cancel: Option<bool> = sqlx::query_scalar(
-            "UPDATE jobs SET lease_expires_at = ?3, updated_at = ?4 \
-             WHERE id = ?1 AND lease_owner = ?2 AND status = 'running' \
+        let cancel: Option<crate::sql::Flag> = sqlx::query_scalar(
+            "UPDATE jobs SET lease_expires_at = $3, updated_at = $4 \
+             WHERE id = $1 AND lease_owner = $2 AND status = 'running' \
              RETURNING cancel_requested",
         )
         .bind(id)
         .bind(owner)
         .bind(now + lease_ms)
         .bind(now)
-        .fetch_optional(self.pool)
+        .fetch_optional(self.db.pool)
         .await?;
         Ok(match cancel {
             None => Heartbeat::Lost,
-            Some(true) => Heartbeat::CancelRequested,
-            Some(false) => Heartbeat::Alive,
+            Some(crate::sql::Flag(true)) => Heartbeat::CancelRequested,
+            Some(crate::sql::Flag(false)) => Heartbeat::Alive,
         })
     }
 
     /// Persists progress (and logs a `progress` event); false when `owner` lost the lease.
     pub async fn progress(&self, id: i64, owner: &str, now: i64, p: &Progress) -> Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let r = sqlx::query(
-            "UPDATE jobs SET stage = ?3, iteration = ?4, progress_done = ?5, progress_total = ?6, \
-               updated_at = ?7 \
-             WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
+            "UPDATE jobs SET stage = $3, iteration = $4, progress_done = $5, progress_total = $6, \
+               updated_at = $7 \
+             WHERE id = $1 AND lease_owner = $2 AND status = 'running'",
         )
         .bind(id)
         .bind(owner)
@@ -528,7 +548,7 @@ impl Jobs<'_> {
         now: i64,
         finish: Finish,
     ) -> Result<Option<Job>> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let (status, error, mut result) = match &finish {
             Finish::Succeeded { result, .. } => (JobStatus::Succeeded, None, Some(result.clone())),
             Finish::Failed { error } => (JobStatus::Failed, Some(error.clone()), None),
@@ -536,10 +556,10 @@ impl Jobs<'_> {
         };
         // The lease check is the first (writing) statement of the transaction.
         let r = sqlx::query(
-            "UPDATE jobs SET status = ?3, error = ?4, finished_at = ?5, updated_at = ?5, \
+            "UPDATE jobs SET status = $3, error = $4, finished_at = $5, updated_at = $5, \
                lease_owner = NULL, lease_expires_at = NULL, \
-               progress_done = CASE WHEN ?3 = 'succeeded' THEN progress_total ELSE progress_done END \
-             WHERE id = ?1 AND lease_owner = ?2 AND status = 'running'",
+               progress_done = CASE WHEN $3 = 'succeeded' THEN progress_total ELSE progress_done END \
+             WHERE id = $1 AND lease_owner = $2 AND status = 'running'",
         )
         .bind(id)
         .bind(owner)
@@ -599,11 +619,11 @@ impl Jobs<'_> {
             }
             if let Some(s) = seed_replay {
                 sqlx::query(
-                    "UPDATE seeds SET replay_status = 'succeeded', replay_success = ?2, \
-                     replay_steps = ?3 WHERE id = ?1",
+                    "UPDATE seeds SET replay_status = 'succeeded', replay_success = $2, \
+                     replay_steps = $3 WHERE id = $1",
                 )
                 .bind(s.seed_id)
-                .bind(s.success)
+                .bind(crate::sql::int(s.success))
                 .bind(s.steps)
                 .execute(&mut *tx)
                 .await?;
@@ -613,7 +633,7 @@ impl Jobs<'_> {
             crate::objects::end_preparation(&mut tx, id, status.as_str(), error.as_deref()).await?;
         }
         let row =
-            sqlx::query_as::<_, JobRow>("UPDATE jobs SET result = ?2 WHERE id = ?1 RETURNING *")
+            sqlx::query_as::<_, JobRow>("UPDATE jobs SET result = $2 WHERE id = $1 RETURNING *")
                 .bind(id)
                 .bind(result.map(|v| v.to_string()))
                 .fetch_one(&mut *tx)
@@ -626,12 +646,12 @@ impl Jobs<'_> {
 
     /// Cancels a queued job at once; marks a running one for its worker to stop.
     pub async fn cancel(&self, id: i64, now: i64) -> Result<CancelOutcome> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let row = sqlx::query_as::<_, JobRow>(
-            "UPDATE jobs SET cancel_requested = 1, updated_at = ?2, \
+            "UPDATE jobs SET cancel_requested = 1, updated_at = $2, \
                status = CASE WHEN status = 'queued' THEN 'canceled' ELSE status END, \
-               finished_at = CASE WHEN status = 'queued' THEN ?2 ELSE finished_at END \
-             WHERE id = ?1 AND status IN ('queued', 'running') \
+               finished_at = CASE WHEN status = 'queued' THEN $2 ELSE finished_at END \
+             WHERE id = $1 AND status IN ('queued', 'running') \
              RETURNING *",
         )
         .bind(id)
@@ -660,14 +680,10 @@ impl Jobs<'_> {
     }
 }
 
-pub(crate) async fn enqueue_in(
-    tx: &mut sqlx::SqliteConnection,
-    new: NewJob,
-    now: i64,
-) -> Result<Job> {
+pub(crate) async fn enqueue_in(tx: &mut sqlx::AnyConnection, new: NewJob, now: i64) -> Result<Job> {
     let row = sqlx::query_as::<_, JobRow>(
         "INSERT INTO jobs (kind, task, payload, status, max_attempts, created_at, updated_at) \
-         VALUES (?1, ?2, ?3, 'queued', ?4, ?5, ?5) RETURNING *",
+         VALUES ($1, $2, $3, 'queued', $4, $5, $5) RETURNING *",
     )
     .bind(new.kind.as_str())
     .bind(&new.task)
@@ -683,12 +699,12 @@ pub(crate) async fn enqueue_in(
 
 /// A replay job that ended without a result leaves its seed `failed` (or `canceled`).
 async fn end_seed_replay(
-    tx: &mut sqlx::SqliteConnection,
+    tx: &mut sqlx::AnyConnection,
     job_id: i64,
     status: JobStatus,
 ) -> Result<()> {
     sqlx::query(
-        "UPDATE seeds SET replay_status = ?2 WHERE replay_job_id = ?1 AND replay_status = 'pending'",
+        "UPDATE seeds SET replay_status = $2 WHERE replay_job_id = $1 AND replay_status = 'pending'",
     )
     .bind(job_id)
     .bind(status.as_str())

@@ -1,5 +1,5 @@
-//! The service's store: sqlx repositories (one per table) over SQLite and the job queue with
-//! leases. The server writes seeds, jobs and tokens; workers claim jobs, report progress and
+//! The service's store: sqlx repositories (one per table) over SQLite (the embedded default) or
+//! PostgreSQL (production), chosen by the URL, and the job queue with leases. The server writes seeds, jobs and tokens; workers claim jobs, report progress and
 //! register what a job produced (datasets, trajectories, replay results) in the same transaction
 //! that finishes the job, so a job's artifacts appear exactly once or not at all.
 
@@ -10,13 +10,16 @@ pub mod failures;
 pub mod jobs;
 pub mod objects;
 pub mod seeds;
+pub mod sql;
 pub mod teleop;
+pub mod testing;
 pub mod tokens;
 
-use std::str::FromStr;
 use std::time::Duration;
 
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::AnyPool;
+use sqlx::any::AnyPoolOptions;
+use sqlx::{Connection, Executor};
 
 pub use callbacks::{Callback, Callbacks, DueCallback};
 pub use datasets::{
@@ -36,13 +39,12 @@ pub use spec::{
     AugmentOverrides, BaselineOverrides, EvaluateOverrides, ExportOverrides, FlywheelOverrides,
     JobKind, JobPayload,
 };
+pub use sql::Backend;
 pub use teleop::{LiveCapacity, Teleop};
 pub use tokens::{ApiToken, Tokens};
 
 /// The job vocabulary lives in `dexfly-spec`; the store re-exports it for its callers.
 pub use dexfly_spec as spec;
-
-pub use sqlx::SqlitePool;
 
 /// Errors of the store. `Corrupt` means a row holds a value this build cannot read (an unknown
 /// status, bad JSON): a bug or a newer schema, never user input.
@@ -54,6 +56,8 @@ pub enum StoreError {
     Migrate(#[from] sqlx::migrate::MigrateError),
     #[error("corrupt row: {0}")]
     Corrupt(String),
+    #[error("unsupported database URL `{0}`: use sqlite://PATH, sqlite::memory: or postgres://…")]
+    Url(String),
 }
 
 pub type Result<T, E = StoreError> = std::result::Result<T, E>;
@@ -69,9 +73,11 @@ pub fn now_ms() -> i64 {
 /// Connection settings.
 #[derive(Debug, Clone)]
 pub struct StoreOptions {
-    /// `sqlite://PATH` (created if missing) or `sqlite::memory:`.
+    /// `sqlite://PATH` (created if missing), `sqlite::memory:`, or `postgres://USER@HOST:PORT/DB`
+    /// (the database must exist; its tables are made by the migrations).
     pub url: String,
     pub max_connections: u32,
+    /// SQLite: how long a statement waits for another writer's lock.
     pub busy_timeout: Duration,
 }
 
@@ -88,65 +94,115 @@ impl StoreOptions {
 /// The database handle: a pool plus one repository per table.
 #[derive(Debug, Clone)]
 pub struct Store {
-    pool: SqlitePool,
+    pool: AnyPool,
+    backend: Backend,
+}
+
+/// The repositories' view of a store.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Db<'a> {
+    pub(crate) pool: &'a AnyPool,
+    pub(crate) backend: Backend,
 }
 
 impl Store {
-    /// Opens (creating if missing) the database with WAL, a busy timeout, foreign keys on and
-    /// `synchronous = NORMAL`, and runs the migrations in `migrations/`.
+    /// Opens the database and runs the migrations of its backend (`migrations/` for SQLite,
+    /// `migrations/postgres/` for PostgreSQL: the same tables in each dialect). SQLite is
+    /// created if missing and opened with WAL, a busy timeout, foreign keys on and
+    /// `synchronous = NORMAL`.
     pub async fn open(opts: &StoreOptions) -> Result<Store> {
-        let connect = SqliteConnectOptions::from_str(&opts.url)?
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            .synchronous(SqliteSynchronous::Normal)
-            .foreign_keys(true)
-            .busy_timeout(opts.busy_timeout);
-        let pool = SqlitePoolOptions::new()
-            .max_connections(opts.max_connections)
-            .connect_with(connect)
-            .await?;
-        sqlx::migrate!("../../migrations").run(&pool).await?;
-        Ok(Store { pool })
+        sqlx::any::install_default_drivers();
+        let backend =
+            Backend::of_url(&opts.url).ok_or_else(|| StoreError::Url(opts.url.clone()))?;
+        let pool_opts = AnyPoolOptions::new().max_connections(opts.max_connections);
+        let pool = match backend {
+            Backend::Sqlite => {
+                let busy_ms = opts.busy_timeout.as_millis();
+                pool_opts
+                    .after_connect(move |conn, _| {
+                        Box::pin(async move {
+                            conn.execute(sqlx::AssertSqlSafe(format!(
+                                "PRAGMA busy_timeout = {busy_ms}; PRAGMA journal_mode = WAL; \
+                                 PRAGMA synchronous = NORMAL; PRAGMA foreign_keys = ON;"
+                            )))
+                            .await?;
+                            Ok(())
+                        })
+                    })
+                    .connect(&sqlite_url(&opts.url))
+                    .await?
+            }
+            Backend::Postgres => {
+                // One connection first: the pool would only say it timed out, this says why
+                // (refused, no such database, authentication).
+                sqlx::AnyConnection::connect(&opts.url)
+                    .await?
+                    .close()
+                    .await?;
+                pool_opts.connect(&opts.url).await?
+            }
+        };
+        match backend {
+            Backend::Sqlite => sqlx::migrate!("../../migrations").run(&pool).await?,
+            Backend::Postgres => {
+                sqlx::migrate!("../../migrations/postgres")
+                    .run(&pool)
+                    .await?
+            }
+        }
+        Ok(Store { pool, backend })
     }
 
-    pub fn pool(&self) -> &SqlitePool {
+    /// The pool, for tests and tools that read the tables directly.
+    pub fn pool(&self) -> &AnyPool {
         &self.pool
     }
 
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    fn db(&self) -> Db<'_> {
+        Db {
+            pool: &self.pool,
+            backend: self.backend,
+        }
+    }
+
     pub fn tokens(&self) -> Tokens<'_> {
-        Tokens { pool: &self.pool }
+        Tokens { db: self.db() }
     }
 
     pub fn jobs(&self) -> Jobs<'_> {
-        Jobs { pool: &self.pool }
+        Jobs { db: self.db() }
     }
 
     pub fn events(&self) -> JobEvents<'_> {
-        JobEvents { pool: &self.pool }
+        JobEvents { db: self.db() }
     }
 
     pub fn seeds(&self) -> Seeds<'_> {
-        Seeds { pool: &self.pool }
+        Seeds { db: self.db() }
     }
 
     pub fn objects(&self) -> Objects<'_> {
-        Objects { pool: &self.pool }
+        Objects { db: self.db() }
     }
 
     pub fn datasets(&self) -> Datasets<'_> {
-        Datasets { pool: &self.pool }
+        Datasets { db: self.db() }
     }
 
     pub fn callbacks(&self) -> Callbacks<'_> {
-        Callbacks { pool: &self.pool }
+        Callbacks { db: self.db() }
     }
 
     pub fn failures(&self) -> Failures<'_> {
-        Failures { pool: &self.pool }
+        Failures { db: self.db() }
     }
 
     pub fn teleop(&self) -> Teleop<'_> {
-        Teleop { pool: &self.pool }
+        Teleop { db: self.db() }
     }
 
     /// A cheap round trip for `/healthz`.
@@ -157,5 +213,55 @@ impl Store {
 
     pub async fn close(&self) {
         self.pool.close().await;
+    }
+}
+
+/// A SQLite URL that creates its file when missing (`mode=rwc`, as `create_if_missing`).
+fn sqlite_url(url: &str) -> String {
+    if url.contains(":memory:") || url.contains("mode=") {
+        url.to_string()
+    } else if url.contains('?') {
+        format!("{url}&mode=rwc")
+    } else {
+        format!("{url}?mode=rwc")
+    }
+}
+
+/// `url` with its password replaced by `***`, for messages and logs
+/// (`postgres://dexfly:secret@db:5432/dexfly` → `postgres://dexfly:***@db:5432/dexfly`).
+pub fn redact_url(url: &str) -> String {
+    let Some((scheme, rest)) = url.split_once("://") else {
+        return url.to_string();
+    };
+    let end = rest.find(['/', '?']).unwrap_or(rest.len());
+    let (authority, tail) = rest.split_at(end);
+    match authority.rsplit_once('@') {
+        Some((user_info, host)) => match user_info.split_once(':') {
+            Some((user, _password)) => format!("{scheme}://{user}:***@{host}{tail}"),
+            None => url.to_string(),
+        },
+        None => url.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_urls_password_is_redacted_and_nothing_else() {
+        assert_eq!(
+            redact_url("postgres://dexfly:s3cr@t@db.lab:5432/dexfly?sslmode=require"),
+            "postgres://dexfly:***@db.lab:5432/dexfly?sslmode=require"
+        );
+        assert_eq!(
+            redact_url("postgres://dexfly@db/x"),
+            "postgres://dexfly@db/x"
+        );
+        assert_eq!(
+            redact_url("sqlite://out/service.db"),
+            "sqlite://out/service.db"
+        );
+        assert_eq!(redact_url("sqlite::memory:"), "sqlite::memory:");
     }
 }

@@ -4,7 +4,6 @@
 
 use serde::Serialize;
 use serde_json::json;
-use sqlx::SqlitePool;
 
 use crate::Result;
 use crate::jobs::{self, Job, NewJob};
@@ -20,6 +19,7 @@ pub struct Seed {
     /// pending, succeeded (replayed; see `replay_success`), failed or canceled.
     pub replay_status: String,
     /// Whether re-simulating the seed's actions succeeded (null until replayed).
+    #[sqlx(try_from = "crate::sql::OptFlag")]
     pub replay_success: Option<bool>,
     pub replay_steps: Option<i64>,
     pub replay_job_id: Option<i64>,
@@ -44,6 +44,7 @@ pub struct NewSeed {
     /// Control steps.
     pub steps: i64,
     /// The success flag the file records.
+    #[sqlx(try_from = "crate::sql::Flag")]
     pub recorded_success: bool,
     /// `seed` (an uploaded file) or `teleop` (made from a hand-tracking recording): the
     /// trajectory's own source.
@@ -82,11 +83,11 @@ impl NewSeed {
 }
 
 /// Inserts a seed's row (its replay still pending).
-async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Result<i64> {
+async fn insert(tx: &mut sqlx::AnyConnection, s: &NewSeed, now: i64) -> Result<i64> {
     Ok(sqlx::query_scalar(
         "INSERT INTO seeds (task, robot, object_id, env_id, pose_id, steps, recorded_success, \
            path, size_bytes, sha256, created_at, source) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12) RETURNING id",
+         VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) RETURNING id",
     )
     .bind(&s.task)
     .bind(&s.robot)
@@ -94,7 +95,7 @@ async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Resul
     .bind(s.env_id)
     .bind(s.pose_id)
     .bind(s.steps)
-    .bind(s.recorded_success)
+    .bind(crate::sql::int(s.recorded_success))
     .bind(&s.path)
     .bind(s.size_bytes)
     .bind(&s.sha256)
@@ -106,7 +107,7 @@ async fn insert(tx: &mut sqlx::SqliteConnection, s: &NewSeed, now: i64) -> Resul
 
 /// Inserts the seed a job made, with its episode as its replay (`replay_job_id` = the job).
 pub(crate) async fn insert_made(
-    tx: &mut sqlx::SqliteConnection,
+    tx: &mut sqlx::AnyConnection,
     seed: &NewSeed,
     success: bool,
     steps: i64,
@@ -115,11 +116,11 @@ pub(crate) async fn insert_made(
 ) -> Result<i64> {
     let id = insert(&mut *tx, seed, now).await?;
     sqlx::query(
-        "UPDATE seeds SET replay_status = 'succeeded', replay_success = ?2, replay_steps = ?3, \
-           replay_job_id = ?4 WHERE id = ?1",
+        "UPDATE seeds SET replay_status = 'succeeded', replay_success = $2, replay_steps = $3, \
+           replay_job_id = $4 WHERE id = $1",
     )
     .bind(id)
-    .bind(success)
+    .bind(crate::sql::int(success))
     .bind(steps)
     .bind(job_id)
     .execute(tx)
@@ -129,7 +130,7 @@ pub(crate) async fn insert_made(
 
 /// Inserts a seed and queues its `replay_seed` job (the seed's `replay_job_id`).
 pub(crate) async fn insert_queued(
-    tx: &mut sqlx::SqliteConnection,
+    tx: &mut sqlx::AnyConnection,
     s: &NewSeed,
     now: i64,
 ) -> Result<(i64, Job)> {
@@ -145,7 +146,7 @@ pub(crate) async fn insert_queued(
         now,
     )
     .await?;
-    sqlx::query("UPDATE seeds SET replay_job_id = ?2 WHERE id = ?1")
+    sqlx::query("UPDATE seeds SET replay_job_id = $2 WHERE id = $1")
         .bind(id)
         .bind(job.id)
         .execute(&mut *tx)
@@ -156,15 +157,15 @@ pub(crate) async fn insert_queued(
 /// Repository of `seeds`.
 #[derive(Debug, Clone, Copy)]
 pub struct Seeds<'a> {
-    pub(crate) pool: &'a SqlitePool,
+    pub(crate) db: crate::Db<'a>,
 }
 
 impl Seeds<'_> {
     /// Records a seed and queues its replay job, atomically.
     pub async fn create(&self, s: &NewSeed, now: i64) -> Result<(Seed, Job)> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
         let (id, job) = insert_queued(&mut tx, s, now).await?;
-        let seed = sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = ?1")
+        let seed = sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = $1")
             .bind(id)
             .fetch_one(&mut *tx)
             .await?;
@@ -174,9 +175,9 @@ impl Seeds<'_> {
 
     pub async fn get(&self, id: i64) -> Result<Option<Seed>> {
         Ok(
-            sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = ?1")
+            sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = $1")
                 .bind(id)
-                .fetch_optional(self.pool)
+                .fetch_optional(self.db.pool)
                 .await?,
         )
     }
@@ -184,10 +185,10 @@ impl Seeds<'_> {
     /// Newest first.
     pub async fn list(&self, limit: i64, offset: i64) -> Result<Vec<Seed>> {
         Ok(
-            sqlx::query_as::<_, Seed>("SELECT * FROM seeds ORDER BY id DESC LIMIT ?1 OFFSET ?2")
+            sqlx::query_as::<_, Seed>("SELECT * FROM seeds ORDER BY id DESC LIMIT $1 OFFSET $2")
                 .bind(limit)
                 .bind(offset)
-                .fetch_all(self.pool)
+                .fetch_all(self.db.pool)
                 .await?,
         )
     }

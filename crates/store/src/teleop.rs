@@ -4,7 +4,6 @@
 //! to the server's bridge (`teleop_sessions`).
 
 use serde_json::Value;
-use sqlx::SqlitePool;
 
 use crate::Result;
 use crate::jobs::{Job, JobRow, status_event};
@@ -26,51 +25,52 @@ pub struct LiveCapacity {
 /// Repository of `workers` and `teleop_sessions`.
 #[derive(Debug, Clone, Copy)]
 pub struct Teleop<'a> {
-    pub(crate) pool: &'a SqlitePool,
+    pub(crate) db: crate::Db<'a>,
 }
 
 const OPEN_SESSION: &str = "INSERT INTO jobs (kind, task, payload, status, max_attempts, \
        created_at, updated_at) \
-     SELECT ?1, ?2, ?3, 'queued', 1, ?4, ?4 \
-     WHERE (SELECT COALESCE(SUM(live_slots), 0) FROM workers WHERE seen_at > ?5) \
-         > (SELECT COUNT(*) FROM jobs WHERE kind = ?1 AND status IN ('queued', 'running')) \
+     SELECT $1, $2, $3, 'queued', 1, $4, $4 \
+     WHERE (SELECT CAST(COALESCE(SUM(live_slots), 0) AS BIGINT) FROM workers WHERE seen_at > $5) \
+         > (SELECT COUNT(*) FROM jobs WHERE kind = $1 AND status IN ('queued', 'running')) \
      RETURNING *";
 
 impl Teleop<'_> {
     /// A worker's live lane is up with `slots` sessions it can run (renewed every few seconds).
     pub async fn announce(&self, worker: &str, slots: i64, now: i64) -> Result<()> {
         sqlx::query(
-            "INSERT INTO workers (id, live_slots, seen_at) VALUES (?1, ?2, ?3) \
-             ON CONFLICT (id) DO UPDATE SET live_slots = ?2, seen_at = ?3",
+            "INSERT INTO workers (id, live_slots, seen_at) VALUES ($1, $2, $3) \
+             ON CONFLICT (id) DO UPDATE SET live_slots = $2, seen_at = $3",
         )
         .bind(worker)
         .bind(slots)
         .bind(now)
-        .execute(self.pool)
+        .execute(self.db.pool)
         .await?;
         Ok(())
     }
 
     /// A worker's live lane stopped (a clean shutdown; a killed one just goes stale).
     pub async fn retire(&self, worker: &str) -> Result<()> {
-        sqlx::query("DELETE FROM workers WHERE id = ?1")
+        sqlx::query("DELETE FROM workers WHERE id = $1")
             .bind(worker)
-            .execute(self.pool)
+            .execute(self.db.pool)
             .await?;
         Ok(())
     }
 
     pub async fn capacity(&self, now: i64) -> Result<LiveCapacity> {
         let (workers, slots): (i64, i64) = sqlx::query_as(
-            "SELECT COUNT(*), COALESCE(SUM(live_slots), 0) FROM workers WHERE seen_at > ?1",
+            "SELECT COUNT(*), CAST(COALESCE(SUM(live_slots), 0) AS BIGINT) FROM workers \
+             WHERE seen_at > $1",
         )
         .bind(now - WORKER_FRESH_MS)
-        .fetch_one(self.pool)
+        .fetch_one(self.db.pool)
         .await?;
         let sessions: i64 = sqlx::query_scalar(
             "SELECT COUNT(*) FROM jobs WHERE kind = 'teleop' AND status IN ('queued', 'running')",
         )
-        .fetch_one(self.pool)
+        .fetch_one(self.db.pool)
         .await?;
         Ok(LiveCapacity {
             workers,
@@ -88,7 +88,17 @@ impl Teleop<'_> {
         worker_key: &str,
         now: i64,
     ) -> Result<std::result::Result<Job, LiveCapacity>> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.db.pool.begin().await?;
+        if self.db.backend == crate::Backend::Postgres {
+            // SQLite runs one writer at a time; on PostgreSQL two sessions opened at once could
+            // both count the same free slot, so opening a session is serialised by a lock held
+            // until the transaction ends.
+            sqlx::query(
+                "SELECT CAST(1 AS BIGINT) FROM (SELECT pg_advisory_xact_lock(7001)) AS held",
+            )
+            .execute(&mut *tx)
+            .await?;
+        }
         let row = sqlx::query_as::<_, JobRow>(OPEN_SESSION)
             .bind(JobKind::Teleop.as_str())
             .bind(task)
@@ -104,7 +114,7 @@ impl Teleop<'_> {
         let job = Job::try_from(row)?;
         crate::events::insert(&mut *tx, job.id, now, "queued", &status_event(&job)).await?;
         sqlx::query(
-            "INSERT INTO teleop_sessions (job_id, worker_key, created_at) VALUES (?1, ?2, ?3)",
+            "INSERT INTO teleop_sessions (job_id, worker_key, created_at) VALUES ($1, $2, $3)",
         )
         .bind(job.id)
         .bind(worker_key)
@@ -118,9 +128,9 @@ impl Teleop<'_> {
     /// The key the worker of session `job_id` presents to the bridge.
     pub async fn worker_key(&self, job_id: i64) -> Result<Option<String>> {
         Ok(
-            sqlx::query_scalar("SELECT worker_key FROM teleop_sessions WHERE job_id = ?1")
+            sqlx::query_scalar("SELECT worker_key FROM teleop_sessions WHERE job_id = $1")
                 .bind(job_id)
-                .fetch_optional(self.pool)
+                .fetch_optional(self.db.pool)
                 .await?,
         )
     }

@@ -4,7 +4,6 @@
 use rand::RngCore;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
-use sqlx::SqlitePool;
 
 use crate::{Result, now_ms};
 
@@ -23,7 +22,7 @@ pub struct ApiToken {
 /// Repository of `api_tokens`.
 #[derive(Debug, Clone, Copy)]
 pub struct Tokens<'a> {
-    pub(crate) pool: &'a SqlitePool,
+    pub(crate) db: crate::Db<'a>,
 }
 
 /// Lowercase hex SHA-256 of a token, the stored form.
@@ -38,13 +37,13 @@ impl Tokens<'_> {
         rand::rng().fill_bytes(&mut bytes);
         let token = format!("{TOKEN_PREFIX}{}", hex::encode(bytes));
         let rec = sqlx::query_as::<_, ApiToken>(
-            "INSERT INTO api_tokens (name, token_sha256, created_at) VALUES (?1, ?2, ?3) \
+            "INSERT INTO api_tokens (name, token_sha256, created_at) VALUES ($1, $2, $3) \
              RETURNING id, name, created_at, last_used_at, revoked_at",
         )
         .bind(name)
         .bind(token_hash(&token))
         .bind(now_ms())
-        .fetch_one(self.pool)
+        .fetch_one(self.db.pool)
         .await?;
         Ok((rec, token))
     }
@@ -52,11 +51,11 @@ impl Tokens<'_> {
     /// Marks a token revoked; false when no live token has that id.
     pub async fn revoke(&self, id: i64) -> Result<bool> {
         let r = sqlx::query(
-            "UPDATE api_tokens SET revoked_at = ?2 WHERE id = ?1 AND revoked_at IS NULL",
+            "UPDATE api_tokens SET revoked_at = $2 WHERE id = $1 AND revoked_at IS NULL",
         )
         .bind(id)
         .bind(now_ms())
-        .execute(self.pool)
+        .execute(self.db.pool)
         .await?;
         Ok(r.rows_affected() == 1)
     }
@@ -65,10 +64,10 @@ impl Tokens<'_> {
     pub async fn verify(&self, token: &str) -> Result<Option<ApiToken>> {
         Ok(sqlx::query_as::<_, ApiToken>(
             "SELECT id, name, created_at, last_used_at, revoked_at FROM api_tokens \
-             WHERE token_sha256 = ?1 AND revoked_at IS NULL",
+             WHERE token_sha256 = $1 AND revoked_at IS NULL",
         )
         .bind(token_hash(token))
-        .fetch_optional(self.pool)
+        .fetch_optional(self.db.pool)
         .await?)
     }
 
@@ -76,7 +75,7 @@ impl Tokens<'_> {
         Ok(sqlx::query_as::<_, ApiToken>(
             "SELECT id, name, created_at, last_used_at, revoked_at FROM api_tokens ORDER BY id",
         )
-        .fetch_all(self.pool)
+        .fetch_all(self.db.pool)
         .await?)
     }
 }

@@ -1,9 +1,12 @@
-//! Store and queue tests on temp-file SQLite databases (WAL, like production). Queue methods take
-//! `now` explicitly, so lease expiry is tested without sleeping.
+//! Store and queue tests, each on both backends: a temp-file SQLite database (WAL, like
+//! production) and a fresh database in the PostgreSQL cluster `DEXFLY_TEST_POSTGRES` names
+//! (`scripts/pg.sh`; without it, outside CI, the PostgreSQL half prints a note and passes).
+//! Queue methods take `now` explicitly, so lease expiry is tested without sleeping.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
+use dexfly_store::Backend;
 use dexfly_store::{
     CancelOutcome, Claimed, Deletion, Derived, Finish, Heartbeat, JobKind, JobStatus, NewDataset,
     NewDerived, NewJob, NewScenario, NewSeed, NewTrajectory, ParentRef, Store, StoreOptions,
@@ -11,9 +14,44 @@ use dexfly_store::{
 };
 use serde_json::json;
 
-async fn open(dir: &tempfile::TempDir) -> Store {
-    let url = format!("sqlite://{}", dir.path().join("store.db").display());
-    Store::open(&StoreOptions::new(url)).await.unwrap()
+/// An empty database of one backend for one test.
+struct Db {
+    url: String,
+    _dir: tempfile::TempDir,
+}
+
+/// A fresh database, or `None` (the test passes with a note) for PostgreSQL without a cluster.
+async fn fresh(backend: Backend) -> Option<Db> {
+    let dir = tempfile::tempdir().unwrap();
+    let url = match backend {
+        Backend::Sqlite => format!("sqlite://{}", dir.path().join("store.db").display()),
+        Backend::Postgres => {
+            let Some(admin) = dexfly_store::testing::postgres_admin_url() else {
+                eprintln!("skipped on PostgreSQL: DEXFLY_TEST_POSTGRES is not set");
+                return None;
+            };
+            dexfly_store::testing::fresh_postgres_database(&admin)
+                .await
+                .unwrap()
+        }
+    };
+    Some(Db { url, _dir: dir })
+}
+
+async fn open(db: &Db) -> Store {
+    Store::open(&StoreOptions::new(&db.url)).await.unwrap()
+}
+
+/// Each test once per backend: `sqlite::NAME` and `postgres::NAME`.
+macro_rules! on_both_backends {
+    ($($(#[$attr:meta])* $name:ident),* $(,)?) => {
+        mod sqlite {
+            $( $(#[$attr])* async fn $name() { super::$name(dexfly_store::Backend::Sqlite).await } )*
+        }
+        mod postgres {
+            $( $(#[$attr])* async fn $name() { super::$name(dexfly_store::Backend::Postgres).await } )*
+        }
+    };
 }
 
 fn job(n: i64) -> NewJob {
@@ -37,12 +75,11 @@ fn succeeded() -> Finish {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
-async fn racing_claimers_run_every_job_exactly_once() {
+async fn racing_claimers_run_every_job_exactly_once(b: Backend) {
     const JOBS: i64 = 60;
     const CLAIMERS: usize = 6;
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     for n in 0..JOBS {
         store
             .jobs()
@@ -54,7 +91,7 @@ async fn racing_claimers_run_every_job_exactly_once() {
     let mut tasks = Vec::new();
     for c in 0..CLAIMERS {
         // A separate pool per claimer, as separate worker processes would have.
-        let url = format!("sqlite://{}", dir.path().join("store.db").display());
+        let url = db.url.clone();
         let runs = runs.clone();
         tasks.push(tokio::spawn(async move {
             let s = Store::open(&StoreOptions::new(url)).await.unwrap();
@@ -95,10 +132,9 @@ async fn racing_claimers_run_every_job_exactly_once() {
     );
 }
 
-#[tokio::test]
-async fn a_silent_worker_loses_its_job_to_another() {
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+async fn a_silent_worker_loses_its_job_to_another(b: Backend) {
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let q = store.jobs();
     let t0 = 1_000_000;
     let id = q.enqueue(job(0), t0).await.unwrap().id;
@@ -167,10 +203,9 @@ async fn a_silent_worker_loses_its_job_to_another() {
     );
 }
 
-#[tokio::test]
-async fn attempts_are_capped() {
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+async fn attempts_are_capped(b: Backend) {
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let q = store.jobs();
     let id = q
         .enqueue(
@@ -199,8 +234,7 @@ async fn attempts_are_capped() {
     );
 }
 
-#[tokio::test]
-async fn an_active_export_is_found_by_dataset_format_and_cameras_only_while_it_runs() {
+async fn an_active_export_is_found_by_dataset_format_and_cameras_only_while_it_runs(b: Backend) {
     use dexfly_store::spec::{ExportFormat, ExportOverrides};
     let hdf5 = |dataset_id: i64, cameras: &[&str]| ExportOverrides {
         dataset_id,
@@ -208,8 +242,8 @@ async fn an_active_export_is_found_by_dataset_format_and_cameras_only_while_it_r
         cameras: cameras.iter().map(|c| c.to_string()).collect(),
         image_size: None,
     };
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let q = store.jobs();
     let export = |dataset: i64, format: &str| NewJob {
         kind: JobKind::Export,
@@ -248,10 +282,9 @@ async fn an_active_export_is_found_by_dataset_format_and_cameras_only_while_it_r
     assert_eq!(q.active_export(&hdf5(4, &[])).await.unwrap(), None);
 }
 
-#[tokio::test]
-async fn cancel_queued_now_and_running_at_the_next_heartbeat() {
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+async fn cancel_queued_now_and_running_at_the_next_heartbeat(b: Backend) {
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let q = store.jobs();
     let running = q.enqueue(job(0), 0).await.unwrap().id;
     let queued = q.enqueue(job(1), 0).await.unwrap().id;
@@ -318,10 +351,9 @@ fn trajectory(name: &str, success: bool) -> NewTrajectory {
     }
 }
 
-#[tokio::test]
-async fn artifacts_register_with_the_finish_and_only_then() {
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+async fn artifacts_register_with_the_finish_and_only_then(b: Backend) {
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let (s, replay) = store.seeds().create(&seed(), 0).await.unwrap();
     assert_eq!(
         (s.replay_status.as_str(), s.replay_job_id),
@@ -439,10 +471,9 @@ async fn artifacts_register_with_the_finish_and_only_then() {
     );
 }
 
-#[tokio::test]
-async fn tokens_are_stored_hashed_and_revocable() {
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+async fn tokens_are_stored_hashed_and_revocable(b: Backend) {
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let (rec, token) = store.tokens().create("ci").await.unwrap();
     assert!(token.starts_with("dfw_"));
     let stored: String = sqlx::query_scalar("SELECT token_sha256 FROM api_tokens")
@@ -460,11 +491,10 @@ async fn tokens_are_stored_hashed_and_revocable() {
     assert!(store.tokens().verify(&token).await.unwrap().is_none());
 }
 
-#[tokio::test]
-async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane() {
+async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane(b: Backend) {
     use dexfly_store::{Lane, MadeReplay, SeedMade};
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let t = store.teleop();
     let payload = json!({ "task": "grasp", "overrides": {} });
     // No live lane: refused, nothing stored.
@@ -565,10 +595,11 @@ async fn live_sessions_need_a_fresh_free_slot_and_have_their_own_lane() {
     assert_eq!(t.capacity(10_010).await.unwrap().workers, 0);
 }
 
-#[tokio::test]
-async fn derived_datasets_reference_their_parents_files_and_a_file_goes_with_its_last_row() {
-    let dir = tempfile::tempdir().unwrap();
-    let store = open(&dir).await;
+async fn derived_datasets_reference_their_parents_files_and_a_file_goes_with_its_last_row(
+    b: Backend,
+) {
+    let Some(db) = fresh(b).await else { return };
+    let store = open(&db).await;
     let ds = store.datasets();
     let derived = |parents: Vec<i64>, names: &[&str]| NewDerived {
         meta: NewDataset {
@@ -670,4 +701,98 @@ async fn derived_datasets_reference_their_parents_files_and_a_file_goes_with_its
     };
     assert_eq!(d.unreferenced, vec![("jobs/1/a.mcap".to_string(), 10)]);
     assert_eq!(ds.delete(child).await.unwrap(), Deletion::NotFound);
+}
+
+on_both_backends! {
+    #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+    racing_claimers_run_every_job_exactly_once,
+    #[tokio::test]
+    a_silent_worker_loses_its_job_to_another,
+    #[tokio::test]
+    attempts_are_capped,
+    #[tokio::test]
+    an_active_export_is_found_by_dataset_format_and_cameras_only_while_it_runs,
+    #[tokio::test]
+    cancel_queued_now_and_running_at_the_next_heartbeat,
+    #[tokio::test]
+    artifacts_register_with_the_finish_and_only_then,
+    #[tokio::test]
+    tokens_are_stored_hashed_and_revocable,
+    #[tokio::test]
+    live_sessions_need_a_fresh_free_slot_and_have_their_own_lane,
+    #[tokio::test]
+    derived_datasets_reference_their_parents_files_and_a_file_goes_with_its_last_row,
+}
+
+/// Every table's columns with their type and nullability, as one backend describes them.
+async fn schema(store: &Store) -> Vec<(String, String, String, bool)> {
+    let sql = match store.backend() {
+        Backend::Sqlite => {
+            "SELECT m.name, p.name, p.type, p.\"notnull\" FROM sqlite_master m \
+             JOIN pragma_table_info(m.name) p \
+             WHERE m.type = 'table' AND m.name NOT LIKE 'sqlite_%' AND m.name <> '_sqlx_migrations'"
+        }
+        Backend::Postgres => {
+            "SELECT CAST(table_name AS TEXT), CAST(column_name AS TEXT), CAST(data_type AS TEXT), \
+               CAST(CASE WHEN is_nullable = 'NO' THEN 1 ELSE 0 END AS BIGINT) \
+             FROM information_schema.columns \
+             WHERE table_schema = 'public' AND table_name <> '_sqlx_migrations'"
+        }
+    };
+    let rows: Vec<(String, String, String, i64)> =
+        sqlx::query_as(sql).fetch_all(store.pool()).await.unwrap();
+    let mut out: Vec<_> = rows
+        .into_iter()
+        .map(|(table, column, ty, not_null)| {
+            // SQLite's declared types in PostgreSQL's words (the migrations' mapping).
+            let ty = match ty.to_ascii_uppercase().as_str() {
+                "INTEGER" | "BIGINT" => "integer".to_string(),
+                "REAL" | "DOUBLE PRECISION" => "float".to_string(),
+                "TEXT" => "text".to_string(),
+                other => other.to_lowercase(),
+            };
+            // A primary key is NOT NULL in PostgreSQL; SQLite reports its rowid alias nullable.
+            let not_null = not_null != 0
+                || column == "id"
+                || (table == "teleop_sessions" && column == "job_id");
+            (table, column, ty, not_null)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[tokio::test]
+async fn the_two_schemas_have_the_same_tables_columns_types_and_nullability() {
+    let (Some(lite), Some(pg)) = (fresh(Backend::Sqlite).await, fresh(Backend::Postgres).await)
+    else {
+        return;
+    };
+    let lite = schema(&open(&lite).await).await;
+    let pg = schema(&open(&pg).await).await;
+    assert!(
+        lite.len() > 100,
+        "the SQLite schema was read: {} columns",
+        lite.len()
+    );
+    let only = |a: &[(String, String, String, bool)], b: &[(String, String, String, bool)]| {
+        a.iter()
+            .filter(|c| !b.contains(c))
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(only(&lite, &pg), vec![], "in SQLite's schema only");
+    assert_eq!(only(&pg, &lite), vec![], "in PostgreSQL's schema only");
+}
+
+#[tokio::test]
+async fn an_unknown_database_url_is_refused_by_name() {
+    let err = Store::open(&StoreOptions::new("mysql://localhost/dexfly"))
+        .await
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("mysql://localhost/dexfly"),
+        "{err}"
+    );
+    assert!(err.to_string().contains("postgres://"), "{err}");
 }

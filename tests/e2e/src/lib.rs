@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use dexfly_server::app::{AppState, Settings};
-use dexfly_store::{Store, StoreOptions};
+use dexfly_store::{Backend, Store, StoreOptions};
 use dexfly_worker::{LiveLane, Outcome, Worker};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
@@ -65,6 +65,16 @@ impl Reply {
     }
 }
 
+/// The backend the service runs on in these tests: SQLite, or PostgreSQL with
+/// `DEXFLY_E2E_DB=postgres` (`scripts/test.sh` runs the suite once on each).
+pub fn test_backend() -> Backend {
+    match std::env::var("DEXFLY_E2E_DB").as_deref() {
+        Ok("postgres") => Backend::Postgres,
+        Ok("sqlite") | Err(_) => Backend::Sqlite,
+        Ok(other) => panic!("DEXFLY_E2E_DB={other}: use sqlite or postgres"),
+    }
+}
+
 /// Starts the server on a free loopback port with a fresh database and data directory (the
 /// settings the `dexfly-server` binary defaults to, a 16 MiB upload cap), and a worker on both.
 pub async fn spawn_app() -> TestApp {
@@ -83,7 +93,16 @@ async fn spawn_app_with(tls: Option<tokio_rustls::TlsAcceptor>) -> TestApp {
     for d in ["tmp", "seeds", "jobs"] {
         std::fs::create_dir_all(data_dir.join(d)).expect("creating the data directory");
     }
-    let db = format!("sqlite://{}", dir.path().join("service.db").display());
+    let db = match test_backend() {
+        Backend::Sqlite => format!("sqlite://{}", dir.path().join("service.db").display()),
+        Backend::Postgres => {
+            let admin = dexfly_store::testing::postgres_admin_url()
+                .expect("DEXFLY_E2E_DB=postgres needs DEXFLY_TEST_POSTGRES (scripts/pg.sh)");
+            dexfly_store::testing::fresh_postgres_database(&admin)
+                .await
+                .expect("a fresh PostgreSQL database")
+        }
+    };
     let store = Store::open(&StoreOptions::new(&db))
         .await
         .expect("opening the store");
