@@ -65,7 +65,7 @@ impl Callbacks<'_> {
         secret: &str,
         now: i64,
     ) -> Result<(Job, Callback)> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let job = crate::jobs::enqueue_in(&mut tx, new, now).await?;
         let cb = insert(&mut tx, job.id, url, secret, now).await?;
         tx.commit().await?;

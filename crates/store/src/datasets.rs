@@ -305,7 +305,7 @@ impl Datasets<'_> {
     /// Registers derived datasets in one transaction, after checking that every parent still
     /// exists (a parent deleted meanwhile registers nothing: its files may be gone).
     pub async fn insert_derived(&self, made: &[NewDerived], now: i64) -> Result<Derived> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         for d in made {
             for &p in &d.parents {
                 let crate::sql::Flag(exists) =
@@ -344,7 +344,7 @@ impl Datasets<'_> {
     /// its files no row references any more. Check and delete are one transaction, so a job
     /// queued for it meanwhile is either seen or queued after the rows are gone.
     pub async fn delete(&self, id: i64) -> Result<Deletion> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         // A write first, so the transaction holds the write lock from its start.
         let touched = sqlx::query("UPDATE datasets SET created_at = created_at WHERE id = $1")
             .bind(id)

@@ -324,7 +324,7 @@ pub(crate) fn status_event(job: &Job) -> serde_json::Value {
 
 impl Jobs<'_> {
     pub async fn enqueue(&self, new: NewJob, now: i64) -> Result<Job> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let job = enqueue_in(&mut tx, new, now).await?;
         tx.commit().await?;
         Ok(job)
@@ -411,7 +411,7 @@ impl Jobs<'_> {
     /// Returns running jobs whose lease expired before `now` to the queue (or fails them when
     /// their attempts are used up; cancels them when cancel was asked). Returns the jobs changed.
     pub async fn reap_expired(&self, now: i64) -> Result<Vec<Job>> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let rows = sqlx::query_as::<_, JobRow>(
             "UPDATE jobs SET \
                status = CASE WHEN cancel_requested = 1 THEN 'canceled' \
@@ -456,7 +456,7 @@ impl Jobs<'_> {
         now: i64,
         lease_ms: i64,
     ) -> Result<Claimed> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         // One statement: two claimers can never pick the same row (see `claim_sql`).
         let [sqlite, postgres] = match lane {
             Lane::Batch => CLAIM_BATCH,
@@ -508,7 +508,7 @@ impl Jobs<'_> {
 
     /// Persists progress (and logs a `progress` event); false when `owner` lost the lease.
     pub async fn progress(&self, id: i64, owner: &str, now: i64, p: &Progress) -> Result<bool> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let r = sqlx::query(
             "UPDATE jobs SET stage = $3, iteration = $4, progress_done = $5, progress_total = $6, \
                updated_at = $7 \
@@ -548,7 +548,7 @@ impl Jobs<'_> {
         now: i64,
         finish: Finish,
     ) -> Result<Option<Job>> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let (status, error, mut result) = match &finish {
             Finish::Succeeded { result, .. } => (JobStatus::Succeeded, None, Some(result.clone())),
             Finish::Failed { error } => (JobStatus::Failed, Some(error.clone()), None),
@@ -646,7 +646,7 @@ impl Jobs<'_> {
 
     /// Cancels a queued job at once; marks a running one for its worker to stop.
     pub async fn cancel(&self, id: i64, now: i64) -> Result<CancelOutcome> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let row = sqlx::query_as::<_, JobRow>(
             "UPDATE jobs SET cancel_requested = 1, updated_at = $2, \
                status = CASE WHEN status = 'queued' THEN 'canceled' ELSE status END, \

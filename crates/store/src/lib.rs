@@ -105,6 +105,20 @@ pub(crate) struct Db<'a> {
     pub(crate) backend: Backend,
 }
 
+impl Db<'_> {
+    /// A transaction that writes. On SQLite it takes the write lock at its start (`BEGIN
+    /// IMMEDIATE`, waiting up to the busy timeout): a deferred transaction that reads before it
+    /// writes fails at once with `SQLITE_BUSY_SNAPSHOT` when another connection committed in
+    /// between (a worker's live-lane heartbeat every few seconds is enough), whatever the busy
+    /// timeout. PostgreSQL's row locks need nothing of the kind.
+    pub(crate) async fn begin(&self) -> Result<sqlx::Transaction<'static, sqlx::Any>> {
+        Ok(match self.backend {
+            Backend::Sqlite => self.pool.begin_with("BEGIN IMMEDIATE").await?,
+            Backend::Postgres => self.pool.begin().await?,
+        })
+    }
+}
+
 impl Store {
     /// Opens the database and runs the migrations of its backend (`migrations/` for SQLite,
     /// `migrations/postgres/` for PostgreSQL: the same tables in each dialect). SQLite is

@@ -193,7 +193,7 @@ impl Objects<'_> {
         preset: Preset,
         now: i64,
     ) -> Result<(UserObject, Job)> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let id: i64 = sqlx::query_scalar(
             "INSERT INTO objects (name, category, tasks, mass_kg, density_kg_m3, friction, \
                restitution, format, units, mesh_path, size_bytes, sha256, vertices, triangles, \

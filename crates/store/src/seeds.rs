@@ -163,7 +163,7 @@ pub struct Seeds<'a> {
 impl Seeds<'_> {
     /// Records a seed and queues its replay job, atomically.
     pub async fn create(&self, s: &NewSeed, now: i64) -> Result<(Seed, Job)> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         let (id, job) = insert_queued(&mut tx, s, now).await?;
         let seed = sqlx::query_as::<_, Seed>("SELECT * FROM seeds WHERE id = $1")
             .bind(id)

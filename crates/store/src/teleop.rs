@@ -88,7 +88,7 @@ impl Teleop<'_> {
         worker_key: &str,
         now: i64,
     ) -> Result<std::result::Result<Job, LiveCapacity>> {
-        let mut tx = self.db.pool.begin().await?;
+        let mut tx = self.db.begin().await?;
         if self.db.backend == crate::Backend::Postgres {
             // SQLite runs one writer at a time; on PostgreSQL two sessions opened at once could
             // both count the same free slot, so opening a session is serialised by a lock held
