@@ -60,6 +60,18 @@ if ! ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; then
   $SUDO pg_dropcluster --stop 15 main >/dev/null 2>&1 || true
 fi
 
+# The object store's tests and bench on S3 (issue 23): moto's S3-compatible server, pinned, in its
+# own venv (its boto and flask stay out of the others); scripts/s3.sh runs it on a loopback port.
+MOTO_VERSION="5.2.7"
+DEXFLY_S3_VENV="${DEXFLY_S3_VENV:-$DEXFLY_CACHE/venv-s3}"
+S3_VENV="$DEXFLY_S3_VENV"
+if ! "$S3_VENV/bin/python" -c "import importlib.metadata as m, sys, moto.server; sys.exit(m.version('moto') != '$MOTO_VERSION')" 2>/dev/null; then
+  log "installing moto[server]==$MOTO_VERSION into $S3_VENV (S3 on loopback for the object-store tests)"
+  python3 -m venv "$S3_VENV"
+  "$S3_VENV/bin/python" -m pip install --quiet --disable-pip-version-check "moto[server]==$MOTO_VERSION"
+fi
+export DEXFLY_S3_PYTHON="$S3_VENV/bin/python"
+
 # Dashboard browser tests: Debian's Chromium (playwright's own browser download cannot work
 # here) driven by playwright-core from npm, pinned by tests/browser/package-lock.json.
 if [ ! -x /usr/bin/chromium ]; then

@@ -17,11 +17,14 @@ stage "cargo clippy"
 cargo clippy --profile test --workspace --all-targets --locked -- -D warnings
 stage "cargo doc (warnings denied)"
 RUSTDOCFLAGS="-D warnings" cargo doc --profile test --workspace --no-deps --locked --quiet
-stage "cargo test (the store suite on SQLite and PostgreSQL, the service on SQLite)"
+stage "cargo test (the store suite on SQLite and PostgreSQL, the object store on a folder, memory and S3, the service on SQLite)"
 # A throw-away PostgreSQL cluster on a loopback port for the whole run, stopped at exit.
 source scripts/pg.sh
 pg_start
-trap pg_stop EXIT
+# And an S3-compatible server for the object store's tests (crates/blobs).
+source scripts/s3.sh
+s3_start
+trap 'pg_stop; s3_stop' EXIT
 cargo test --workspace --locked
 stage "the service's end-to-end tests again, on PostgreSQL"
 DEXFLY_E2E_DB=postgres cargo test --workspace --locked --test service

@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_claims;
+mod bench_store;
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -112,6 +113,9 @@ enum Cmd {
     /// Queue throughput on `--db` (a scratch database: it claims every queued job): jobs
     /// claimed and finished per second with 1, 4, 16 claimers (figures for BENCHMARKS.md).
     BenchClaims(bench_claims::ClaimBenchArgs),
+    /// Object-store throughput: upload and download MB/s of one large artifact and ranged
+    /// reads/s (figures for BENCHMARKS.md; scripts/bench-store.sh runs it on a folder and S3).
+    BenchStore(bench_store::StoreBenchArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -228,6 +232,7 @@ fn main() -> Result<()> {
             Some(Cmd::Openapi) => openapi(cli.serve).await,
             Some(Cmd::Bench(args)) => bench::run(args).await,
             Some(Cmd::BenchClaims(args)) => bench_claims::run(&cli.db, args).await,
+            Some(Cmd::BenchStore(args)) => bench_store::run(args).await,
         }
     })
 }
