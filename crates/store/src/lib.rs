@@ -128,7 +128,16 @@ impl Store {
         sqlx::any::install_default_drivers();
         let backend =
             Backend::of_url(&opts.url).ok_or_else(|| StoreError::Url(opts.url.clone()))?;
-        let pool_opts = AnyPoolOptions::new().max_connections(opts.max_connections);
+        let mut pool_opts = AnyPoolOptions::new().max_connections(opts.max_connections);
+        if backend == Backend::Sqlite && opts.url.contains(":memory:") {
+            // Through the `Any` driver every connection parses the URL again, and each parse of
+            // `sqlite::memory:` names a new database: one connection, kept open, is the database.
+            pool_opts = pool_opts
+                .max_connections(1)
+                .min_connections(1)
+                .idle_timeout(None)
+                .max_lifetime(None);
+        }
         let pool = match backend {
             Backend::Sqlite => {
                 let busy_ms = opts.busy_timeout.as_millis();

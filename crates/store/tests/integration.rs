@@ -796,3 +796,23 @@ async fn an_unknown_database_url_is_refused_by_name() {
     );
     assert!(err.to_string().contains("postgres://"), "{err}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_in_memory_store_is_one_database_across_calls() {
+    let store = Store::open(&StoreOptions::new("sqlite::memory:"))
+        .await
+        .unwrap();
+    let mut ids = Vec::new();
+    for n in 0..5 {
+        ids.push(store.jobs().enqueue(job(n), 1).await.unwrap().id);
+    }
+    let listed: Vec<i64> = store
+        .jobs()
+        .list(None, 10, 0)
+        .await
+        .unwrap()
+        .into_iter()
+        .map(|j| j.id)
+        .collect();
+    assert_eq!(listed, ids.into_iter().rev().collect::<Vec<_>>());
+}
