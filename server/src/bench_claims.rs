@@ -104,15 +104,7 @@ async fn claimer(store: Store, c: usize) -> Result<usize> {
         match store.jobs().claim(&owner, now, 60_000).await? {
             Claimed::EmptyQueue => break,
             Claimed::Job(job) => {
-                let finish = Finish::Succeeded {
-                    result: json!({}),
-                    dataset: None,
-                    seed_replay: None,
-                    object_prepared: None,
-                    seed_made: None,
-                    failures: Vec::new(),
-                    failure_file: None,
-                };
+                let finish = Finish::succeeded(json!({}));
                 if store
                     .jobs()
                     .finish(job.id, &owner, now_ms(), finish)

@@ -349,7 +349,10 @@ test("dashboard: a hand-tracking recording becomes a seed", { skip, timeout: 300
   assert.equal(made.status, 0, made.stderr);
   await page.goto(`${base}/#/seeds`);
   await page.waitForSelector("#ht-form");
-  const before = (await page.$$("#seeds-table tr[data-seed-id]")).length;
+  // Counted from the API: the page's table may not have loaded yet (CI once counted 0 rows
+  // there and then waited for 1 beside a full table).
+  const listed = await fetch(`${base}/api/v1/seeds`, { headers: { Authorization: `Bearer ${token}` } });
+  const before = (await listed.json()).length;
   await page.selectOption("#ht-task", "grasp");
   await page.setInputFiles("#ht-file", rec);
   await page.click("#ht-submit");

@@ -257,6 +257,21 @@ pub enum Finish {
     Canceled,
 }
 
+impl Finish {
+    /// Succeeded with `result` and nothing to register (a job that only computes figures).
+    pub fn succeeded(result: serde_json::Value) -> Finish {
+        Finish::Succeeded {
+            result,
+            dataset: None,
+            seed_replay: None,
+            object_prepared: None,
+            seed_made: None,
+            failures: Vec::new(),
+            failure_file: None,
+        }
+    }
+}
+
 /// The claim statement over the queued jobs `$filter` selects. SQLite runs one writer at a
 /// time, so the statement's subquery reads under the write lock; PostgreSQL locks the row it
 /// picks and skips rows other claimers hold (`FOR UPDATE SKIP LOCKED`), so claimers never wait

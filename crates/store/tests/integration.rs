@@ -64,15 +64,7 @@ fn job(n: i64) -> NewJob {
 }
 
 fn succeeded() -> Finish {
-    Finish::Succeeded {
-        result: json!({}),
-        dataset: None,
-        seed_replay: None,
-        object_prepared: None,
-        seed_made: None,
-        failures: Vec::new(),
-        failure_file: None,
-    }
+    Finish::succeeded(json!({}))
 }
 
 async fn racing_claimers_run_every_job_exactly_once(b: Backend) {
