@@ -14,6 +14,7 @@ mod objects;
 mod replay;
 mod rows;
 pub mod runner;
+pub mod staging;
 mod teleop;
 
 pub use live::LiveLane;

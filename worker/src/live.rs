@@ -218,6 +218,12 @@ impl LiveLane {
             .await?
             .context("the session has no worker key")?;
         let ctx = self.worker.prepare(job).await?;
+        if let Some(blobs) = &self.worker.blobs {
+            let inputs = crate::staging::inputs(&ctx, store).await?;
+            crate::staging::download(blobs, &ctx, &inputs)
+                .await
+                .context("fetching the session's inputs from the store")?;
+        }
         let task = payload.task;
         let named: Vec<String> = o.object.iter().cloned().collect();
         let cat = crate::objects::catalog_with(&ctx, &named)?;
@@ -317,7 +323,16 @@ impl LiveLane {
             tracing::warn!(job = id, "lease lost; nothing registered");
             return Ok(());
         }
-        let (finish, reason, message) = self.finish_of(&ctx, id, end)?;
+        let (mut finish, reason, message) = self.finish_of(&ctx, id, end)?;
+        // The take in the store before its seed row names it.
+        if let (Some(blobs), Finish::Succeeded { .. }) = (&self.worker.blobs, &finish) {
+            let out = ctx.out_rel();
+            if let Err(e) = crate::staging::upload(blobs, &ctx, Some(&out)).await {
+                finish = Finish::Failed {
+                    error: format!("storing the recorded seed: {e:#}"),
+                };
+            }
+        }
         let done = jobs.finish(id, &owner, now_ms(), finish).await?;
         let seed_id = done
             .as_ref()

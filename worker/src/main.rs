@@ -19,9 +19,14 @@ struct Cli {
     /// Database URL (the server's): `sqlite://PATH` or `postgres://USER@HOST:PORT/DB`.
     #[arg(long, env = "DEXFLY_DB", default_value = "sqlite://dexfly.db")]
     db: String,
-    /// Data directory (the server's).
+    /// Data directory (the server's), or with `--store` this worker's own working folder.
     #[arg(long, env = "DEXFLY_DATA", default_value = "data")]
     data: PathBuf,
+    /// Where artifacts live when --data is this worker's own working folder: the server's data
+    /// folder (a path or file:///PATH, as this host mounts it). Inputs are fetched into --data
+    /// before a job, outputs stored there before the job is registered.
+    #[arg(long, env = "DEXFLY_STORE")]
+    store: Option<String>,
     /// Worker id, the lease owner (default: host-pid).
     #[arg(long, env = "DEXFLY_WORKER_ID")]
     id: Option<String>,
@@ -82,6 +87,10 @@ async fn run(cli: Cli) -> Result<()> {
         lease_ms: cli.lease_ms.max(1000),
         heartbeat: Duration::from_millis(cli.heartbeat_ms.max(50)),
         threads: cli.threads,
+        blobs: match &cli.store {
+            Some(url) => Some(dexfly_worker::staging::open_store(url)?),
+            None => None,
+        },
     };
     tracing::info!(worker = %worker.id, "dexfly-worker started");
     let poll = Duration::from_millis(cli.poll_ms.max(10));

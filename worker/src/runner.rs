@@ -31,6 +31,10 @@ pub struct Worker {
     pub lease_ms: i64,
     pub heartbeat: Duration,
     pub threads: usize,
+    /// The object store artifacts live in when this worker shares no disk with the server
+    /// (`--store`): inputs come down into `data_dir` before a job, outputs go up before its
+    /// finish (`crate::staging`). `None`: `data_dir` is the store.
+    pub blobs: Option<dexfly_blobs::Blobs>,
 }
 
 enum End {
@@ -64,9 +68,31 @@ impl Worker {
                 return Ok(Outcome::Completed);
             }
         };
+        let out_rel = match crate::staging::outputs(&ctx) {
+            Ok(o) => o,
+            Err(e) => {
+                let error = format!("{e:#}");
+                self.finish(id, Finish::Failed { error }).await?;
+                return Ok(Outcome::Completed);
+            }
+        };
+        if let Some(blobs) = &self.blobs {
+            let staged = async {
+                let inputs = crate::staging::inputs(&ctx, &self.store).await?;
+                crate::staging::download(blobs, &ctx, &inputs).await
+            }
+            .await;
+            if let Err(e) = staged {
+                let error = format!("fetching the job's inputs from the store: {e:#}");
+                self.finish(id, Finish::Failed { error }).await?;
+                return Ok(Outcome::Completed);
+            }
+        }
+        let ctx = Arc::new(ctx);
         let mut progress = ctx.progress.subscribe();
         let cancel = ctx.cancel.clone();
-        let mut work = tokio::task::spawn_blocking(move || jobs::run(&ctx));
+        let run_ctx = ctx.clone();
+        let mut work = tokio::task::spawn_blocking(move || jobs::run(&run_ctx));
         let mut beat = tokio::time::interval(self.heartbeat);
         beat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let end = loop {
@@ -94,6 +120,16 @@ impl Worker {
         match end {
             End::Done(r) => match *r {
                 Ok(out) => {
+                    // Every file in the store before a row names it: an upload cut off leaves
+                    // the job to its lease, with nothing registered.
+                    if let Some(blobs) = &self.blobs
+                        && let Err(e) =
+                            crate::staging::upload(blobs, &ctx, out_rel.as_deref()).await
+                    {
+                        let error = format!("storing the job's outputs: {e:#}");
+                        self.finish(id, Finish::Failed { error }).await?;
+                        return Ok(Outcome::Completed);
+                    }
                     let finish = Finish::Succeeded {
                         result: out.result,
                         dataset: out.dataset.map(Box::new),

@@ -157,6 +157,7 @@ async fn spawn_app_with(tls: Option<tokio_rustls::TlsAcceptor>) -> TestApp {
         lease_ms: 30_000,
         heartbeat: Duration::from_millis(200),
         threads: 1,
+        blobs: None,
     };
     TestApp {
         addr,
