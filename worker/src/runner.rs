@@ -68,26 +68,26 @@ impl Worker {
                 return Ok(Outcome::Completed);
             }
         };
-        let out_rel = match crate::staging::outputs(&ctx) {
-            Ok(o) => o,
-            Err(e) => {
-                let error = format!("{e:#}");
-                self.finish(id, Finish::Failed { error }).await?;
-                return Ok(Outcome::Completed);
+        // With a store: the job's inputs fetched, and the folder it will write (to store).
+        let out_rel = match &self.blobs {
+            None => None,
+            Some(blobs) => {
+                let staged = async {
+                    let inputs = crate::staging::inputs(&ctx, &self.store).await?;
+                    crate::staging::download(blobs, &ctx, &inputs).await?;
+                    crate::staging::outputs(&ctx)
+                }
+                .await;
+                match staged {
+                    Ok(out) => out,
+                    Err(e) => {
+                        let error = format!("fetching the job's inputs from the store: {e:#}");
+                        self.finish(id, Finish::Failed { error }).await?;
+                        return Ok(Outcome::Completed);
+                    }
+                }
             }
         };
-        if let Some(blobs) = &self.blobs {
-            let staged = async {
-                let inputs = crate::staging::inputs(&ctx, &self.store).await?;
-                crate::staging::download(blobs, &ctx, &inputs).await
-            }
-            .await;
-            if let Err(e) = staged {
-                let error = format!("fetching the job's inputs from the store: {e:#}");
-                self.finish(id, Finish::Failed { error }).await?;
-                return Ok(Outcome::Completed);
-            }
-        }
         let ctx = Arc::new(ctx);
         let mut progress = ctx.progress.subscribe();
         let cancel = ctx.cancel.clone();

@@ -12,8 +12,8 @@
 use anyhow::{Context, Result};
 use dexfly_blobs::Blobs;
 use dexfly_store::spec::{
-    EvaluateOverrides, ExportOverrides, ImportOverrides, PrepareObjectOverrides,
-    ReplayFailureOverrides, RetargetSeedOverrides,
+    EvaluateOverrides, ExportOverrides, ImportOverrides, ReplayFailureOverrides,
+    RetargetSeedOverrides,
 };
 use dexfly_store::{JobKind, JobPayload, Store};
 
@@ -44,12 +44,10 @@ pub async fn inputs(ctx: &JobCtx, store: &Store) -> Result<Inputs> {
             .filter_map(|o| o.prepared_path.clone()),
     );
     match ctx.job.kind {
-        JobKind::PrepareObject => {
-            PrepareObjectOverrides::parse(ov).map_err(anyhow::Error::msg)?;
-            if let Some(o) = &ctx.object {
-                i.files.push(o.mesh_path.clone());
-            }
-        }
+        // `Worker::prepare` resolved the object and an export's files from the overrides.
+        JobKind::PrepareObject => i
+            .files
+            .extend(ctx.object.iter().map(|o| o.mesh_path.clone())),
         JobKind::RetargetSeed => {
             let o = RetargetSeedOverrides::parse(ov).map_err(anyhow::Error::msg)?;
             i.files.push(o.recording);
@@ -59,11 +57,9 @@ pub async fn inputs(ctx: &JobCtx, store: &Store) -> Result<Inputs> {
             // `imports/<sha256>/…`: the whole unpacked upload.
             i.prefixes.push(head(&o.input, 2));
         }
-        JobKind::Export => {
-            ExportOverrides::parse(ov).map_err(anyhow::Error::msg)?;
-            i.files
-                .extend(ctx.dataset_files.iter().map(|(p, _)| p.clone()));
-        }
+        JobKind::Export => i
+            .files
+            .extend(ctx.dataset_files.iter().map(|(p, _)| p.clone())),
         JobKind::Evaluate => {
             let o = EvaluateOverrides::parse(ov).map_err(anyhow::Error::msg)?;
             i.prefixes.push(crate::flywheel::run_rel(o.run_job));

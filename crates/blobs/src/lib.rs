@@ -78,6 +78,15 @@ impl Meta {
     }
 }
 
+/// What an upload stored.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Stored {
+    /// Bytes sent.
+    pub size: u64,
+    /// The store's entity tag, when it gives one.
+    pub e_tag: Option<String>,
+}
+
 /// Which kind of store a URL named.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Backing {
@@ -175,43 +184,47 @@ impl Blobs {
     }
 
     /// Uploads `file` under `key`, in parts past [`PART_BYTES`]; on any error the upload is
-    /// aborted and nothing is left under `key`. Returns the object's metadata.
-    pub async fn put_file(&self, key: &str, file: &Path) -> Result<Meta> {
+    /// aborted and nothing is left under `key`. Returns the bytes sent and the store's tag (no
+    /// second request: `upload_dir` calls this once per file).
+    pub async fn put_file(&self, key: &str, file: &Path) -> Result<Stored> {
         let k = key_of(key)?;
         let mut f = tokio::fs::File::open(file).await.map_err(io(file))?;
         let len = f.metadata().await.map_err(io(file))?.len();
         if len <= PART_BYTES as u64 {
             let mut buf = Vec::with_capacity(len as usize);
             f.read_to_end(&mut buf).await.map_err(io(file))?;
-            self.store.put(&k, PutPayload::from(buf)).await?;
-        } else {
-            let upload = self.store.put_multipart(&k).await?;
-            let mut w = WriteMultipart::new_with_chunk_size(upload, PART_BYTES);
-            let mut buf = vec![0u8; PART_BYTES];
-            let read: Result<()> = async {
-                loop {
-                    let n = f.read(&mut buf).await.map_err(io(file))?;
-                    if n == 0 {
-                        return Ok(());
-                    }
-                    w.wait_for_capacity(PARTS_IN_FLIGHT).await?;
-                    w.write(&buf[..n]);
+            let size = buf.len() as u64;
+            let put = self.store.put(&k, PutPayload::from(buf)).await?;
+            return Ok(Stored {
+                size,
+                e_tag: put.e_tag,
+            });
+        }
+        let upload = self.store.put_multipart(&k).await?;
+        let mut w = WriteMultipart::new_with_chunk_size(upload, PART_BYTES);
+        let mut buf = vec![0u8; PART_BYTES];
+        let mut size = 0u64;
+        let read: Result<()> = async {
+            loop {
+                let n = f.read(&mut buf).await.map_err(io(file))?;
+                if n == 0 {
+                    return Ok(());
                 }
-            }
-            .await;
-            match read {
-                Ok(()) => {
-                    w.finish().await?;
-                }
-                Err(e) => {
-                    w.abort().await.ok();
-                    return Err(e);
-                }
+                w.wait_for_capacity(PARTS_IN_FLIGHT).await?;
+                w.write(&buf[..n]);
+                size += n as u64;
             }
         }
-        self.head(key)
-            .await?
-            .ok_or_else(|| BlobsError::NotFound(key.to_string()))
+        .await;
+        if let Err(e) = read {
+            w.abort().await.ok();
+            return Err(e);
+        }
+        let put = w.finish().await?;
+        Ok(Stored {
+            size,
+            e_tag: put.e_tag,
+        })
     }
 
     /// Stores `bytes` under `key` in one request.

@@ -65,6 +65,11 @@ impl Reply {
     }
 }
 
+/// The bundled grasp seed's bytes.
+pub fn grasp_seed() -> Vec<u8> {
+    std::fs::read(repo_root().join("assets/seeds/grasp.mcap")).expect("the bundled grasp seed")
+}
+
 /// The backend the service runs on in these tests: SQLite, or PostgreSQL with
 /// `DEXFLY_E2E_DB=postgres` (`scripts/test.sh` runs the suite once on each).
 pub fn test_backend() -> Backend {
@@ -241,6 +246,16 @@ impl TestApp {
     /// Runs queued jobs in the in-process worker until the queue is empty; returns how many
     /// ended. Fails past `deadline` (a job runs to its end once started, so the deadline is
     /// checked between jobs).
+    /// Queues the job `body` (a 202 is asserted), runs the queue dry and returns the job as it
+    /// ended.
+    pub async fn run_job(&self, body: &serde_json::Value, deadline: Duration) -> serde_json::Value {
+        let r = self.post_json("/api/v1/jobs", body).await;
+        assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
+        let id = r.json()["id"].as_i64().expect("the queued job's id");
+        self.drain_queue(deadline).await.expect("running the queue");
+        self.get(&format!("/api/v1/jobs/{id}")).await.json()
+    }
+
     pub async fn drain_queue(&self, deadline: Duration) -> Result<usize> {
         let end = tokio::time::Instant::now() + deadline;
         let mut ended = 0;

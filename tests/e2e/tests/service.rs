@@ -4,15 +4,11 @@
 use std::time::Duration;
 
 use dexfly_e2e::browser::{self, percentile};
-use dexfly_e2e::{TestApp, repo_root, spawn_app};
+use dexfly_e2e::{TestApp, grasp_seed, repo_root, spawn_app};
 use serde_json::json;
 
 /// A job runs to its end once claimed: generous for a loaded machine, never slept on.
 const DEADLINE: Duration = Duration::from_secs(600);
-
-fn grasp_seed() -> Vec<u8> {
-    std::fs::read(repo_root().join("assets/seeds/grasp.mcap")).expect("the bundled grasp seed")
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_uploaded_seed_is_replayed_by_the_worker() {

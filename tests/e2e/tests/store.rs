@@ -6,14 +6,10 @@
 use std::time::Duration;
 
 use dexfly_blobs::Blobs;
-use dexfly_e2e::{repo_root, spawn_app};
+use dexfly_e2e::{grasp_seed, spawn_app};
 use serde_json::json;
 
 const DEADLINE: Duration = Duration::from_secs(600);
-
-fn grasp_seed() -> Vec<u8> {
-    std::fs::read(repo_root().join("assets/seeds/grasp.mcap")).expect("the bundled grasp seed")
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_worker_with_its_own_folder_works_through_the_object_store() {
@@ -120,18 +116,15 @@ async fn a_run_made_on_one_worker_host_is_evaluated_on_another() {
     app.worker.data_dir = host_a.path().to_path_buf();
     app.worker.blobs = Some(store.clone());
     let seed = app.upload_seed("grasp", &grasp_seed()).await.json();
-    let r = app
-        .post_json(
-            "/api/v1/jobs",
+    let done = app
+        .run_job(
             &json!({"kind": "flywheel", "task": "grasp", "seed_ids": [seed["id"]], "preset": "smoke",
                     "overrides": {"iterations": 1}}),
+            DEADLINE,
         )
         .await;
-    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
-    let fly = r.json()["id"].as_i64().unwrap();
-    app.drain_queue(DEADLINE).await.unwrap();
-    let done = app.get(&format!("/api/v1/jobs/{fly}")).await.json();
     assert_eq!(done["status"], "succeeded", "{done}");
+    let fly = done["id"].as_i64().unwrap();
     // The run folder went up whole: its policies are in the server's folder.
     let run = format!("jobs/{fly}/run");
     let keys: Vec<String> = store
@@ -152,17 +145,13 @@ async fn a_run_made_on_one_worker_host_is_evaluated_on_another() {
     let host_b = tempfile::tempdir().unwrap();
     app.worker.data_dir = host_b.path().to_path_buf();
     app.worker.id = "e2e-worker-b".into();
-    let r = app
-        .post_json(
-            "/api/v1/jobs",
+    let done = app
+        .run_job(
             &json!({"kind": "evaluate", "task": "grasp", "preset": "smoke",
                     "overrides": {"run_job": fly, "runs": 1}}),
+            DEADLINE,
         )
         .await;
-    assert_eq!(r.status, 202, "{}", String::from_utf8_lossy(&r.body));
-    let eval = r.json()["id"].as_i64().unwrap();
-    app.drain_queue(DEADLINE).await.unwrap();
-    let done = app.get(&format!("/api/v1/jobs/{eval}")).await.json();
     assert_eq!(done["status"], "succeeded", "{done}");
     assert!(
         host_b.path().join(&run).join("run.json").is_file(),
